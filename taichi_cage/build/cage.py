@@ -1,0 +1,297 @@
+"""Builder of a cylindrical gravity cage (002 Table 1 and Fig. 1; 000 §2.1).
+
+Layout (z up, z = 0 the water surface, cage axis on z):
+
+* side net: ``meshes_deep + 1`` rings × ``meshes_around`` columns of grouped virtual knots on the
+  cylinder of ``diameter_m``; ring 0 (z = 0) is laced to the fixed upper rim;
+* bottom net: ``bottom_meshes_radial - 1`` concentric rings plus a centre node, sharing the
+  side net's lowest ring; the bottom sinkers hang at the centre (002: 2 × 245.3 N);
+* side ropes along ``count`` equally spaced columns, from the upper rim down to the lower edge;
+* lacing from every knot of the net's lower edge to the lower rim below it;
+* the lower rim: a steel tube on its own circle, as a lattice of cuboids with edge and diagonal
+  springs (000 §2.1.1, 002 Fig. 4), carrying its weight in water;
+* the upper rim's tubes as fixed drawing-only rings (002 holds the rim fixed).
+
+Mesh grouping (000 §2.1.1): the side net is hung square, real bar ``l``. A virtual horizontal bar
+of length ``Lh`` in a band of height ``Lv`` stands for ``n_p = Lv / l`` real twines in parallel:
+stiffness ``n_p EA_eff / Lh``, projected width ``n_p d``, twine mass ``n_p ρ A`` per metre. The
+boundary rows and rings carry half a band. The totals (twine length, mass, weight in water,
+projected area) equal the real net's; effective area and modulus are 60 % each (000).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..components import Component
+from ..scene.schema import Scene, Twine
+from .model import Model, ModelBuilder
+
+#: 000 §2.1: effective area and effective modulus of netting and rope are each 60 % of nominal
+EFFECTIVE_FRACTION = 0.6
+
+
+def twine_effective_ea(diameter_m: float, youngs_modulus_pa: float) -> float:
+    area = math.pi * diameter_m**2 / 4
+    return (EFFECTIVE_FRACTION * youngs_modulus_pa) * (EFFECTIVE_FRACTION * area)
+
+
+def _net_line_props(twine: Twine, n_parallel):
+    """Per-virtual-bar properties for ``n_parallel`` real twines side by side."""
+    area = math.pi * twine.diameter_m**2 / 4
+    n_parallel = np.asarray(n_parallel, dtype=float)
+    return dict(
+        axial_stiffness_N=n_parallel * twine_effective_ea(twine.diameter_m,
+                                                          twine.youngs_modulus_Pa),
+        linear_mass_kg_m=n_parallel * twine.density_kg_m3 * area,
+        linear_volume_m3_m=n_parallel * area,
+        drag_width_m=n_parallel * twine.diameter_m,
+        twine_diameter_m=twine.diameter_m,
+        tension_only=True,
+        reynolds_cd=True,
+    )
+
+
+def _rope_props(diameter_m, density, modulus):
+    area = math.pi * diameter_m**2 / 4
+    return dict(
+        axial_stiffness_N=twine_effective_ea(diameter_m, modulus),
+        linear_mass_kg_m=density * area,
+        linear_volume_m3_m=area,
+        drag_width_m=diameter_m,
+        twine_diameter_m=diameter_m,
+        tension_only=True,
+        reynolds_cd=True,
+    )
+
+
+def knots_per_virtual_knot(twine: Twine, area_m2) -> np.ndarray:
+    """Real knots a virtual knot stands for: one knot per l² of square-hung netting."""
+    return np.asarray(area_m2) / twine.mesh_bar_m**2
+
+
+def build_cage(scene: Scene, b: ModelBuilder | None = None) -> Model | ModelBuilder:
+    """Build the cage of ``scene``; returns a Model (or extends the given builder)."""
+    own = b is None
+    hyd = scene.hydrodynamics
+    if own:
+        b = ModelBuilder(scene.water.density_kg_m3, hyd.added_mass_coefficient)
+    c = scene.cage
+    R, H = c.diameter_m / 2, c.depth_m
+    na, nd, nb = c.meshes_around, c.meshes_deep, c.bottom_meshes_radial
+    net = c.net
+    ct = hyd.tangential_drag_coefficient
+    cn = hyd.normal_drag_coefficient
+    use_re = hyd.twine_drag == "reynolds"
+    sn = net.solidity
+
+    # ---------------------------------------------------------- side net
+    theta = 2 * math.pi * np.arange(na) / na
+    z = -H * np.arange(nd + 1) / nd
+    tt, zz = np.meshgrid(theta, z)  # (nd+1, na)
+    side_pos = np.stack([R * np.cos(tt), R * np.sin(tt), zz], axis=-1).reshape(-1, 3)
+    fixed = np.zeros((nd + 1, na), bool)
+    fixed[0] = True  # laced to the upper rim, held fixed as in 002
+    side = b.add_nodes(side_pos, Component.CAGE_NET, fixed=fixed.ravel()).reshape(nd + 1, na)
+
+    Lh = 2 * R * math.sin(math.pi / na)  # chord between columns
+    Lv = H / nd
+    # horizontal bars: ring k, columns j → j+1; band height Lv (half at the top and bottom rows)
+    band = np.full(nd + 1, Lv)
+    band[[0, -1]] = Lv / 2
+    hi = side[:, :].ravel()
+    hj = np.roll(side, -1, axis=1).ravel()
+    n_par_h = np.repeat(band / net.mesh_bar_m, na)
+    props = _net_line_props(net, n_par_h)
+    props.update(normal_cd=cn, tangential_cd=ct, reynolds_cd=use_re)
+    b.add_springs(hi, hj, component=Component.CAGE_NET, **props)
+    # vertical bars: column j, ring k → k+1; band width Lh
+    vi = side[:-1, :].ravel()
+    vj = side[1:, :].ravel()
+    props = _net_line_props(net, Lh / net.mesh_bar_m)
+    props.update(normal_cd=cn, tangential_cd=ct, reynolds_cd=use_re)
+    b.add_springs(vi, vj, component=Component.CAGE_NET, **props)
+    # knots: one real knot per l² of netting, grouped onto the virtual knots
+    node_area = np.outer(band, np.full(na, Lh)).ravel()
+    if net.knot_diameter_m > 0:
+        n_knots = knots_per_virtual_knot(net, node_area)
+        vol_knot = math.pi * net.knot_diameter_m**3 / 6
+        b.add_point_mass(side.ravel(), n_knots * vol_knot * net.density_kg_m3,
+                         n_knots * vol_knot,
+                         cda_m2=hyd.knot_drag_coefficient * n_knots * math.pi
+                         * net.knot_diameter_m**2 / 4)
+    quads = [(side[k, j], side[k, (j + 1) % na], side[k + 1, (j + 1) % na], side[k + 1, j])
+             for k in range(nd) for j in range(na)]
+    q = np.array(quads)
+    b.add_triangles(np.concatenate([q[:, [0, 1, 2]], q[:, [0, 2, 3]]]), sn, Component.CAGE_NET)
+    rings = [side[k] for k in range(nd + 1)]
+    b.node_sets["cage_net.top_ring"] = side[0].copy()
+    b.node_sets["cage_net.lower_edge"] = side[-1].copy()
+    b.node_sets["cage_net.all"] = side.ravel().copy()
+
+    # -------------------------------------------------------- bottom net
+    if c.bottom_net:
+        radii = R * (1 - np.arange(1, nb) / nb)  # inner rings (outer ring = side lower edge)
+        bt, br = np.meshgrid(theta, radii)
+        bpos = np.stack([br * np.cos(bt), br * np.sin(bt), np.full_like(br, -H)], -1)
+        bottom = b.add_nodes(bpos.reshape(-1, 3), Component.BOTTOM_NET).reshape(nb - 1, na)
+        centre = b.add_nodes([[0.0, 0.0, -H]], Component.BOTTOM_NET)[0]
+        all_r = np.concatenate([[R], radii, [0.0]])  # ring radii from the rim to the centre
+        ring_nodes = [side[-1]] + [bottom[k] for k in range(nb - 1)]
+        dr = R / nb
+        # circumferential bars on ring r (r > 0): band of radial width dr (half at the rim ring)
+        for k, nodes in enumerate(ring_nodes):
+            width = dr / 2 if k == 0 else dr
+            props = _net_line_props(net, width / net.mesh_bar_m)
+            props.update(normal_cd=cn, tangential_cd=ct, reynolds_cd=use_re)
+            b.add_springs(nodes, np.roll(nodes, -1), component=Component.BOTTOM_NET, **props)
+        # radial bars between consecutive rings and into the centre; band = arc at mid-radius
+        for k in range(nb):
+            inner = ring_nodes[k + 1] if k + 1 < nb else np.full(na, centre)
+            r_mid = 0.5 * (all_r[k] + all_r[k + 1])
+            arc = 2 * math.pi * r_mid / na
+            props = _net_line_props(net, arc / net.mesh_bar_m)
+            props.update(normal_cd=cn, tangential_cd=ct, reynolds_cd=use_re)
+            flat = np.linalg.norm(b.positions()[inner] - b.positions()[ring_nodes[k]], axis=1)
+            b.add_springs(ring_nodes[k], inner, component=Component.BOTTOM_NET,
+                          rest_length_m=flat * (1 + c.bottom_net_slack), **props)
+        if net.knot_diameter_m > 0:
+            # annulus areas around each inner ring node and the centre
+            area = [math.pi * ((r + dr / 2) ** 2 - (r - dr / 2) ** 2) / na for r in radii]
+            n_knots = knots_per_virtual_knot(net, np.repeat(area, na))
+            vol_knot = math.pi * net.knot_diameter_m**3 / 6
+            b.add_point_mass(bottom.ravel(), n_knots * vol_knot * net.density_kg_m3,
+                             n_knots * vol_knot,
+                             cda_m2=hyd.knot_drag_coefficient * n_knots * math.pi
+                             * net.knot_diameter_m**2 / 4)
+        tris = []
+        for k in range(nb):
+            outer = ring_nodes[k]
+            if k + 1 < nb:
+                inner = ring_nodes[k + 1]
+                for j in range(na):
+                    j1 = (j + 1) % na
+                    tris += [(outer[j], outer[j1], inner[j1]), (outer[j], inner[j1], inner[j])]
+            else:
+                tris += [(outer[j], outer[(j + 1) % na], centre) for j in range(na)]
+        b.add_triangles(tris, sn, Component.BOTTOM_NET)
+        rings += [bottom[k] for k in range(nb - 1)] + [np.full(na, centre)]
+        b.node_sets["bottom_net.centre"] = np.array([centre])
+        # bottom sinkers at the centre (002: two 245.3 N weights)
+        s = c.bottom_sinkers
+        if s.count > 0 and s.weight_in_water_N > 0:
+            _add_sinker_load(b, np.array([centre]), s.count * s.weight_in_water_N, s, scene)
+    b.volume_rings = np.stack(rings).astype(np.int64)
+
+    # -------------------------------------------------------- side ropes
+    station_cols = np.zeros(0, dtype=np.int64)
+    if c.side_ropes.count > 0:
+        station_cols = np.unique(np.round(np.arange(c.side_ropes.count) * na
+                                          / c.side_ropes.count).astype(np.int64) % na)
+        r = c.side_ropes
+        props = _rope_props(r.diameter_m, r.density_kg_m3, r.youngs_modulus_Pa)
+        props.update(normal_cd=cn, tangential_cd=ct, reynolds_cd=use_re)
+        b.add_springs(side[:-1, station_cols].ravel(), side[1:, station_cols].ravel(),
+                      component=Component.ROPE, **props)
+        b.node_sets["side_ropes.stations"] = side[-1, station_cols].copy()
+
+    # --------------------------------------------------------- lower rim
+    lr = c.lower_rim
+    if lr.enabled:
+        rim = _build_lower_rim(b, scene, R)
+        # lacing: each lower-edge knot to the two upper corners of the rim station below it
+        r = c.lacing_ropes
+        props = _rope_props(r.diameter_m, r.density_kg_m3, r.youngs_modulus_Pa)
+        props.update(normal_cd=cn, tangential_cd=ct, reynolds_cd=use_re)
+        for corner in ("upper_inner", "upper_outer"):
+            b.add_springs(side[-1], rim[corner], component=Component.ROPE, **props)
+        b.node_sets["lower_rim.all"] = rim["all"]
+
+    # --------------------------------------------------------- upper rim
+    for t, tube in enumerate(c.upper_rim.tubes):
+        rr = tube.circle_diameter_m / 2
+        ring = b.add_nodes(np.stack([rr * np.cos(theta), rr * np.sin(theta), np.zeros(na)], -1),
+                           Component.UPPER_RIM, fixed=True)
+        b.add_springs(ring, np.roll(ring, -1), component=Component.UPPER_RIM,
+                      axial_stiffness_N=1.0, tension_only=False)
+        b.node_sets[f"upper_rim.tube{t}"] = ring
+
+    b.info.update(
+        cage_radius_m=R, cage_depth_m=H, meshes_around=na, meshes_deep=nd,
+        bottom_meshes_radial=nb, net_solidity=sn,
+        virtual_mesh_m=(Lh, Lv),
+    )
+    return b.finish() if own else b
+
+
+def _add_sinker_load(b: ModelBuilder, nodes, total_weight_in_water_N, s, scene):
+    """Hang point sinkers of the given total weight in water on ``nodes`` (equal shares)."""
+    rho_w, g = scene.water.density_kg_m3, scene.water.gravity_m_s2
+    w_each = total_weight_in_water_N / len(nodes)
+    mass = w_each / (g * (1 - rho_w / s.density_kg_m3))
+    vol = mass / s.density_kg_m3
+    n_bodies = total_weight_in_water_N / max(s.weight_in_water_N, 1e-300) / len(nodes)
+    cda = s.drag_coefficient * n_bodies * math.pi * s.diameter_m**2 / 4
+    b.add_point_mass(nodes, mass, vol, cda_m2=cda)
+
+
+def _build_lower_rim(b: ModelBuilder, scene: Scene, net_radius: float) -> dict:
+    """Steel tube as cuboids (000 §2.1.1, 002 Fig. 4): four corner nodes per station on a square
+    of side ``a`` (``lattice_size_m``); four longitudinal edge springs per segment, the station's
+    square and its diagonals, and both diagonals of each long face.
+
+    Edge springs carry the tube's bending stiffness: four edges at (±a/2, ±a/2) give
+    I = EA_e a² / E, so EA_e = f E π D⁴ / (64 a²) (solid round bar of diameter D; f = bending
+    factor). The lattice's axial stiffness 4 EA_e is below the tube's E A, which only matters
+    for hoop strains far below any that change the cage's shape.
+    Station and diagonal springs only keep the section's shape: they get the same stiffness k
+    as an edge spring of the segment (not the same EA), so the 5 cm section does not dictate the
+    time step. All rim springs take compression. The rim's weight in water is shared equally by
+    its nodes; its mass follows from the steel density.
+    """
+    c = scene.cage
+    lr = c.lower_rim
+    na = c.meshes_around
+    Rr = (lr.circle_diameter_m or c.diameter_m) / 2
+    D = lr.tube_diameter_m
+    seg_len = 2 * Rr * math.sin(math.pi / na)
+    a = lr.lattice_size_m or seg_len / 2
+    zc = -c.depth_m - 0.5 * a - D  # upper face one tube diameter below the net's lower edge
+    th = 2 * math.pi * np.arange(na) / na
+    offsets = [(-a / 2, a / 2), (a / 2, a / 2), (a / 2, -a / 2), (-a / 2, -a / 2)]  # (dr, dz)
+    corners = []
+    for dr, dz in offsets:
+        rr = Rr + dr
+        corners.append(b.add_nodes(np.stack([rr * np.cos(th), rr * np.sin(th),
+                                             np.full(na, zc + dz)], -1), Component.LOWER_RIM))
+    cor = np.stack(corners)  # (4, na): upper-inner, upper-outer, lower-outer, lower-inner
+    ea_edge = lr.bending_stiffness_factor * lr.youngs_modulus_Pa * math.pi * D**4 / (64 * a * a)
+    k_edge = ea_edge / seg_len
+    nxt = np.roll(cor, -1, axis=1)
+    rim_common = dict(component=Component.LOWER_RIM, tension_only=False, reynolds_cd=False,
+                      normal_cd=lr.drag_coefficient, tangential_cd=0.0)
+    # longitudinal edges carry the drag of the tube: projected width D shared by four edges
+    b.add_springs(cor.ravel(), nxt.ravel(), axial_stiffness_N=ea_edge, drag_width_m=D / 4,
+                  twine_diameter_m=D, **rim_common)
+    pos = b.positions()
+    # station squares and their diagonals
+    pairs = [(0, 1), (1, 2), (2, 3), (3, 0), (0, 2), (1, 3)]
+    si = np.concatenate([cor[p] for p, _ in pairs])
+    sj = np.concatenate([cor[q] for _, q in pairs])
+    length = np.linalg.norm(pos[sj] - pos[si], axis=1)
+    b.add_springs(si, sj, axial_stiffness_N=k_edge * length, **rim_common)
+    # both diagonals of each long face
+    faces = [(0, 1), (1, 2), (2, 3), (3, 0)]
+    di = np.concatenate([cor[p] for p, q in faces] + [cor[q] for p, q in faces])
+    dj = np.concatenate([nxt[q] for p, q in faces] + [nxt[p] for p, q in faces])
+    length = np.linalg.norm(pos[dj] - pos[di], axis=1)
+    b.add_springs(di, dj, axial_stiffness_N=k_edge * length, **rim_common)
+    # weight in water and mass
+    rho_w, g = scene.water.density_kg_m3, scene.water.gravity_m_s2
+    mass_total = lr.weight_in_water_N / (g * (1 - rho_w / lr.density_kg_m3))
+    vol_total = mass_total / lr.density_kg_m3
+    n = cor.size
+    b.add_point_mass(cor.ravel(), mass_total / n, vol_total / n, added_mass_coefficient=1.0)
+    return {"all": cor.ravel().copy(), "upper_inner": cor[0].copy(), "upper_outer": cor[1].copy()}

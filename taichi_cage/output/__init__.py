@@ -1,0 +1,1 @@
+"""Outputs of a run: VTK snapshots and off-screen renders."""

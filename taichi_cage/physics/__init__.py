@@ -1,0 +1,1 @@
+"""The Taichi part: fields, force kernels, integrators' kernels, the volume kernel."""

@@ -1,0 +1,372 @@
+"""One data-oriented object that holds every field of a structure and its kernels.
+
+Forces are *gathered*: each node walks its own springs in the model's CSR adjacency and writes
+only its own force, so sums are bit-reproducible run to run (no atomic scatter). Each
+integrator step is one parallel kernel that reads the neighbours' state from one buffer and
+writes the node's new state into another (ping-pong), so a whole step costs one loop launch.
+
+Forces on node i (002 eqs. 1-7, 000 eqs. 7-12, 001 eqs. 9-16):
+* springs: ``T = EA (|r|/l0 - 1)`` along the bar; netting and ropes are tension-only (a slack
+  bar keeps ``slack_stiffness_fraction`` of EA, a documented regularisation);
+* weight in air, and buoyancy ``ρ V g`` while the node is below the still-water surface;
+* spheres (knots, sinkers): ``½ ρ C_d A |V| V``;
+* line elements, cross-flow principle: with the relative velocity ``V`` at the bar's midpoint
+  split into normal ``V_n`` and tangential ``V_t`` parts, ``F = ½ ρ w L (C_n |V_n| V_n +
+  C_t |V_t| V_t)``, half to each end. The component of the normal force across the inflow is
+  the lift of 002 eq. 5-6; ``C_n`` from Choo & Casarella (001 eq. 15) or constant.
+* the water velocity at a node is the current times its shielding factor (velocity left after
+  the net layers upstream of it, computed from the geometry, see :mod:`.shielding`).
+"""
+
+
+import math
+
+import numpy as np
+import taichi as ti
+
+from ..build.model import Model
+
+vec3 = ti.types.vector(3, ti.f64)
+
+
+@ti.func
+def choo_casarella_cn(re):
+    """Normal drag coefficient of a circular cylinder vs Reynolds number (001 eq. 15)."""
+    re = ti.max(re, 1e-3)
+    cn = 0.0
+    if re <= 1.0:
+        s = -0.07721565 + ti.log(8.0 / re)
+        cn = 8.0 * math.pi / (re * s) * (1.0 - 0.87 / (s * s))
+    elif re <= 30.0:
+        cn = 1.45 + 8.55 * ti.pow(re, -0.90)
+    else:
+        cn = 1.1 + 4.0 / ti.sqrt(ti.min(re, 2.33e5))
+    return cn
+
+
+@ti.data_oriented
+class CageSystem:
+    def __init__(self, model: Model, water_density: float, viscosity: float, gravity: float,
+                 slack_stiffness_fraction: float = 0.0):
+        self.model = model
+        n, s = model.n_nodes, model.n_springs
+        self.n, self.s = n, s
+        self.rho, self.nu, self.g = float(water_density), float(viscosity), float(gravity)
+        self.slack = float(slack_stiffness_fraction)
+        offsets, adj_s, adj_o = model.adjacency()
+        na = max(len(adj_s), 1)
+
+        f64, i32 = ti.f64, ti.i32
+        # node state and ping-pong buffers
+        self.x = ti.Vector.field(3, f64, n)
+        self.v = ti.Vector.field(3, f64, n)
+        self.xa = ti.Vector.field(3, f64, n)
+        self.va = ti.Vector.field(3, f64, n)
+        self.xb = ti.Vector.field(3, f64, n)
+        self.vb = ti.Vector.field(3, f64, n)
+        self.acc_x = ti.Vector.field(3, f64, n)
+        self.acc_v = ti.Vector.field(3, f64, n)
+        self.force = ti.Vector.field(3, f64, n)
+        self.hydro = ti.Vector.field(3, f64, n)
+        # node properties
+        self.mass = ti.field(f64, n)
+        self.inertia = ti.field(f64, n)  # mass + added mass
+        self.volume = ti.field(f64, n)
+        self.added = ti.field(f64, n)
+        self.cda = ti.field(f64, n)
+        self.fixed = ti.field(i32, n)
+        self.shield = ti.field(f64, n)
+        self.dr_mass = ti.field(f64, n)
+        # springs and adjacency
+        self.l0 = ti.field(f64, max(s, 1))
+        self.ea = ti.field(f64, max(s, 1))
+        self.tonly = ti.field(i32, max(s, 1))
+        self.width = ti.field(f64, max(s, 1))
+        self.dtw = ti.field(f64, max(s, 1))
+        self.cn = ti.field(f64, max(s, 1))
+        self.ct = ti.field(f64, max(s, 1))
+        self.use_re = ti.field(i32, max(s, 1))
+        self.adj_off = ti.field(i32, n + 1)
+        self.adj_s = ti.field(i32, na)
+        self.adj_o = ti.field(i32, na)
+        # volume rings
+        m_r, k_r = model.volume_rings.shape if model.volume_rings.size else (1, 1)
+        self.n_rings, self.n_slices = m_r, k_r
+        self.rings = ti.field(i32, (m_r, k_r))
+        self.ring_centre = ti.Vector.field(3, f64, m_r)
+        self.ring_volume = ti.field(f64, m_r)
+        self.ke_node = ti.field(f64, n)  # per-node kinetic energy, summed serially (bitwise
+        # reproducible whatever the thread count)
+        # reductions and globals
+        self.current = ti.Vector.field(3, f64, ())
+        self.ke = ti.field(f64, ())
+        self.power = ti.field(f64, ())
+        self.a_norm2 = ti.field(f64, ())
+        self.red_power = ti.field(f64, n)
+        self.red_v2 = ti.field(f64, n)
+        self.red_a2 = ti.field(f64, n)
+        self.resid = ti.field(f64, ())
+        self.vmax = ti.field(f64, ())
+        self.vol = ti.field(f64, ())
+
+        # upload
+        self.x.from_numpy(model.position_m)
+        self.v.fill(0)
+        self.mass.from_numpy(model.mass_kg)
+        self.inertia.from_numpy(model.mass_kg + model.added_mass_kg)
+        self.volume.from_numpy(model.volume_m3)
+        self.added.from_numpy(model.added_mass_kg)
+        self.cda.from_numpy(model.sphere_cda_m2)
+        self.fixed.from_numpy(model.fixed.astype(np.int32))
+        self.shield.fill(1.0)
+        if s:
+            self.l0.from_numpy(model.rest_length_m)
+            self.ea.from_numpy(model.axial_stiffness_N)
+            self.tonly.from_numpy(model.tension_only.astype(np.int32))
+            self.width.from_numpy(model.drag_width_m)
+            self.dtw.from_numpy(model.twine_diameter_m)
+            self.cn.from_numpy(model.normal_cd)
+            self.ct.from_numpy(model.tangential_cd)
+            self.use_re.from_numpy(model.reynolds_cd.astype(np.int32))
+        self.adj_off.from_numpy(offsets.astype(np.int32))
+        if len(adj_s):
+            self.adj_s.from_numpy(adj_s.astype(np.int32))
+            self.adj_o.from_numpy(adj_o.astype(np.int32))
+        if model.volume_rings.size:
+            self.rings.from_numpy(model.volume_rings.astype(np.int32))
+        self.has_volume = bool(model.volume_rings.size)
+        # dynamic-relaxation masses m_i = Σ k: by Gershgorin's bound every mode then has
+        # ω² ≤ 2 Σk / m_i = 2, so pseudo time steps up to √2 are stable (limit 2/ω)
+        k = model.axial_stiffness_N / model.rest_length_m
+        stiff = np.zeros(n)
+        np.add.at(stiff, model.springs[:, 0], k)
+        np.add.at(stiff, model.springs[:, 1], k)
+        self.dr_mass.from_numpy(np.maximum(stiff, 1e-12))
+        self.node_stiffness = stiff
+
+    # ------------------------------------------------------------ host side
+    def set_current(self, u) -> None:
+        self.current[None] = [float(c) for c in u]
+
+    def set_shielding(self, factors: np.ndarray) -> None:
+        self.shield.from_numpy(np.asarray(factors, dtype=np.float64))
+
+    def positions(self) -> np.ndarray:
+        return self.x.to_numpy()
+
+    def velocities(self) -> np.ndarray:
+        return self.v.to_numpy()
+
+    def set_state(self, x: np.ndarray, v: np.ndarray | None = None) -> None:
+        self.x.from_numpy(np.asarray(x, np.float64))
+        if v is None:
+            self.v.fill(0)
+        else:
+            self.v.from_numpy(np.asarray(v, np.float64))
+
+    def stable_dt(self) -> float:
+        """Largest explicit step (symplectic Euler) by Gershgorin: ω² ≤ 2 K_i / m_i, so
+        dt ≤ min_i sqrt(2 m_i / K_i) with K_i = Σ EA/l0 over the node's springs; for a chain
+        of equal segments that is sqrt(m/k)."""
+        m = self.model.mass_kg + self.model.added_mass_kg
+        free = ~self.model.fixed & (self.node_stiffness > 0)
+        if not np.any(free):
+            return math.inf
+        return float(np.min(np.sqrt(2 * m[free] / self.node_stiffness[free])))
+
+    # ------------------------------------------------------------- physics
+    @ti.func
+    def node_force(self, i, X, V, ramp, use_vel):
+        """Total force and its hydrodynamic part on node i for state (X, V)."""
+        xi = X[i]
+        vi = V[i] * use_vel
+        f = vec3(0.0, 0.0, -self.mass[i] * self.g)
+        fh = vec3(0.0, 0.0, 0.0)
+        u_cur = self.current[None] * ramp
+        if xi.z <= 0.0:
+            f.z += self.rho * self.volume[i] * self.g
+            if self.cda[i] > 0.0:
+                vr = u_cur * self.shield[i] - vi
+                fh += 0.5 * self.rho * self.cda[i] * vr.norm() * vr
+        for p in range(self.adj_off[i], self.adj_off[i + 1]):
+            s = self.adj_s[p]
+            j = self.adj_o[p]
+            xj = X[j]
+            d = xj - xi
+            length = d.norm()
+            e = d / ti.max(length, 1e-12)
+            strain = length / self.l0[s] - 1.0
+            tension = self.ea[s] * strain
+            if strain < 0.0 and self.tonly[s] != 0:
+                tension *= self.slack
+            f += tension * e
+            if self.width[s] > 0.0 and 0.5 * (xi.z + xj.z) <= 0.0:
+                um = u_cur * (0.5 * (self.shield[i] + self.shield[j]))
+                vr = um - 0.5 * (vi + V[j] * use_vel)
+                vt = vr.dot(e) * e
+                vn = vr - vt
+                vn_mag = vn.norm()
+                cn = self.cn[s]
+                if self.use_re[s] != 0:
+                    cn = choo_casarella_cn(vn_mag * self.dtw[s] / self.nu)
+                fb = (0.25 * self.rho * self.width[s] * length) * (
+                    cn * vn_mag * vn + self.ct[s] * vt.norm() * vt)
+                fh += fb  # half of the bar's load goes to each end
+        return f + fh, fh
+
+    @ti.kernel
+    def compute_forces(self, ramp: ti.f64, use_vel: ti.i32):
+        """Forces at the current state into ``force`` (total) and ``hydro`` (fluid part);
+        on fixed nodes ``force`` is minus the load the structure puts on its support."""
+        for i in range(self.n):
+            f, fh = self.node_force(i, self.x, self.v, ramp, use_vel)
+            self.force[i] = f
+            self.hydro[i] = fh
+
+    # ------------------------------------------ dynamic relaxation (steady)
+    @ti.kernel
+    def relax_forces(self):
+        """Forces at rest in the current (drag from the current alone: the structure is at rest
+        at the steady state), with the per-node terms of the FIRE reductions."""
+        for i in range(self.n):
+            f, fh = self.node_force(i, self.x, self.v, 1.0, 0)
+            if self.fixed[i] != 0:
+                f = vec3(0.0, 0.0, 0.0)
+            self.force[i] = f
+            vi = self.v[i]
+            m = self.dr_mass[i]
+            self.red_power[i] = f.dot(vi)
+            self.red_v2[i] = m * vi.norm_sqr()
+            self.red_a2[i] = f.norm_sqr() / m
+            ti.atomic_max(self.resid[None], f.norm())
+
+    @ti.kernel
+    def relax_reduce(self):
+        """Serial sums (bit-reproducible for any thread count) of power, |v|² and |a|²."""
+        p, v2, a2 = 0.0, 0.0, 0.0
+        ti.loop_config(serialize=True)
+        for i in range(self.n):
+            p += self.red_power[i]
+            v2 += self.red_v2[i]
+            a2 += self.red_a2[i]
+        self.power[None] = p
+        self.ke[None] = 0.5 * v2
+        self.a_norm2[None] = a2
+
+    @ti.kernel
+    def relax_update(self, dt: ti.f64, alpha: ti.f64, restart: ti.i32):
+        """FIRE step (Bitzek et al. 2006, with the FIRE 2.0 half-step back on restart):
+        mix the velocity towards the force direction, then semi-implicit Euler with the
+        fictitious masses; on ``restart`` (power F·v ≤ 0) step back half a step and stop."""
+        vn = ti.sqrt(2.0 * self.ke[None])
+        an = ti.sqrt(self.a_norm2[None])
+        mix = 0.0
+        if an > 0.0:
+            mix = alpha * vn / an
+        for i in range(self.n):
+            if self.fixed[i] == 0:
+                m = self.dr_mass[i]
+                vi = self.v[i]
+                if restart != 0:
+                    self.x[i] -= 0.5 * dt * vi
+                    vi = vec3(0.0, 0.0, 0.0)
+                else:
+                    vi = (1.0 - alpha) * vi + mix * self.force[i] / m
+                vi += dt * self.force[i] / m
+                self.v[i] = vi
+                self.x[i] += dt * vi
+
+    # ---------------------------------------------------- symplectic Euler
+    @ti.kernel
+    def se_step(self, xin: ti.template(), vin: ti.template(), xout: ti.template(),
+                vout: ti.template(), dt: ti.f64, ramp: ti.f64):
+        for i in range(self.n):
+            f, fh = self.node_force(i, xin, vin, ramp, 1)
+            if self.fixed[i] != 0:
+                xout[i] = xin[i]
+                vout[i] = vec3(0.0, 0.0, 0.0)
+            else:
+                vn = vin[i] + dt * f / self.inertia[i]
+                vout[i] = vn
+                xout[i] = xin[i] + dt * vn
+                self.ke_node[i] = 0.5 * self.inertia[i] * vn.norm_sqr()
+                ti.atomic_max(self.vmax[None], vn.norm())
+
+    # ----------------------------------------------------------------- RK4
+    @ti.kernel
+    def rk4_stage(self, xin: ti.template(), vin: ti.template(), xout: ti.template(),
+                  vout: ti.template(), dt: ti.f64, ramp: ti.f64, c_next: ti.f64,
+                  weight: ti.f64, first: ti.i32, last: ti.i32):
+        """Evaluate one RK4 stage at (xin, vin); accumulate its slope; write the next stage's
+        state (x + c_next dt k) or, on the last stage, the new state into x, v."""
+        for i in range(self.n):
+            f, fh = self.node_force(i, xin, vin, ramp, 1)
+            dx = vin[i]
+            dv = f / self.inertia[i]
+            if self.fixed[i] != 0:
+                dx = vec3(0.0, 0.0, 0.0)
+                dv = vec3(0.0, 0.0, 0.0)
+            ax = weight * dx
+            av = weight * dv
+            if first == 0:
+                ax += self.acc_x[i]
+                av += self.acc_v[i]
+            if last != 0:
+                vn = self.v[i] + dt / 6.0 * av
+                self.x[i] = self.x[i] + dt / 6.0 * ax
+                self.v[i] = vn
+                self.ke_node[i] = 0.5 * self.inertia[i] * vn.norm_sqr()
+                ti.atomic_max(self.vmax[None], vn.norm())
+            else:
+                self.acc_x[i] = ax
+                self.acc_v[i] = av
+                xout[i] = self.x[i] + c_next * dt * dx
+                vout[i] = self.v[i] + c_next * dt * dv
+
+    # -------------------------------------------------------------- volume
+    @ti.kernel
+    def _volume_kernel(self, X: ti.template()) -> ti.f64:
+        """Enclosed volume by rings × slices prisms from the cage axis, three tetrahedra each
+        (002 §2.3, after Huang et al. 2006). Signed volumes make the sum exact for the
+        polyhedron closed by the top ring's fan: inner faces of neighbouring prisms cancel."""
+        for r in range(self.n_rings):
+            c = vec3(0.0, 0.0, 0.0)
+            for k in range(self.n_slices):
+                c += X[self.rings[r, k]]
+            self.ring_centre[r] = c / self.n_slices
+        for r in range(self.n_rings - 1):
+            layer = 0.0
+            a0 = self.ring_centre[r]
+            b0 = self.ring_centre[r + 1]
+            for k in range(self.n_slices):
+                k1 = (k + 1) % self.n_slices
+                a1 = X[self.rings[r, k]]
+                a2 = X[self.rings[r, k1]]
+                b1 = X[self.rings[r + 1, k]]
+                b2 = X[self.rings[r + 1, k1]]
+                layer += tet6(a0, a1, a2, b0) + tet6(a1, a2, b0, b1) + tet6(a2, b0, b1, b2)
+            self.ring_volume[r] = -layer / 6.0
+        total = 0.0
+        ti.loop_config(serialize=True)
+        for r in range(self.n_rings - 1):
+            total += self.ring_volume[r]
+        return total
+
+    @ti.kernel
+    def sum_kinetic_energy(self) -> ti.f64:
+        ke = 0.0
+        ti.loop_config(serialize=True)
+        for i in range(self.n):
+            ke += self.ke_node[i]
+        return ke
+
+    def volume_m3(self) -> float:
+        if not self.has_volume:
+            return float("nan")
+        return float(self._volume_kernel(self.x))
+
+
+@ti.func
+def tet6(a, b, c, d):
+    """Six times the signed volume of tetrahedron abcd: (b-a)·((c-a)×(d-a))."""
+    return (b - a).dot((c - a).cross(d - a))

@@ -1,0 +1,200 @@
+"""Typed, strict scene description (SI units throughout).
+
+Every model is ``extra="forbid"`` so a misspelt key fails with its YAML path; every physical
+quantity carries its unit in its name. Defaults come from the papers (see the field docs):
+002 = Lee, Kwon, Ji 2025 (egg collection net study), 000 = Lee et al. 2008, 001 = Zhao et al.
+2007.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+class Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, validate_assignment=True)
+
+
+class Water(Strict):
+    density_kg_m3: float = Field(1025.0, gt=900, lt=1100)  # sea water (PHYSICS.md conventions)
+    kinematic_viscosity_m2_s: float = Field(1.19e-6, gt=0, lt=1e-4)  # sea water at 15 °C (ITTC)
+    gravity_m_s2: float = Field(9.81, gt=0, lt=20)
+
+
+class Current(Strict):
+    speed_m_s: float = Field(0.0, ge=0, le=5.0)
+    #: direction the current flows towards, degrees from +x towards +y (002: west to east = +x)
+    direction_deg: float = Field(0.0, ge=-360, le=360)
+
+
+class Twine(Strict):
+    """Netting twine. Defaults: 002 Table 1 cage net (PE, Ø4 mm, bar 35.35 mm, SG 0.94)."""
+
+    material: str = "PE"
+    diameter_m: float = Field(0.004, gt=0, lt=0.1)
+    mesh_bar_m: float = Field(0.03535, gt=0, lt=2.0)
+    density_kg_m3: float = Field(940.0, gt=0, lt=20000)
+    #: nominal modulus; PE default 1.22 GPa is 001 eq. 8's PE law (EA = C1 d², C1 = 345.37e6)
+    #: divided by 000's 60 %x60 % effective area/modulus rule, inside HDPE's 0.8-1.5 GPa
+    youngs_modulus_Pa: float = Field(1.22e9, gt=0, lt=1e12)
+    #: knot (sphere) diameter; 0 = knotless netting, no knot drag (the 002 table gives none)
+    knot_diameter_m: float = Field(0.0, ge=0, lt=0.2)
+
+    @property
+    def solidity(self) -> float:
+        """Square-mesh solidity Sn = 2d/l - (d/l)² (004 eq. 1)."""
+        r = self.diameter_m / self.mesh_bar_m
+        return 2 * r - r * r
+
+
+class Rope(Strict):
+    diameter_m: float = Field(gt=0, lt=1.0)
+    density_kg_m3: float = Field(940.0, gt=0, lt=20000)
+    youngs_modulus_Pa: float = Field(1.22e9, gt=0, lt=1e12)
+
+
+class SideRopes(Rope):
+    """Vertical ropes from the upper to the lower rim (002: 24 × PE Ø30 mm)."""
+
+    count: int = Field(24, ge=0, le=1000)
+    diameter_m: float = Field(0.030, gt=0, lt=1.0)
+
+
+class LacingRopes(Rope):
+    """Lacing of the net's lower edge to the lower rim (002: PE Ø24 mm), one short rope link
+    from each lower-edge knot to the rim below it."""
+
+    diameter_m: float = Field(0.024, gt=0, lt=1.0)
+
+
+class RimTube(Strict):
+    tube_diameter_m: float = Field(gt=0, lt=5.0)
+    circle_diameter_m: float = Field(gt=0, lt=1000)
+
+
+class UpperRim(Strict):
+    """Upper rim, held fixed in its initial position as in 002; its tubes are drawn, and the
+    net's top edge is laced to it."""
+
+    fixed: Literal[True] = True
+    tubes: list[RimTube] = Field(
+        default_factory=lambda: [  # 002 Table 1: three HDPE tubes
+            RimTube(tube_diameter_m=0.400, circle_diameter_m=25.4),
+            RimTube(tube_diameter_m=0.400, circle_diameter_m=26.5),
+            RimTube(tube_diameter_m=0.315, circle_diameter_m=27.6),
+        ]
+    )
+
+
+class LowerRim(Strict):
+    """Steel lower rim, a tube of cuboids with edge and diagonal springs (000 §2.1.1, 002 Fig. 4).
+
+    002 Table 1: steel Ø50 mm on a 26.0 m circle, weight in water 18,482 N. By default the rim's
+    centreline runs under the net's lower edge (``circle_diameter_m: null`` = cage diameter),
+    laced to it at every column: lacing that leaves the rim outside the edge pulls it inward,
+    and a Ø50 mm ring buckles under ~3EI/R³ ≈ 90 N/m, far less than the lacing would put on it.
+    """
+
+    enabled: bool = True
+    circle_diameter_m: float | None = Field(None, gt=0, lt=1000)
+    tube_diameter_m: float = Field(0.050, gt=0, lt=5.0)
+    weight_in_water_N: float = Field(18482.0, ge=0, lt=1e8)
+    density_kg_m3: float = Field(7850.0, gt=1100, lt=30000)  # steel
+    youngs_modulus_Pa: float = Field(2.1e11, gt=0, lt=1e13)  # steel
+    #: side of the cuboids' square section. Any size gives the tube's EI (edge springs are
+    #: scaled to it); the default, half a segment, keeps the lattice well shaped for the solvers
+    #: (a 5 cm section on 1 m segments turns over within one relaxation step)
+    lattice_size_m: float | None = Field(None, gt=0, lt=100)
+    #: factor on the tube's bending stiffness EI (sensitivity studies; 1 = solid steel rod)
+    bending_stiffness_factor: float = Field(1.0, gt=0, le=1e4)
+    drag_coefficient: float = Field(1.2, gt=0, lt=5)  # circular cylinder, subcritical Re
+
+
+class Sinkers(Strict):
+    count: int = Field(2, ge=0, le=10000)
+    weight_in_water_N: float = Field(245.3, ge=0, lt=1e7)  # 002: two 245.3 N at the bottom centre
+    density_kg_m3: float = Field(7850.0, gt=1100, lt=30000)  # iron/steel
+    drag_coefficient: float = Field(1.5, gt=0, lt=5)  # sphere, 000 (Fredheim & Faltinsen 2003)
+    diameter_m: float = Field(0.15, gt=0, lt=5)
+
+
+class Cage(Strict):
+    """Cylindrical gravity cage: side net + bottom net + ropes + rims (002 Table 1 defaults)."""
+
+    diameter_m: float = Field(25.0, gt=0, lt=1000)
+    depth_m: float = Field(15.0, gt=0, lt=1000)
+    #: virtual meshes around the circumference / down the side / across the bottom radius
+    #: (mesh grouping, 000 §2.1.1); at least 3 in every direction
+    meshes_around: int = Field(72, ge=3, le=5000)
+    meshes_deep: int = Field(14, ge=3, le=5000)
+    bottom_meshes_radial: int = Field(11, ge=3, le=5000)
+    bottom_net: bool = True
+    #: extra rest length of the bottom net's radial bars (hanging slack): the panel is built flat
+    #: but sags into a shallow cone under the bottom sinkers (0.5 % ≈ 1.25 m at the centre of
+    #: the 25 m cage). 002 gives no value; a taut flat panel would pull the lower rim inward
+    #: past its ring-buckling load. A sensitivity parameter.
+    bottom_net_slack: float = Field(0.005, ge=0, le=0.5)
+    net: Twine = Field(default_factory=Twine)
+    side_ropes: SideRopes = Field(default_factory=SideRopes)
+    lacing_ropes: LacingRopes = Field(default_factory=LacingRopes)
+    upper_rim: UpperRim = Field(default_factory=UpperRim)
+    lower_rim: LowerRim = Field(default_factory=LowerRim)
+    bottom_sinkers: Sinkers = Field(default_factory=Sinkers)
+
+
+class Hydrodynamics(Strict):
+    #: normal drag coefficient of twines: Choo & Casarella's Re-dependent law (001 eq. 15) or a
+    #: constant (PHYSICS.md §2: C_n = 1.2, C_t = 0.1)
+    twine_drag: Literal["reynolds", "constant"] = "reynolds"
+    normal_drag_coefficient: float = Field(1.2, gt=0, lt=5)  # used when twine_drag = constant
+    tangential_drag_coefficient: float = Field(0.1, ge=0, lt=2)
+    knot_drag_coefficient: float = Field(1.5, gt=0, lt=5)  # sphere, 000
+    #: added-mass coefficient of twines and ropes (circular cylinder, potential flow C_a = 1)
+    added_mass_coefficient: float = Field(1.0, ge=0, lt=5)
+    #: velocity reduction behind each net layer: 002 eq. 10 (Kim 2009, from each net's own
+    #: solidity), a constant factor per layer (000: 0.85 model / 0.93 full scale), or none
+    shielding: Literal["kim2009", "constant", "none"] = "kim2009"
+    shielding_factor: float = Field(0.85, gt=0, le=1)  # used when shielding = constant
+
+
+class Solver(Strict):
+    kind: Literal["steady", "rk4", "symplectic_euler"] = "steady"
+    #: transient time step (002 uses RK4 with 5e-5 s); steady solver ignores it
+    dt_s: float = Field(5e-5, gt=0, lt=1.0)
+    t_end_s: float = Field(60.0, gt=0, lt=1e6)
+    #: seconds over which the current ramps up in transient runs (avoids an impulsive start)
+    ramp_s: float = Field(5.0, ge=0, lt=1e5)
+    #: steady state (dynamic relaxation): stop when the largest out-of-balance force on a free
+    #: node is below residual_tol_N and the volume changed by less than volume_tol (relative)
+    #: over the last check interval
+    residual_tol_N: float = Field(1.0, gt=0, lt=1e6)
+    volume_tol: float = Field(1e-5, gt=0, lt=1)
+    max_iterations: int = Field(200000, ge=10, le=100_000_000)
+    check_interval: int = Field(500, ge=1, le=1_000_000)
+    #: how often the shielding factors are recomputed from the deformed geometry (iterations or
+    #: steps)
+    shielding_interval: int = Field(2000, ge=1, le=10_000_000)
+    #: slack-spring regularisation: compressed netting/rope keeps this fraction of its axial
+    #: stiffness (0 = pure tension-only); documented effect < 0.5 pp on volume ratio
+    slack_stiffness_fraction: float = Field(1e-4, ge=0, le=1)
+    #: stop when speeds or displacements exceed these (divergence guard)
+    max_speed_m_s: float = Field(50.0, gt=0)
+    threads: int | None = Field(None, ge=1, le=256)
+
+
+class Output(Strict):
+    snapshots: int = Field(5, ge=0, le=100000)  # intermediate VTK snapshots (plus initial, final)
+    progress_interval_s: float = Field(5.0, gt=0)  # wall seconds between progress lines
+    render: bool = False
+
+
+class Scene(Strict):
+    name: str = "scene"
+    description: str = ""
+    water: Water = Field(default_factory=Water)
+    current: Current = Field(default_factory=Current)
+    cage: Cage = Field(default_factory=Cage)
+    hydrodynamics: Hydrodynamics = Field(default_factory=Hydrodynamics)
+    solver: Solver = Field(default_factory=Solver)
+    output: Output = Field(default_factory=Output)

@@ -1,0 +1,86 @@
+"""Transient explicit integrators: classical RK4 (002's scheme) and symplectic Euler.
+
+Both refuse a time step above the stability estimate of the stiffest spring (Gershgorin bound,
+see :meth:`CageSystem.stable_dt`; RK4's stability interval on the imaginary axis is 2.83/2 ×
+larger than symplectic Euler's). The current ramps up over ``solver.ramp_s``.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .base import Monitor, SolveResult, current_vector, update_shielding
+
+#: ratio of RK4's to symplectic Euler's stability limit for an undamped oscillator (2√2 / 2)
+RK4_STABILITY_RATIO = math.sqrt(2.0)
+
+
+class UnstableTimeStep(ValueError):
+    pass
+
+
+class _Explicit:
+    name = "explicit"
+    stability_ratio = 1.0
+
+    def max_dt(self, system) -> float:
+        return self.stability_ratio * system.stable_dt()
+
+    def run(self, system, scene, monitor: Monitor) -> SolveResult:
+        cfg = scene.solver
+        dt = cfg.dt_s
+        limit = self.max_dt(system)
+        if dt > limit:
+            raise UnstableTimeStep(
+                f"solver.dt_s = {dt:g} s is above the stability limit {limit:.3g} s of the "
+                f"stiffest spring for {self.name}; use solver.dt_s <= {limit:.3g}")
+        system.set_current(current_vector(scene))
+        update_shielding(system, scene)
+        n_steps = int(math.ceil(cfg.t_end_s / dt - 1e-9))
+        sample_every = max(1, cfg.check_interval)
+        t = 0.0
+        step = 0
+        row = monitor.sample(0, 0.0, math.nan, 0.0)
+        system.vmax[None] = 0.0
+        while step < n_steps:
+            todo = min(sample_every, n_steps - step)
+            for _ in range(todo):
+                self.step(system, dt, t, monitor)
+                t += dt
+                step += 1
+                if step % cfg.shielding_interval == 0:
+                    update_shielding(system, scene)
+            monitor.check(step, t, float(system.vmax[None]))
+            system.vmax[None] = 0.0
+            ke = float(system.sum_kinetic_energy())
+            row = monitor.sample(step, t, math.nan, ke)
+            monitor.progress(row, self.name)
+        monitor.progress(row, self.name, force=True)
+        return SolveResult(self.name, True, step, t,
+                           f"reached t = {t:.6g} s in {step} steps of {dt:g} s",
+                           kinetic_energy_J=row["kinetic_energy_J"],
+                           extra={"dt_s": dt, "stable_dt_s": limit})
+
+
+class SymplecticEuler(_Explicit):
+    name = "symplectic_euler"
+    stability_ratio = 1.0
+
+    def step(self, system, dt, t, monitor):
+        # ping-pong through (xa, va) and back costs two steps; one step keeps state in x, v
+        system.se_step(system.x, system.v, system.xa, system.va, dt, monitor.ramp(t))
+        system.x.copy_from(system.xa)
+        system.v.copy_from(system.va)
+
+
+class RK4(_Explicit):
+    name = "rk4"
+    stability_ratio = RK4_STABILITY_RATIO
+
+    def step(self, system, dt, t, monitor):
+        r0, rh, r1 = monitor.ramp(t), monitor.ramp(t + dt / 2), monitor.ramp(t + dt)
+        s = system
+        s.rk4_stage(s.x, s.v, s.xa, s.va, dt, r0, 0.5, 1.0, 1, 0)
+        s.rk4_stage(s.xa, s.va, s.xb, s.vb, dt, rh, 0.5, 2.0, 0, 0)
+        s.rk4_stage(s.xb, s.vb, s.xa, s.va, dt, rh, 1.0, 2.0, 0, 0)
+        s.rk4_stage(s.xa, s.va, s.xb, s.vb, dt, r1, 0.0, 1.0, 0, 1)
