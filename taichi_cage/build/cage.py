@@ -184,6 +184,9 @@ def build_cage(scene: Scene, b: ModelBuilder | None = None) -> Model | ModelBuil
         if s.count > 0 and s.weight_in_water_N > 0:
             _add_sinker_load(b, np.array([centre]), s.count * s.weight_in_water_N, s, scene)
     b.volume_rings = np.stack(rings).astype(np.int64)
+    es = c.lower_edge_sinkers
+    if es.count > 0 and es.weight_in_water_N > 0:
+        _add_sinker_load(b, side[-1], es.count * es.weight_in_water_N, es, scene)
 
     # -------------------------------------------------------- side ropes
     station_cols = np.zeros(0, dtype=np.int64)

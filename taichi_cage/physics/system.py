@@ -28,6 +28,12 @@ from ..build.model import Model
 
 vec3 = ti.types.vector(3, ti.f64)
 
+# FIRE parameters (Bitzek et al. 2006; Guénolé et al. 2020 defaults). Steps are in units of the
+# Gershgorin-stable step of the fictitious masses (stability limit √2).
+FIRE_DT_START, FIRE_DT_MAX = 0.1, 1.0
+FIRE_N_MIN, FIRE_F_INC, FIRE_F_DEC = 5, 1.1, 0.5
+FIRE_ALPHA_START, FIRE_F_ALPHA = 0.1, 0.99
+
 
 @ti.func
 def choo_casarella_cn(re):
@@ -100,7 +106,11 @@ class CageSystem:
         # reductions and globals
         self.current = ti.Vector.field(3, f64, ())
         self.ke = ti.field(f64, ())
-        self.power = ti.field(f64, ())
+        self.fire_dt = ti.field(f64, ())
+        self.fire_alpha = ti.field(f64, ())
+        self.fire_positive = ti.field(i32, ())
+        self.fire_restart = ti.field(i32, ())
+        self.fire_restarts = ti.field(i32, ())
         self.a_norm2 = ti.field(f64, ())
         self.red_power = ti.field(f64, n)
         self.red_v2 = ti.field(f64, n)
@@ -224,75 +234,177 @@ class CageSystem:
             self.hydro[i] = fh
 
     # ------------------------------------------ dynamic relaxation (steady)
-    @ti.kernel
-    def relax_forces(self):
-        """Forces at rest in the current (drag from the current alone: the structure is at rest
-        at the steady state), with the per-node terms of the FIRE reductions."""
-        for i in range(self.n):
-            f, fh = self.node_force(i, self.x, self.v, 1.0, 0)
-            if self.fixed[i] != 0:
-                f = vec3(0.0, 0.0, 0.0)
-            self.force[i] = f
-            vi = self.v[i]
-            m = self.dr_mass[i]
-            self.red_power[i] = f.dot(vi)
-            self.red_v2[i] = m * vi.norm_sqr()
-            self.red_a2[i] = f.norm_sqr() / m
-            ti.atomic_max(self.resid[None], f.norm())
+    # FIRE (Bitzek et al. 2006; FIRE 2.0 restart, Guénolé et al. 2020) on the fictitious masses
+    # ``dr_mass``. Its scalar state (step, mixing, count of positive-power steps) lives in 0-D
+    # fields so a batch of iterations can run inside one serial launch.
+    @ti.func
+    def _relax_force_node(self, i):
+        f, fh = self.node_force(i, self.x, self.v, 1.0, 0)
+        if self.fixed[i] != 0:
+            f = vec3(0.0, 0.0, 0.0)
+        self.force[i] = f
+        vi = self.v[i]
+        m = self.dr_mass[i]
+        self.red_power[i] = f.dot(vi)
+        self.red_v2[i] = m * vi.norm_sqr()
+        self.red_a2[i] = f.norm_sqr() / m
+        ti.atomic_max(self.resid[None], f.norm())
 
-    @ti.kernel
-    def relax_reduce(self):
-        """Serial sums (bit-reproducible for any thread count) of power, |v|² and |a|²."""
+    @ti.func
+    def _relax_reduce(self):
+        """Serial sums (bit-reproducible for any thread count) of power, |v|² and |a|², then
+        FIRE's step-size logic."""
         p, v2, a2 = 0.0, 0.0, 0.0
-        ti.loop_config(serialize=True)
         for i in range(self.n):
             p += self.red_power[i]
             v2 += self.red_v2[i]
             a2 += self.red_a2[i]
-        self.power[None] = p
         self.ke[None] = 0.5 * v2
         self.a_norm2[None] = a2
+        if p > 0.0:
+            self.fire_positive[None] += 1
+            self.fire_restart[None] = 0
+            if self.fire_positive[None] > FIRE_N_MIN:
+                self.fire_dt[None] = ti.min(self.fire_dt[None] * FIRE_F_INC, FIRE_DT_MAX)
+                self.fire_alpha[None] *= FIRE_F_ALPHA
+        else:
+            self.fire_positive[None] = 0
+            self.fire_restart[None] = 1
+            self.fire_restarts[None] += 1
+            self.fire_dt[None] *= FIRE_F_DEC
+            self.fire_alpha[None] = FIRE_ALPHA_START
 
-    @ti.kernel
-    def relax_update(self, dt: ti.f64, alpha: ti.f64, restart: ti.i32):
-        """FIRE step (Bitzek et al. 2006, with the FIRE 2.0 half-step back on restart):
-        mix the velocity towards the force direction, then semi-implicit Euler with the
-        fictitious masses; on ``restart`` (power F·v ≤ 0) step back half a step and stop."""
-        vn = ti.sqrt(2.0 * self.ke[None])
+    @ti.func
+    def _relax_update_node(self, i, mix):
+        """Mix the velocity towards the force, then semi-implicit Euler; on a restart (power
+        F·v ≤ 0) step back half a step and start again from rest."""
+        if self.fixed[i] == 0:
+            dt = self.fire_dt[None]
+            alpha = self.fire_alpha[None]
+            m = self.dr_mass[i]
+            vi = self.v[i]
+            if self.fire_restart[None] != 0:
+                self.x[i] -= 0.5 * dt * vi
+                vi = vec3(0.0, 0.0, 0.0)
+            else:
+                vi = (1.0 - alpha) * vi + mix * self.force[i] / m
+            vi += dt * self.force[i] / m
+            self.v[i] = vi
+            self.x[i] += dt * vi
+
+    @ti.func
+    def _relax_mix(self):
         an = ti.sqrt(self.a_norm2[None])
         mix = 0.0
-        if an > 0.0:
-            mix = alpha * vn / an
+        if an > 0.0 and self.fire_restart[None] == 0:
+            mix = self.fire_alpha[None] * ti.sqrt(2.0 * self.ke[None]) / an
+        return mix
+
+    @ti.kernel
+    def relax_forces(self):
         for i in range(self.n):
-            if self.fixed[i] == 0:
-                m = self.dr_mass[i]
-                vi = self.v[i]
-                if restart != 0:
-                    self.x[i] -= 0.5 * dt * vi
-                    vi = vec3(0.0, 0.0, 0.0)
-                else:
-                    vi = (1.0 - alpha) * vi + mix * self.force[i] / m
-                vi += dt * self.force[i] / m
-                self.v[i] = vi
-                self.x[i] += dt * vi
+            self._relax_force_node(i)
+
+    @ti.kernel
+    def relax_reduce(self):
+        ti.loop_config(serialize=True)
+        for _ in range(1):
+            self._relax_reduce()
+
+    @ti.kernel
+    def relax_update(self):
+        mix = self._relax_mix()
+        for i in range(self.n):
+            self._relax_update_node(i, mix)
+
+    @ti.kernel
+    def relax_steps_serial(self, n_steps: ti.i32):
+        """``n_steps`` FIRE iterations in one serial launch (one thread, cage sizes)."""
+        ti.loop_config(serialize=True)
+        for _ in range(n_steps):
+            for i in range(self.n):
+                self._relax_force_node(i)
+            self._relax_reduce()
+            mix = self._relax_mix()
+            for i in range(self.n):
+                self._relax_update_node(i, mix)
+
+    def relax_reset(self) -> None:
+        self.v.fill(0)
+        self.fire_dt[None] = FIRE_DT_START
+        self.fire_alpha[None] = FIRE_ALPHA_START
+        self.fire_positive[None] = 0
+        self.fire_restart[None] = 0
+        self.fire_restarts[None] = 0
+
+    def relax_steps(self, n_steps: int, serial: bool) -> None:
+        if serial:
+            self.relax_steps_serial(n_steps)
+        else:
+            for _ in range(n_steps):
+                self.relax_forces()
+                self.relax_reduce()
+                self.relax_update()
 
     # ---------------------------------------------------- symplectic Euler
+    @ti.func
+    def _se_node(self, i, xin, vin, xout, vout, dt, ramp):
+        f, fh = self.node_force(i, xin, vin, ramp, 1)
+        if self.fixed[i] != 0:
+            xout[i] = xin[i]
+            vout[i] = vec3(0.0, 0.0, 0.0)
+        else:
+            vn = vin[i] + dt * f / self.inertia[i]
+            vout[i] = vn
+            xout[i] = xin[i] + dt * vn
+            self.ke_node[i] = 0.5 * self.inertia[i] * vn.norm_sqr()
+            ti.atomic_max(self.vmax[None], vn.norm())
+
     @ti.kernel
     def se_step(self, xin: ti.template(), vin: ti.template(), xout: ti.template(),
                 vout: ti.template(), dt: ti.f64, ramp: ti.f64):
         for i in range(self.n):
-            f, fh = self.node_force(i, xin, vin, ramp, 1)
-            if self.fixed[i] != 0:
-                xout[i] = xin[i]
-                vout[i] = vec3(0.0, 0.0, 0.0)
-            else:
-                vn = vin[i] + dt * f / self.inertia[i]
-                vout[i] = vn
-                xout[i] = xin[i] + dt * vn
-                self.ke_node[i] = 0.5 * self.inertia[i] * vn.norm_sqr()
-                ti.atomic_max(self.vmax[None], vn.norm())
+            self._se_node(i, xin, vin, xout, vout, dt, ramp)
+
+    @ti.kernel
+    def se_steps_serial(self, n_steps: ti.i32, dt: ti.f64, t0: ti.f64, ramp_s: ti.f64):
+        """``n_steps`` symplectic-Euler steps in one launch, run serially (cage-size models on
+        one thread: launch overhead, not arithmetic, dominates there). State ends in x, v."""
+        ti.loop_config(serialize=True)
+        for step in range(n_steps):
+            ramp = ramp_factor(t0 + step * dt, ramp_s)
+            for i in range(self.n):
+                self._se_node(i, self.x, self.v, self.xa, self.va, dt, ramp)
+            for i in range(self.n):
+                self.x[i] = self.xa[i]
+                self.v[i] = self.va[i]
 
     # ----------------------------------------------------------------- RK4
+    @ti.func
+    def _rk4_node(self, i, xin, vin, xout, vout, dt, ramp, c_next, weight, first, last):
+        f, fh = self.node_force(i, xin, vin, ramp, 1)
+        dx = vin[i]
+        dv = f / self.inertia[i]
+        if self.fixed[i] != 0:
+            dx = vec3(0.0, 0.0, 0.0)
+            dv = vec3(0.0, 0.0, 0.0)
+        ax = weight * dx
+        av = weight * dv
+        if first == 0:
+            ax += self.acc_x[i]
+            av += self.acc_v[i]
+        if last != 0:
+            vn = self.v[i] + dt / 6.0 * av
+            self.x[i] = self.x[i] + dt / 6.0 * ax
+            self.v[i] = vn
+            self.ke_node[i] = 0.5 * self.inertia[i] * vn.norm_sqr()
+            ti.atomic_max(self.vmax[None], vn.norm())
+        else:
+            self.acc_x[i] = ax
+            self.acc_v[i] = av
+            xout[i] = self.x[i] + c_next * dt * dx
+            vout[i] = self.v[i] + c_next * dt * dv
+
     @ti.kernel
     def rk4_stage(self, xin: ti.template(), vin: ti.template(), xout: ti.template(),
                   vout: ti.template(), dt: ti.f64, ramp: ti.f64, c_next: ti.f64,
@@ -300,28 +412,25 @@ class CageSystem:
         """Evaluate one RK4 stage at (xin, vin); accumulate its slope; write the next stage's
         state (x + c_next dt k) or, on the last stage, the new state into x, v."""
         for i in range(self.n):
-            f, fh = self.node_force(i, xin, vin, ramp, 1)
-            dx = vin[i]
-            dv = f / self.inertia[i]
-            if self.fixed[i] != 0:
-                dx = vec3(0.0, 0.0, 0.0)
-                dv = vec3(0.0, 0.0, 0.0)
-            ax = weight * dx
-            av = weight * dv
-            if first == 0:
-                ax += self.acc_x[i]
-                av += self.acc_v[i]
-            if last != 0:
-                vn = self.v[i] + dt / 6.0 * av
-                self.x[i] = self.x[i] + dt / 6.0 * ax
-                self.v[i] = vn
-                self.ke_node[i] = 0.5 * self.inertia[i] * vn.norm_sqr()
-                ti.atomic_max(self.vmax[None], vn.norm())
-            else:
-                self.acc_x[i] = ax
-                self.acc_v[i] = av
-                xout[i] = self.x[i] + c_next * dt * dx
-                vout[i] = self.v[i] + c_next * dt * dv
+            self._rk4_node(i, xin, vin, xout, vout, dt, ramp, c_next, weight, first, last)
+
+    @ti.kernel
+    def rk4_steps_serial(self, n_steps: ti.i32, dt: ti.f64, t0: ti.f64, ramp_s: ti.f64):
+        """``n_steps`` RK4 steps in one launch, run serially (see ``se_steps_serial``)."""
+        ti.loop_config(serialize=True)
+        for step in range(n_steps):
+            t = t0 + step * dt
+            r0 = ramp_factor(t, ramp_s)
+            rh = ramp_factor(t + 0.5 * dt, ramp_s)
+            r1 = ramp_factor(t + dt, ramp_s)
+            for i in range(self.n):
+                self._rk4_node(i, self.x, self.v, self.xa, self.va, dt, r0, 0.5, 1.0, 1, 0)
+            for i in range(self.n):
+                self._rk4_node(i, self.xa, self.va, self.xb, self.vb, dt, rh, 0.5, 2.0, 0, 0)
+            for i in range(self.n):
+                self._rk4_node(i, self.xb, self.vb, self.xa, self.va, dt, rh, 1.0, 2.0, 0, 0)
+            for i in range(self.n):
+                self._rk4_node(i, self.xa, self.va, self.xb, self.vb, dt, r1, 0.0, 1.0, 0, 1)
 
     # -------------------------------------------------------------- volume
     @ti.kernel
@@ -364,6 +473,15 @@ class CageSystem:
         if not self.has_volume:
             return float("nan")
         return float(self._volume_kernel(self.x))
+
+
+@ti.func
+def ramp_factor(t, ramp_s):
+    """Current ramp-up: 0 → 1 linearly over ``ramp_s`` seconds (1 when ramp_s = 0)."""
+    r = 1.0
+    if ramp_s > 0.0:
+        r = ti.min(1.0, t / ramp_s)
+    return r
 
 
 @ti.func

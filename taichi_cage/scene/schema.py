@@ -141,6 +141,10 @@ class Cage(Strict):
     upper_rim: UpperRim = Field(default_factory=UpperRim)
     lower_rim: LowerRim = Field(default_factory=LowerRim)
     bottom_sinkers: Sinkers = Field(default_factory=Sinkers)
+    #: sinkers hung along the net's lower edge, shared equally by its knots (model cages, 000
+    #: §3.4: 16 sinkers of 0.4-0.8 kg); none on the 002 cage, whose lower rim is the weight
+    lower_edge_sinkers: Sinkers = Field(default_factory=lambda: Sinkers(count=0,
+                                                                        weight_in_water_N=0.0))
 
 
 class Hydrodynamics(Strict):

@@ -59,6 +59,8 @@ class Monitor:
                                                          np.zeros_like(self.x0))
         self.last_good_step = 0
         self.last_good_time = 0.0
+        self.snapshot_every = math.inf  # in iterations (steady) or seconds (transient)
+        self._next_snapshot = math.inf
 
     # ------------------------------------------------------------ sampling
     def sample(self, step: int, time_s: float, residual: float, ke: float) -> dict:
@@ -73,7 +75,19 @@ class Monitor:
                    residual_N=residual, kinetic_energy_J=ke,
                    max_tension_N=float(t.max()) if len(t) else 0.0)
         self.rows.append(row)
+        self._maybe_snapshot(step, time_s, x)
         return row
+
+    def _maybe_snapshot(self, step: int, time_s: float, x: np.ndarray) -> None:
+        if self.snapshot_hook is None or not math.isfinite(self.snapshot_every):
+            return
+        clock = step if self.scene.solver.kind == "steady" else time_s
+        if not math.isfinite(self._next_snapshot):
+            self._next_snapshot = self.snapshot_every
+        if clock >= self._next_snapshot and clock > 0:
+            self.snapshot_hook(step, time_s, x)
+            while self._next_snapshot <= clock:
+                self._next_snapshot += self.snapshot_every
 
     def ramp(self, time_s: float) -> float:
         r = self.scene.solver.ramp_s

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 
+from ..physics import runtime
 from .base import Monitor, SolveResult, current_vector, update_shielding
 
 #: ratio of RK4's to symplectic Euler's stability limit for an undamped oscillator (2√2 / 2)
@@ -42,14 +43,25 @@ class _Explicit:
         step = 0
         row = monitor.sample(0, 0.0, math.nan, 0.0)
         system.vmax[None] = 0.0
+        serial = runtime.current().get("threads") == 1
         while step < n_steps:
-            todo = min(sample_every, n_steps - step)
-            for _ in range(todo):
-                self.step(system, dt, t, monitor)
-                t += dt
-                step += 1
-                if step % cfg.shielding_interval == 0:
-                    update_shielding(system, scene)
+            todo = min(sample_every - step % sample_every, n_steps - step,
+                       cfg.shielding_interval - step % cfg.shielding_interval)
+            if serial:
+                # one launch for the whole batch: on one thread the launches cost more than
+                # the arithmetic of a cage-size step
+                self.steps_serial(system, todo, dt, t, cfg.ramp_s)
+                step += todo
+                t = step * dt
+            else:
+                for _ in range(todo):
+                    self.step(system, dt, t, monitor)
+                    step += 1
+                    t = step * dt
+            if step % cfg.shielding_interval == 0:
+                update_shielding(system, scene)
+            if step % sample_every and step < n_steps:
+                continue
             monitor.check(step, t, float(system.vmax[None]))
             system.vmax[None] = 0.0
             ke = float(system.sum_kinetic_energy())
@@ -66,8 +78,10 @@ class SymplecticEuler(_Explicit):
     name = "symplectic_euler"
     stability_ratio = 1.0
 
+    def steps_serial(self, system, n, dt, t0, ramp_s):
+        system.se_steps_serial(n, dt, t0, ramp_s)
+
     def step(self, system, dt, t, monitor):
-        # ping-pong through (xa, va) and back costs two steps; one step keeps state in x, v
         system.se_step(system.x, system.v, system.xa, system.va, dt, monitor.ramp(t))
         system.x.copy_from(system.xa)
         system.v.copy_from(system.va)
@@ -76,6 +90,9 @@ class SymplecticEuler(_Explicit):
 class RK4(_Explicit):
     name = "rk4"
     stability_ratio = RK4_STABILITY_RATIO
+
+    def steps_serial(self, system, n, dt, t0, ramp_s):
+        system.rk4_steps_serial(n, dt, t0, ramp_s)
 
     def step(self, system, dt, t, monitor):
         r0, rh, r1 = monitor.ramp(t), monitor.ramp(t + dt / 2), monitor.ramp(t + dt)

@@ -4,7 +4,7 @@ FIRE 2.0 restart of Guénolé et al. 2020) on fictitious nodal masses.
 Each node gets the mass ``m_i = Σ EA/l0`` of its springs, so by Gershgorin's bound a unit
 pseudo time step is stable everywhere however stiff the part (steel rim or fine netting).
 FIRE mixes the velocity towards the force direction while the power F·v stays positive, grows
-the step up to ``DT_MAX``, and restarts from rest (half a step back) when the power turns
+the step up to ``FIRE_DT_MAX``, and restarts from rest (half a step back) when the power turns
 negative. It converged here where plain kinetic damping (Barnes) stalled: fine netting near the
 bottom centre kept resetting the whole structure every few steps.
 
@@ -20,11 +20,8 @@ from __future__ import annotations
 
 import math
 
+from ..physics import runtime
 from .base import Monitor, SolveResult, current_vector, update_shielding
-
-# FIRE parameters (Bitzek et al. 2006 Table / Guénolé et al. 2020 defaults)
-DT_START, DT_MAX = 0.1, 1.0  # in units of the Gershgorin-stable step (limit √2)
-N_MIN, F_INC, F_DEC, ALPHA_START, F_ALPHA = 5, 1.1, 0.5, 0.1, 0.99
 
 
 class SteadySolver:
@@ -34,7 +31,7 @@ class SteadySolver:
         cfg = scene.solver
         system.set_current(current_vector(scene))
         update_shielding(system, scene)
-        system.v.fill(0)
+        system.relax_reset()
         interval = cfg.check_interval
         v_prev = system.volume_m3()
         it = 0
@@ -42,26 +39,11 @@ class SteadySolver:
         converged = False
         message = f"not converged after {cfg.max_iterations} iterations"
         since_shield = 0
-        dt, alpha, positive, restarts = DT_START, ALPHA_START, 0, 0
+        serial = runtime.current().get("threads") == 1
         while it < cfg.max_iterations:
-            system.resid[None] = 0.0
-            for _ in range(interval):
-                if _ == interval - 1:
-                    system.resid[None] = 0.0
-                system.relax_forces()
-                system.relax_reduce()
-                if system.power[None] > 0.0:
-                    positive += 1
-                    if positive > N_MIN:
-                        dt = min(dt * F_INC, DT_MAX)
-                        alpha *= F_ALPHA
-                    system.relax_update(dt, alpha, 0)
-                else:
-                    positive = 0
-                    restarts += 1
-                    dt *= F_DEC
-                    alpha = ALPHA_START
-                    system.relax_update(dt, alpha, 1)
+            system.relax_steps(interval - 1, serial)
+            system.resid[None] = 0.0  # residual of the last iteration of the interval
+            system.relax_steps(1, serial)
             it += interval
             since_shield += interval
             monitor.check(it, float(it))
@@ -90,4 +72,4 @@ class SteadySolver:
         system.v.fill(0)
         return SolveResult(self.name, converged, it, 0.0, message, residual_N=row["residual_N"],
                            kinetic_energy_J=row["kinetic_energy_J"],
-                           extra={"fire_restarts": restarts})
+                           extra={"fire_restarts": int(system.fire_restarts[None])})

@@ -1,0 +1,15 @@
+"""Builders (numpy only): scene components → one flat :class:`Model`."""
+
+from ..scene import Scene
+from .cage import build_cage
+from .model import Model, ModelBuilder
+
+
+def build_structure(scene: Scene) -> Model:
+    """Every component of the scene in one model (one set of fields, one compile)."""
+    b = ModelBuilder(scene.water.density_kg_m3, scene.hydrodynamics.added_mass_coefficient)
+    build_cage(scene, b)
+    return b.finish()
+
+
+__all__ = ["Model", "ModelBuilder", "build_cage", "build_structure"]

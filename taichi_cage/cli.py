@@ -1,0 +1,119 @@
+"""``taichi-cage`` command line: thin wrappers around the library.
+
+Exit codes: 0 success; 2 bad input (one line naming the key); 3 the run failed (diverged,
+unstable time step: the last good state is kept); 4 the renderer could not start.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def _scene_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scene", help="scene YAML file")
+    p.add_argument("--set", dest="overrides", action="append", default=[],
+                   metavar="dotted.key=value", help="override a scene value (repeatable)")
+
+
+def _cmd_validate(args) -> int:
+    from .build import build_structure
+    from .scene import load_scene
+
+    scene = load_scene(args.scene, args.overrides)
+    model = build_structure(scene)
+    print(f"ok: {args.scene}: scene '{scene.name}', {model.n_nodes} nodes, "
+          f"{model.n_springs} springs, {len(model.triangles)} net panels, solver "
+          f"{scene.solver.kind}")
+    return 0
+
+
+def _cmd_run(args) -> int:
+    from .run import run_scene
+    from .scene import load_scene
+
+    scene = load_scene(args.scene, args.overrides)
+    run_scene(scene, args.out, render=True if args.render else None, quiet=args.quiet,
+              arch=args.arch, threads=args.threads, scene_path=str(args.scene))
+    return 0
+
+
+def _cmd_render(args) -> int:
+    from .output import render as r
+
+    views = args.view or ["side", "iso"]
+    if args.overlay:
+        if len(args.runs) < 2:
+            raise SystemExit("error: --overlay needs two or more run folders")
+        for view in views:
+            out = Path(args.runs[0]) / "renders" / f"overlay_{view}.png"
+            r.render_overlay(args.runs, out, view)
+            print(out)
+        return 0
+    for run in args.runs:
+        for p in r.render_run(run, views=tuple(views), which=args.which):
+            print(p)
+        if args.timelapse:
+            out = Path(run) / "renders" / f"timelapse_{views[0]}.gif"
+            r.render_timelapse(run, out, views[0])
+            print(out)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="taichi-cage",
+                                description="Mass-spring simulation of fish cages in currents.")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    v = sub.add_parser("validate", help="check a scene (and build its model) without running")
+    _scene_args(v)
+    v.set_defaults(func=_cmd_validate)
+
+    r = sub.add_parser("run", help="run a scene to its result files")
+    _scene_args(r)
+    r.add_argument("--out", required=True, help="output folder")
+    r.add_argument("--render", action="store_true", help="render the final shape (PNG)")
+    r.add_argument("--quiet", action="store_true", help="no progress lines")
+    r.add_argument("--arch", choices=["cpu", "gpu"], default="cpu")
+    r.add_argument("--threads", type=int, default=None,
+                   help="CPU threads (default: 1 below 50k nodes, else all cores)")
+    r.set_defaults(func=_cmd_run)
+
+    d = sub.add_parser("render", help="render snapshots of finished runs (PNG, GIF)")
+    d.add_argument("runs", nargs="+", help="run folders")
+    d.add_argument("--view", action="append", choices=["side", "iso", "top"])
+    d.add_argument("--which", default="final", choices=["final", "initial"])
+    d.add_argument("--overlay", action="store_true", help="superimpose the runs' final shapes")
+    d.add_argument("--timelapse", action="store_true", help="animated GIF of the snapshots")
+    d.set_defaults(func=_cmd_render)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    from .scene import SceneError
+
+    try:
+        return args.func(args)
+    except SceneError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except Exception as exc:  # noqa: BLE001 - turn known failures into one-line messages
+        from .run import RunFailed
+
+        if isinstance(exc, RunFailed):
+            print(f"error: {exc}", file=sys.stderr)
+            return 3
+        try:
+            from .output.render import RendererUnavailable
+        except Exception:  # noqa: BLE001
+            RendererUnavailable = ()  # noqa: N806
+        if RendererUnavailable and isinstance(exc, RendererUnavailable):
+            print(f"error: {exc}", file=sys.stderr)
+            return 4
+        raise
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,213 @@
+"""One run: scene → model → Taichi system → solver → result files.
+
+Output contract (see README "What the outputs mean"): ``summary.json``, ``timeseries.csv``,
+``snapshots/initial.vtu``, ``snapshots/step_*.vtu``, ``snapshots/final.vtu`` and, with
+rendering on, ``renders/*.png``. Every file is written under a temporary name and renamed, so
+a crash never leaves a half-written result.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .build import build_structure
+from .components import Component
+from .scene import Scene
+
+
+class RunFailed(RuntimeError):
+    """The run stopped (diverged, or an unstable time step); message is one line."""
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def _json_default(o):
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(type(o).__name__)
+
+
+def write_json(path: Path, data: dict) -> None:
+    atomic_write_text(path, json.dumps(data, indent=2, default=_json_default) + "\n")
+
+
+def write_csv(path: Path, rows: list[dict]) -> None:
+    buf = io.StringIO()
+    if rows:
+        w = csv.DictWriter(buf, fieldnames=list(rows[0].keys()))
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: (f"{v:.10g}" if isinstance(v, float) else v) for k, v in r.items()})
+    atomic_write_text(path, buf.getvalue())
+
+
+def _snapshot(model, x, path: Path, time_s: float) -> None:
+    from .output.snapshots import write_snapshot
+
+    write_snapshot(path, x, model.springs, model.spring_component, model.node_component,
+                   model.triangles, model.triangle_component, time_s,
+                   point_data={"displacement": x - model.position_m})
+
+
+def metrics(model, x: np.ndarray, scene: Scene) -> dict:
+    """Geometry metrics of a deformed state (numpy only)."""
+    out: dict = {}
+    disp = np.linalg.norm(x - model.position_m, axis=1)
+    out["max_displacement_m"] = float(disp.max()) if len(disp) else 0.0
+    sets = model.node_sets
+    if "bottom_net.centre" in sets:
+        out["bottom_centre_depth_m"] = float(-x[sets["bottom_net.centre"], 2].mean())
+    if "lower_rim.all" in sets:
+        rim = x[sets["lower_rim.all"]]
+        out["lower_rim_depth_min_m"] = float(-rim[:, 2].max())
+        out["lower_rim_depth_max_m"] = float(-rim[:, 2].min())
+        out["lower_rim_offset_m"] = float(rim[:, 0].mean() - model.position_m[
+            sets["lower_rim.all"], 0].mean())
+    if "cage_net.lower_edge" in sets:
+        edge = x[sets["cage_net.lower_edge"]]
+        out["cage_lower_edge_depth_min_m"] = float(-edge[:, 2].max())
+    return out
+
+
+def run_scene(scene: Scene, out_dir: str | Path, *, render: bool | None = None,
+              quiet: bool = False, arch: str = "cpu", threads: int | None = None,
+              scene_path: str | None = None) -> dict:
+    """Run ``scene`` and write its results into ``out_dir``; returns the summary dict.
+
+    Raises :class:`RunFailed` (after writing the last good state and a summary with
+    ``converged: false``) when the run diverges or the time step is unstable.
+    """
+    from .physics import runtime
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    t_wall = time.perf_counter()
+    model = build_structure(scene)
+    n_threads = threads or scene.solver.threads or runtime.default_threads(model.n_nodes)
+    runtime.init(arch=arch, threads=n_threads)
+
+    from .physics.system import CageSystem
+    from .solvers import Diverged, Monitor, UnstableTimeStep, make_solver
+
+    system = CageSystem(model, scene.water.density_kg_m3, scene.water.kinematic_viscosity_m2_s,
+                        scene.water.gravity_m_s2, scene.solver.slack_stiffness_fraction)
+    volume_initial = system.volume_m3()
+    _snapshot(model, model.position_m, out / "snapshots" / "initial.vtu", 0.0)
+
+    solver = make_solver(scene.solver.kind)
+    n_snap = scene.output.snapshots
+
+    written = []
+
+    def hook(step, time_s, x):
+        if len(written) < n_snap:
+            path = out / "snapshots" / f"step_{step:08d}.vtu"
+            _snapshot(model, x, path, time_s)
+            written.append(path)
+
+    monitor = Monitor(system, scene, snapshot_hook=hook if n_snap else None, quiet=quiet)
+    monitor.snapshot_every = _snapshot_spacing(scene, n_snap)
+    if not quiet:
+        print(f"{scene.name}: {model.n_nodes} nodes, {model.n_springs} springs, "
+              f"solver {solver.name}, current {scene.current.speed_m_s:g} m/s, "
+              f"{n_threads} thread(s); stable explicit dt {system.stable_dt():.3g} s",
+              flush=True)
+    failure = None
+    try:
+        result = solver.run(system, scene, monitor)
+    except (Diverged, UnstableTimeStep) as exc:
+        failure = str(exc)
+        result = None
+    x = system.positions()
+    wall = time.perf_counter() - t_wall
+    summary = _summary(scene, model, system, monitor, result, x, volume_initial, wall,
+                       n_threads, scene_path, failure)
+    write_csv(out / "timeseries.csv", monitor.rows)
+    _snapshot(model, x, out / "snapshots" / ("last_good.vtu" if failure else "final.vtu"),
+              summary["sim_time_s"])
+    write_json(out / "summary.json", summary)
+    if failure:
+        raise RunFailed(failure)
+    if render if render is not None else scene.output.render:
+        from .output.render import render_run
+
+        summary["renders"] = [str(p) for p in render_run(out)]
+        write_json(out / "summary.json", summary)
+    if not quiet:
+        print(f"{'converged' if summary['converged'] else 'NOT converged'}: "
+              f"volume ratio {summary['volume_ratio']:.4f}, drag {summary['drag_N'][0]:.1f} N, "
+              f"max tension {summary['max_tension_N']:.1f} N, wall {wall:.1f} s -> {out}",
+              flush=True)
+    return summary
+
+
+def _snapshot_spacing(scene: Scene, n_snap: int) -> float:
+    if n_snap <= 0:
+        return math.inf
+    if scene.solver.kind == "steady":
+        return 2000.0  # iterations: relaxation paths are short; the count caps the files
+    return scene.solver.t_end_s / (n_snap + 1)
+
+
+def _summary(scene, model, system, monitor, result, x, volume_initial, wall, threads,
+             scene_path, failure) -> dict:
+    from .physics import runtime
+    from .solvers.base import spring_tensions
+
+    last = monitor.rows[-1] if monitor.rows else {}
+    volume = float(system.volume_m3())
+    system.compute_forces(1.0, 0 if scene.solver.kind == "steady" else 1)
+    force = system.force.to_numpy()
+    hydro = system.hydro.to_numpy().sum(axis=0)
+    tensions = spring_tensions(model, x, system.slack)
+    fixed = model.fixed
+    summary = {
+        "scene": scene.name,
+        "scene_file": scene_path,
+        "solver": scene.solver.kind,
+        "converged": bool(result.converged) if result else False,
+        "diverged": failure is not None,
+        "message": failure if failure else result.message,
+        "sim_time_s": float(result.sim_time_s) if result else float(monitor.last_good_time),
+        "wall_time_s": wall,
+        "steps": int(result.steps) if result else int(monitor.last_good_step),
+        "n_nodes": model.n_nodes,
+        "n_springs": model.n_springs,
+        "current_speed_m_s": scene.current.speed_m_s,
+        "current_velocity_m_s": list(system.current[None].to_numpy()),
+        "volume_initial_m3": volume_initial,
+        "volume_m3": volume,
+        "volume_ratio": volume / volume_initial if volume_initial else math.nan,
+        "drag_N": [float(c) for c in hydro],
+        "rim_load_N": [float(c) for c in force[fixed].sum(axis=0)],
+        "max_tension_N": float(tensions.max()) if len(tensions) else 0.0,
+        "residual_N": float(last.get("residual_N", math.nan)),
+        "max_tension_by_component_N": {
+            Component(c).name.lower(): float(tensions[model.spring_component == c].max())
+            for c in np.unique(model.spring_component)
+        },
+        **metrics(model, x, scene),
+        "machine": {"node": platform.node(), "cpu": platform.processor() or platform.machine(),
+                    "threads": threads, "precision": runtime.current().get("precision"),
+                    "arch": runtime.current().get("arch")},
+    }
+    if result:
+        summary.update({f"solver_{k}": v for k, v in result.extra.items()})
+    return summary
