@@ -48,7 +48,7 @@ VARIANTS = {
     "mesh_fine": ("96 × 20 × 15 virtual meshes", [
         "cage.meshes_around=96", "cage.meshes_deep=20", "cage.bottom_meshes_radial=15"]),
     "slack_reg_0": ("no slack-spring regularisation", ["solver.slack_stiffness_fraction=0"]),
-    "slack_reg_1e-3": ("slack springs keep 1e-3 EA", ["solver.slack_stiffness_fraction=1e-3"]),
+    "slack_reg_1e-4": ("slack springs keep 1e-4 EA", ["solver.slack_stiffness_fraction=1e-4"]),
 }
 
 

@@ -76,7 +76,6 @@ class CageSystem:
         self.hydro = ti.Vector.field(3, f64, n)
         # node properties
         self.mass = ti.field(f64, n)
-        self.inertia = ti.field(f64, n)  # mass + added mass
         self.volume = ti.field(f64, n)
         self.added = ti.field(f64, n)
         self.cda = ti.field(f64, n)
@@ -123,7 +122,6 @@ class CageSystem:
         self.x.from_numpy(model.position_m)
         self.v.fill(0)
         self.mass.from_numpy(model.mass_kg)
-        self.inertia.from_numpy(model.mass_kg + model.added_mass_kg)
         self.volume.from_numpy(model.volume_m3)
         self.added.from_numpy(model.added_mass_kg)
         self.cda.from_numpy(model.sphere_cda_m2)
@@ -346,6 +344,14 @@ class CageSystem:
                 self.relax_reduce()
                 self.relax_update()
 
+    @ti.func
+    def node_inertia(self, i, X):
+        """Mass plus added mass while submerged (weight in air only above the surface)."""
+        m = self.mass[i]
+        if X[i].z <= 0.0:
+            m += self.added[i]
+        return m
+
     # ---------------------------------------------------- symplectic Euler
     @ti.func
     def _se_node(self, i, xin, vin, xout, vout, dt, ramp):
@@ -354,10 +360,11 @@ class CageSystem:
             xout[i] = xin[i]
             vout[i] = vec3(0.0, 0.0, 0.0)
         else:
-            vn = vin[i] + dt * f / self.inertia[i]
+            m = self.node_inertia(i, xin)
+            vn = vin[i] + dt * f / m
             vout[i] = vn
             xout[i] = xin[i] + dt * vn
-            self.ke_node[i] = 0.5 * self.inertia[i] * vn.norm_sqr()
+            self.ke_node[i] = 0.5 * m * vn.norm_sqr()
             ti.atomic_max(self.vmax[None], vn.norm())
 
     @ti.kernel
@@ -383,8 +390,9 @@ class CageSystem:
     @ti.func
     def _rk4_node(self, i, xin, vin, xout, vout, dt, ramp, c_next, weight, first, last):
         f, fh = self.node_force(i, xin, vin, ramp, 1)
+        m = self.node_inertia(i, xin)
         dx = vin[i]
-        dv = f / self.inertia[i]
+        dv = f / m
         if self.fixed[i] != 0:
             dx = vec3(0.0, 0.0, 0.0)
             dv = vec3(0.0, 0.0, 0.0)
@@ -397,7 +405,7 @@ class CageSystem:
             vn = self.v[i] + dt / 6.0 * av
             self.x[i] = self.x[i] + dt / 6.0 * ax
             self.v[i] = vn
-            self.ke_node[i] = 0.5 * self.inertia[i] * vn.norm_sqr()
+            self.ke_node[i] = 0.5 * m * vn.norm_sqr()
             ti.atomic_max(self.vmax[None], vn.norm())
         else:
             self.acc_x[i] = ax

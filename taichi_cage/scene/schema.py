@@ -12,6 +12,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+
 class Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False, validate_assignment=True)
 
@@ -180,8 +181,8 @@ class Solver(Strict):
     #: steps)
     shielding_interval: int = Field(2000, ge=1, le=10_000_000)
     #: slack-spring regularisation: compressed netting/rope keeps this fraction of its axial
-    #: stiffness (0 = pure tension-only); documented effect < 0.5 pp on volume ratio
-    slack_stiffness_fraction: float = Field(1e-4, ge=0, le=1)
+    #: stiffness (0 = pure tension-only); 1e-5 moves the 002 volume ratios by < 0.1 pp
+    slack_stiffness_fraction: float = Field(1e-5, ge=0, le=1)
     #: stop when speeds or displacements exceed these (divergence guard)
     max_speed_m_s: float = Field(50.0, gt=0)
     threads: int | None = Field(None, ge=1, le=256)

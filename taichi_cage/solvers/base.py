@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..components import Component
+from ..components import NET_COMPONENTS, Component
 from ..physics.shielding import shielding_factors
 
 
@@ -131,6 +131,14 @@ class Monitor:
         self.last_good_time = time_s
 
 
+def shielding_gap(model) -> float:
+    """Smallest upstream distance at which a crossed net panel counts as a separate layer:
+    the median length of the netting's virtual bars (one virtual mesh)."""
+    net = model.drag_width_m > 0
+    net &= np.isin(model.spring_component, [int(c) for c in NET_COMPONENTS])
+    return float(np.median(model.rest_length_m[net])) if np.any(net) else 0.0
+
+
 def update_shielding(system, scene) -> np.ndarray:
     """Recompute the per-node shielding factors from the present geometry."""
     hyd = scene.hydrodynamics
@@ -138,7 +146,7 @@ def update_shielding(system, scene) -> np.ndarray:
     d = scene.current.direction_deg * math.pi / 180
     f = shielding_factors(system.positions(), m.triangles, m.triangle_solidity,
                           np.array([math.cos(d), math.sin(d), 0.0]), hyd.shielding,
-                          hyd.shielding_factor)
+                          hyd.shielding_factor, min_gap=shielding_gap(m))
     system.set_shielding(f)
     return f
 

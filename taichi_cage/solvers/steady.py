@@ -9,19 +9,30 @@ negative. It converged here where plain kinetic damping (Barnes) stalled: fine n
 bottom centre kept resetting the whole structure every few steps.
 
 The fluid load uses the current alone (the structure is at rest at the steady state), and the
-shielding is refreshed from the geometry every ``solver.shielding_interval`` iterations.
-Converged when the largest out-of-balance force on a free node is below
-``solver.residual_tol_N`` *and* the cage volume changed by less than ``solver.volume_tol``
-(relative) over the last ``check_interval`` iterations, with the shielding refreshed within
-that interval.
+shielding is refreshed from the geometry every ``solver.shielding_interval`` iterations while
+the structure still moves (some node moved 2 % of the median spring length since the last
+refresh). Converged when the largest out-of-balance force on a
+free node is below ``solver.residual_tol_N`` *and* the cage volume changed by less than
+``solver.volume_tol`` (relative) over the last ``check_interval`` iterations, with shielding
+factors computed from a geometry at most one interval old. A node on the edge of a net's shadow
+can flip in and out of it at each refresh; after ``FINAL_REFRESHES`` refreshes at balance the
+factors are frozen and the summary says so (``solver_shielding_frozen``).
 """
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from ..physics import runtime
 from .base import Monitor, SolveResult, current_vector, update_shielding
+
+#: refresh the shielding on schedule only once some node has moved this fraction of the median
+#: spring length since the last refresh (a still geometry keeps its factors: no kicks)
+SHIELD_MOVE_FRACTION = 0.02
+#: refreshes allowed once balanced; then the factors are frozen (reported in the summary)
+FINAL_REFRESHES = 3
 
 
 class SteadySolver:
@@ -40,6 +51,10 @@ class SteadySolver:
         message = f"not converged after {cfg.max_iterations} iterations"
         since_shield = 0
         serial = runtime.current().get("threads") == 1
+        shielded = scene.hydrodynamics.shielding != "none"
+        fresh, frozen, final_refreshes = True, False, 0
+        x_shield = system.positions()
+        move_tol = SHIELD_MOVE_FRACTION * float(np.median(system.model.rest_length_m))
         while it < cfg.max_iterations:
             system.relax_steps(interval - 1, serial)
             system.resid[None] = 0.0  # residual of the last iteration of the interval
@@ -54,22 +69,31 @@ class SteadySolver:
             dv = abs(vol - v_prev) / abs(v_prev) if math.isfinite(v_prev) and v_prev else 0.0
             v_prev = vol
             monitor.progress(row, "steady")
-            if resid < cfg.residual_tol_N and dv < cfg.volume_tol:
-                # balanced: accept if the shielding was refreshed during this interval
-                # (geometry it was computed from ≈ this one); else refresh and relax once more
-                if scene.hydrodynamics.shielding == "none" or since_shield <= interval:
-                    converged = True
-                    message = (f"converged after {it} iterations: residual {resid:.3g} N < "
-                               f"{cfg.residual_tol_N} N, volume change {dv:.2g} < "
-                               f"{cfg.volume_tol}")
-                    break
+            balanced = resid < cfg.residual_tol_N and dv < cfg.volume_tol
+            if balanced and (fresh or frozen or not shielded):
+                converged = True
+                message = (f"converged after {it} iterations: residual {resid:.3g} N < "
+                           f"{cfg.residual_tol_N} N, volume change {dv:.2g} < {cfg.volume_tol}"
+                           + (" (shielding frozen)" if frozen else ""))
+                break
+            fresh = False
+            moved = 0.0
+            if shielded and not frozen and since_shield >= cfg.shielding_interval:
+                moved = float(np.abs(system.positions() - x_shield).max())
+            if shielded and not frozen and (balanced or moved > move_tol):
+                # far from balance the geometry still moves: refresh on schedule. Balanced on
+                # stale factors: refresh and relax once more, at most FINAL_REFRESHES times
+                # (a node on a shadow's edge can flip in and out of it forever)
                 update_shielding(system, scene)
+                x_shield = system.positions()
                 since_shield = 0
-            elif since_shield >= cfg.shielding_interval:
-                update_shielding(system, scene)
-                since_shield = 0
+                fresh = True
+                if balanced:
+                    final_refreshes += 1
+                    frozen = final_refreshes >= FINAL_REFRESHES
         monitor.progress(row, "steady", force=True)
         system.v.fill(0)
         return SolveResult(self.name, converged, it, 0.0, message, residual_N=row["residual_N"],
                            kinetic_energy_J=row["kinetic_energy_J"],
-                           extra={"fire_restarts": int(system.fire_restarts[None])})
+                           extra={"fire_restarts": int(system.fire_restarts[None]),
+                                  "shielding_frozen": frozen})

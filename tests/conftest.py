@@ -1,0 +1,48 @@
+"""Shared test set-up: one Taichi runtime for the whole session, and scene factories."""
+
+from __future__ import annotations
+
+import copy
+
+import pytest
+
+from taichi_cage.physics import runtime
+from taichi_cage.scene import apply_overrides, scene_from_dict
+
+
+@pytest.fixture(scope="session", autouse=True)
+def taichi_runtime():
+    """Initialise Taichi once, single-threaded (bit-reproducible sums, no thread-pool wake-up
+    cost on small models). ``runtime.init`` is a no-op when called again with the same
+    settings, so code under test that calls it with ``threads=1`` keeps these fields valid;
+    a call with other settings would re-initialise and invalidate every field made so far,
+    so tests must not do that."""
+    runtime.init(threads=1)
+    yield runtime.current()
+
+
+def _merge(base: dict, extra: dict) -> dict:
+    out = copy.deepcopy(base)
+    for key, value in extra.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+@pytest.fixture
+def make_scene():
+    """Factory for validated scenes: defaults plus overrides.
+
+    ``make_scene("current.speed_m_s=0.3", solver={"kind": "rk4", "dt_s": 1e-3})``: positional
+    arguments are ``--set``-style ``dotted.key=value`` strings, keyword arguments whole
+    top-level sections (merged key by key into any nested mapping already given).
+    """
+
+    def factory(*sets: str, **sections) -> object:
+        data = _merge({}, sections)
+        data = apply_overrides(data, list(sets))
+        return scene_from_dict(data)
+
+    return factory

@@ -1,0 +1,169 @@
+"""Whole-cage physics on coarse model-scale cages: symmetry, solver agreement, refinement,
+regularisation, determinism, the divergence guard and the output contract."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from taichi_cage.build import build_structure
+from taichi_cage.cli import main as cli
+from taichi_cage.physics.shielding import crossed_layers, kim2009_factor
+from taichi_cage.run import RunFailed, run_scene
+from taichi_cage.scene import load_scene
+
+ROOT = Path(__file__).resolve().parents[1]
+MODEL_CAGE = ROOT / "scenes" / "model_cage.yaml"
+COARSE = ["cage.meshes_around=12", "cage.meshes_deep=4", "cage.bottom_meshes_radial=3",
+          "output.snapshots=0"]
+
+
+def _run(tmp_path, name, overrides):
+    scene = load_scene(MODEL_CAGE, overrides)
+    out = tmp_path / name
+    summary = run_scene(scene, out, quiet=True, threads=1)
+    from taichi_cage.output.snapshots import read_snapshot
+
+    snap = read_snapshot(out / "snapshots" / "final.vtu")
+    return summary, snap.points, out
+
+
+@pytest.fixture(scope="module")
+def steady_coarse(tmp_path_factory):
+    return _run(tmp_path_factory.mktemp("steady"), "steady", COARSE)
+
+
+def test_output_contract(steady_coarse):
+    summary, _, out = steady_coarse
+    for key in ("scene", "solver", "converged", "sim_time_s", "wall_time_s", "steps", "n_nodes",
+                "n_springs", "volume_initial_m3", "volume_m3", "volume_ratio", "drag_N",
+                "max_tension_N"):
+        assert key in summary, key
+    assert summary["converged"] is True
+    assert len(summary["drag_N"]) == 3
+    assert (out / "timeseries.csv").read_text().startswith("step,time_s,volume_m3")
+    assert (out / "snapshots" / "initial.vtu").is_file()
+    assert not list(out.rglob(".*.tmp*")), "temporary files left behind"
+
+
+def test_steady_state_balances_loads(steady_coarse):
+    """At the steady state the load on the fixed rim balances the drag and the weight in
+    water: rim load = drag (x) and drag_z − weight in water (z), to the residual."""
+    summary, _, _ = steady_coarse
+    scene = load_scene(MODEL_CAGE, COARSE)
+    model = build_structure(scene)
+    w = model.weight_in_water_N(scene.water.density_kg_m3, scene.water.gravity_m_s2)
+    drag = np.array(summary["drag_N"])
+    rim = np.array(summary["rim_load_N"])
+    tol = 1e-3 * np.abs(drag).max()
+    assert abs(rim[0] - drag[0]) < tol
+    assert abs(rim[2] - (drag[2] - w)) < tol
+
+
+def test_symmetric_about_current_axis(steady_coarse):
+    """The cage and the current are symmetric under y → −y; so must the deformed shape be."""
+    _, x, _ = steady_coarse
+    scene = load_scene(MODEL_CAGE, COARSE)
+    x0 = build_structure(scene).position_m
+    mirror = x0 * np.array([1, -1, 1])
+    d = np.linalg.norm(mirror[:, None, :] - x0[None, :, :], axis=2)
+    partner = d.argmin(axis=1)
+    assert np.all(d[np.arange(len(x0)), partner] < 1e-9)
+    err = np.abs(x[partner] * np.array([1, -1, 1]) - x).max()
+    assert err < 1e-4 * scene.cage.diameter_m, err
+    assert np.abs(x[:, 0] - x0[:, 0]).max() > 0.05  # it did deform downstream
+
+
+def test_steady_solver_matches_long_rk4(tmp_path, steady_coarse):
+    """Dynamic relaxation and a long RK4 transient reach the same shape: positions within 1 %
+    of the cage diameter, volume ratio within 0.5 percentage points."""
+    s_steady, x_steady, _ = steady_coarse
+    s_rk4, x_rk4, _ = _run(tmp_path, "rk4", COARSE + [
+        "solver.kind=rk4", "solver.dt_s=5e-4", "solver.t_end_s=25", "solver.ramp_s=2",
+        "solver.check_interval=5000"])
+    d = load_scene(MODEL_CAGE).cage.diameter_m
+    assert np.abs(x_rk4 - x_steady).max() < 0.01 * d
+    assert abs(s_rk4["volume_ratio"] - s_steady["volume_ratio"]) < 0.005
+    # and the transient really came to rest
+    assert s_rk4["volume_ratio"] < 0.99
+
+
+def test_symplectic_euler_matches_steady(tmp_path, steady_coarse):
+    s_steady, x_steady, _ = steady_coarse
+    s_se, x_se, _ = _run(tmp_path, "se", COARSE + [
+        "solver.kind=symplectic_euler", "solver.dt_s=2e-4", "solver.t_end_s=25",
+        "solver.ramp_s=2", "solver.check_interval=10000"])
+    d = load_scene(MODEL_CAGE).cage.diameter_m
+    assert np.abs(x_se - x_steady).max() < 0.01 * d
+    assert abs(s_se["volume_ratio"] - s_steady["volume_ratio"]) < 0.005
+
+
+def test_volume_ratio_converges_with_refinement(tmp_path):
+    """Volume ratio at 0.3 m/s for three mesh resolutions (virtual meshes × 1, 1.5, 2):
+    the change from medium to fine is smaller than from coarse to medium."""
+    ratios = []
+    for k, (na, nd, nb) in enumerate([(12, 4, 4), (16, 6, 6), (24, 9, 9)]):
+        s, _, _ = _run(tmp_path, f"ref{k}", [
+            f"cage.meshes_around={na}", f"cage.meshes_deep={nd}",
+            f"cage.bottom_meshes_radial={nb}", "current.speed_m_s=0.3", "output.snapshots=0"])
+        assert s["converged"]
+        ratios.append(s["volume_ratio"])
+    d1, d2 = abs(ratios[1] - ratios[0]), abs(ratios[2] - ratios[1])
+    assert d2 < d1, ratios
+    assert d2 < 0.02, ratios
+
+
+def test_slack_regularisation_moves_volume_less_than_half_a_point(tmp_path, steady_coarse):
+    s_reg, _, _ = steady_coarse
+    s_none, _, _ = _run(tmp_path, "noreg", COARSE + ["solver.slack_stiffness_fraction=0"])
+    assert s_none["converged"]
+    assert abs(s_none["volume_ratio"] - s_reg["volume_ratio"]) < 0.005
+
+
+def test_same_scene_same_numbers(tmp_path, steady_coarse):
+    _, x1, _ = steady_coarse
+    _, x2, _ = _run(tmp_path, "again", COARSE)
+    assert np.array_equal(x1, x2)
+
+
+def test_shielding_counts_layers_from_geometry():
+    """Rear half of the undeformed side net sits behind one layer of the front half: its
+    velocity factor is 002 eq. 10 for the net's solidity; the front half sees the free stream."""
+    scene = load_scene(MODEL_CAGE, COARSE)
+    m = build_structure(scene)
+    side = m.node_sets["cage_net.all"]
+    x = m.position_m
+    nodes, tris = crossed_layers(x, m.triangles, np.array([1.0, 0, 0]))
+    crossings = np.bincount(nodes, minlength=len(x))
+    ring = side[(np.abs(x[side, 2]) > 1e-9) & (np.abs(x[side, 1]) < 0.9 * scene.cage.diameter_m
+                                               / 2)]
+    front = ring[x[ring, 0] < 0]
+    rear = ring[x[ring, 0] > 0]
+    assert np.all(crossings[front] == 0)
+    assert np.all(crossings[rear] == 1)
+    assert np.isclose(kim2009_factor(0.2135), 0.8404, atol=5e-4)  # 002 §2.1: ≈ 0.84
+
+
+def test_divergence_guard_keeps_last_good_state(tmp_path):
+    out = tmp_path / "diverged"
+    scene = load_scene(MODEL_CAGE, COARSE + [
+        "solver.kind=symplectic_euler", "solver.dt_s=2e-4", "solver.t_end_s=5",
+        "solver.check_interval=500", "solver.max_speed_m_s=0.001"])
+    with pytest.raises(RunFailed, match=r"diverged at step 500 .*node \d+ .*last good state"):
+        run_scene(scene, out, quiet=True, threads=1)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["converged"] is False and summary["diverged"] is True
+    assert (out / "snapshots" / "last_good.vtu").is_file()
+    assert not (out / "snapshots" / "final.vtu").exists()
+
+
+def test_unstable_time_step_is_refused(tmp_path, capsys):
+    rc = cli(["run", str(MODEL_CAGE), "--out", str(tmp_path / "r"), "--quiet",
+              *sum((["--set", o] for o in COARSE + ["solver.kind=rk4", "solver.dt_s=0.01"]),
+                   [])])
+    assert rc == 3
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "solver.dt_s" in err[0] and "stability limit" in err[0]

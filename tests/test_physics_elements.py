@@ -1,0 +1,464 @@
+"""Element-level physics checks of the Taichi kernels against closed-form results.
+
+Each test builds a small structure with :mod:`taichi_cage.build.primitives` (or rings by
+hand), runs a kernel or a solver on it and compares with an analytic value at a stated
+tolerance. Kernels compile per system (about 0.3 s a kernel), so each test builds as few
+systems as it can and reuses them with ``set_state``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from taichi_cage.build import build_structure
+from taichi_cage.build.model import ModelBuilder
+from taichi_cage.build.primitives import chain, net_panel, panel_basis, point_body
+from taichi_cage.components import Component
+from taichi_cage.physics.system import CageSystem
+from taichi_cage.scene import scene_from_dict
+from taichi_cage.scene.schema import Twine
+from taichi_cage.solvers import RK4, Monitor, SteadySolver, SymplecticEuler
+
+RHO, NU, G = 1025.0, 1.19e-6, 9.81  # sea water at 15 °C, PHYSICS.md conventions
+
+
+def make_system(model, slack=0.0) -> CageSystem:
+    return CageSystem(model, RHO, NU, G, slack)
+
+
+def solve(solver, system, scene):
+    result = solver.run(system, scene, Monitor(system, scene, quiet=True))
+    return result
+
+
+def transient_scene(make_scene, kind, dt, t_end):
+    return make_scene(solver={"kind": kind, "dt_s": dt, "t_end_s": t_end, "ramp_s": 0.0,
+                              "check_interval": 100_000, "shielding_interval": 10_000_000},
+                      hydrodynamics={"shielding": "none"})
+
+
+# ----------------------------------------------------------------------------- point bodies
+@pytest.fixture(scope="module")
+def body_in_air():
+    """2 kg point body 8 m above the water, with a displaced volume (so buoyancy would show,
+    10 N against a 19.6 N weight, if it acted above the surface) but no added mass."""
+    model = point_body([0.0, 0.0, 8.0], mass_kg=2.0, volume_m3=1e-3, cda_m2=0.01,
+                       added_mass_coefficient=0.0)
+    return make_system(model)
+
+
+def test_free_fall_rk4_exact(body_in_air, make_scene):
+    """Above the surface only the weight acts: z = z0 - ½ g t², w = -g t. RK4 integrates a
+    constant acceleration exactly, so only round-off remains."""
+    s = body_in_air
+    s.set_state(s.model.position_m)
+    res = solve(RK4(), s, transient_scene(make_scene, "rk4", 0.01, 1.2))
+    t = res.sim_time_s
+    assert res.steps == 120 and t == pytest.approx(1.2, rel=1e-12)
+    drop = s.model.position_m[0, 2] - s.positions()[0, 2]
+    assert abs(drop - 0.5 * G * t * t) / (0.5 * G * t * t) < 1e-9
+    assert abs(s.velocities()[0, 2] + G * t) / (G * t) < 1e-9
+    assert np.all(s.positions()[0, :2] == 0.0) and np.all(s.positions()[:, 2] > 0)
+
+
+def test_free_fall_symplectic_euler_first_order(body_in_air, make_scene):
+    """Symplectic Euler (v += a dt, then x += v dt) on a constant acceleration gives
+    x_N = x0 - g dt² N (N + 1) / 2 = x0 - ½ g T² - ½ g T dt: the error is ½ g T dt, exactly
+    first order in dt."""
+    s = body_in_air
+    errors = []
+    dts = (0.02, 0.01, 0.005)
+    for dt in dts:
+        s.set_state(s.model.position_m)
+        res = solve(SymplecticEuler(), s, transient_scene(make_scene, "symplectic_euler", dt,
+                                                          1.2))
+        n, t = res.steps, res.sim_time_s
+        drop = s.model.position_m[0, 2] - s.positions()[0, 2]
+        assert drop == pytest.approx(G * dt * dt * n * (n + 1) / 2, rel=1e-12)
+        errors.append(drop - 0.5 * G * t * t)
+        assert errors[-1] == pytest.approx(0.5 * G * t * dt, rel=1e-9)
+    ratios = [errors[i] / errors[i + 1] for i in range(len(dts) - 1)]
+    assert ratios == pytest.approx([2.0, 2.0], rel=1e-9)
+
+
+def test_no_added_mass_above_the_surface(make_scene):
+    """Above the still-water surface a body gets its weight in air only (PHYSICS.md §1,
+    000 eq. 12); its added mass is "hydrodynamic added mass when submerged" (Model field
+    docs), so a body with a displaced volume still falls at g in air."""
+    model = point_body([0.0, 0.0, 8.0], mass_kg=1.0, volume_m3=1e-3,
+                       added_mass_coefficient=0.5)
+    s = make_system(model)
+    dt = 0.01
+    res = solve(SymplecticEuler(), s, transient_scene(make_scene, "symplectic_euler", dt, 0.5))
+    n = res.steps
+    drop = model.position_m[0, 2] - s.positions()[0, 2]
+    assert drop == pytest.approx(G * dt * dt * n * (n + 1) / 2, rel=1e-9)
+
+
+def test_terminal_sinking_velocity(make_scene):
+    """A steel sphere (Ø20 mm, C_d = 0.47) released from rest in still water:
+    (m + m_a) dw/dt = (m - ρV) g - ½ ρ C_d A w², so w(t) = w_T tanh(t / τ) with
+    w_T = sqrt(2 (m - ρV) g / (ρ C_d A)) and τ = (m + m_a) w_T / ((m - ρV) g),
+    m_a = 0.5 ρ V (sphere). Checked early in the transient (inertia incl. added mass) and at
+    the terminal speed (within 0.5 %)."""
+    d, rho_s, cd = 0.02, 7850.0, 0.47
+    vol = math.pi * d**3 / 6
+    mass = rho_s * vol
+    area = math.pi * d * d / 4
+    model = point_body([0.0, 0.0, -1.0], mass, vol, cda_m2=cd * area)
+    s = make_system(model)
+    w_t = math.sqrt(2 * (mass - RHO * vol) * G / (RHO * cd * area))
+    tau = (mass + 0.5 * RHO * vol) * w_t / ((mass - RHO * vol) * G)
+    t1 = 0.25
+    res = solve(RK4(), s, transient_scene(make_scene, "rk4", 0.005, t1))
+    w1 = -s.velocities()[0, 2]
+    assert w1 == pytest.approx(w_t * math.tanh(res.sim_time_s / tau), rel=1e-6)
+    solve(RK4(), s, transient_scene(make_scene, "rk4", 0.01, 2.25))  # continues: t = 2.5 s
+    w = -s.velocities()[0, 2]
+    assert 2.5 / tau > 8  # tanh(8) = 1 - 2e-7: steady to far below the tolerance
+    assert abs(w - w_t) / w_t < 5e-3
+    assert abs(w - w_t) / w_t < 1e-6  # what it actually reaches
+    assert np.all(s.positions()[:, 2] < 0)
+
+
+# ---------------------------------------------------------------------- elastic catenary
+def elastic_catenary(span, length, w, ea):
+    """Symmetric elastic catenary (Irvine 1981, Cable Structures, eqs. 2.5-2.6) between two
+    supports at one level: with the unstretched coordinate s from the lowest point,
+    x(s) = H s / EA + (H/w) asinh(w s / H) and z(s) = w s² / (2 EA) + (H/w)(sqrt(1 + (w s/H)²)
+    - 1). Solve x(L/2) = span/2 for H by bisection; return (H, mid-span sag, end tension)."""
+    half = length / 2
+
+    def x_end(h):
+        return h * half / ea + (h / w) * math.asinh(w * half / h)
+
+    lo, hi = 1e-9 * w * length, 1e3 * w * length + ea
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if x_end(mid) < span / 2 else (lo, mid)
+    h = 0.5 * (lo + hi)
+    sag = w * half * half / (2 * ea) + (h / w) * (math.sqrt(1 + (w * half / h) ** 2) - 1)
+    return h, sag, math.hypot(h, w * half)
+
+
+def discrete_chain(span, length, n, w, ea):
+    """Exact equilibrium of the lumped model itself: n equal springs (unstretched L/n), each
+    interior node carrying w L/n, segment k carrying the vertical force V_k = w (L/n)
+    ((n - 1)/2 - (k - 1)). Bisection on H; returns (H, mid-span sag, support reaction), the
+    reaction including the half segment lumped on the fixed end node."""
+    l0 = length / n
+    wn = w * l0
+    vk = wn * ((n - 1) / 2 - np.arange(n))
+
+    def geometry(h):
+        t = np.hypot(h, vk)
+        stretched = l0 * (1 + t / ea)
+        return (stretched * h / t).sum(), (stretched * vk / t)[: n // 2].sum()
+
+    lo, hi = 1e-9 * w * length, 1e3 * w * length + ea
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if geometry(mid)[0] < span else (lo, mid)
+    h = 0.5 * (lo + hi)
+    return h, geometry(h)[1], math.hypot(h, vk[0] + wn / 2)
+
+
+def test_elastic_catenary(make_scene):
+    """A 12 m line (2 kg/m, 0.25 l/m displaced: w = 17.1 N/m in water, EA = 13 kN, so about
+    1 % strain) hanging between supports 10 m apart at 3 m depth, 60 segments, relaxed by the
+    steady solver: mid-span sag and end tension within 1 % of the elastic catenary. The
+    lumped model's own exact solution shows the discretisation error is far below that."""
+    span, length, ea, mu, area = 10.0, 12.0, 1.3e4, 2.0, 2.5e-4
+    w = (mu - RHO * area) * G
+    n = 60
+    h_c, sag_c, t_c = elastic_catenary(span, length, w, ea)
+    # discretisation error of the lumped model (40-80 segments) vs the continuous catenary
+    for n_d in (40, 60, 80):
+        h_d, sag_d, t_d = discrete_chain(span, length, n_d, w, ea)
+        assert abs(sag_d - sag_c) / sag_c < 1e-3
+        assert abs(t_d - t_c) / t_c < 1e-3
+    h_d, sag_d, t_d = discrete_chain(span, length, n, w, ea)
+    # elasticity matters at this strain: the inextensible catenary is off by more than 1 %
+    sag_inext = elastic_catenary(span, length, w, 1e30)[1]
+    assert abs(sag_inext - sag_c) / sag_c > 0.02
+
+    model = chain([-span / 2, 0.0, -3.0], [span / 2, 0.0, -3.0], n, length, ea, mu, area)
+    s = make_system(model)
+    scene = make_scene(solver={"kind": "steady", "residual_tol_N": 1e-8,
+                               "max_iterations": 200_000, "check_interval": 200},
+                       hydrodynamics={"shielding": "none"})
+    res = solve(SteadySolver(), s, scene)
+    assert res.converged, res.message
+    x = s.positions()
+    sag = -3.0 - x[model.node_sets["chain.middle"][0], 2]
+    s.compute_forces(1.0, 0)
+    reaction = np.linalg.norm(s.force.to_numpy()[model.node_sets["chain.ends"]], axis=1)
+    assert abs(sag - sag_c) / sag_c < 1e-2
+    assert np.all(np.abs(reaction - t_c) / t_c < 1e-2)
+    # and the relaxed shape is the lumped model's exact equilibrium
+    assert sag == pytest.approx(sag_d, rel=1e-6)
+    assert reaction == pytest.approx([t_d, t_d], rel=1e-6)
+    assert np.abs(x[:, 1]).max() == 0.0  # stays in its vertical plane
+    assert np.all(x[:, 2] < 0)
+
+
+# ------------------------------------------------------------------------ net panel drag
+TWINE = Twine()  # 002 cage net: d = 4 mm, l = 35.35 mm
+CN, CT, U = 1.2, 0.1, 0.5
+
+
+@pytest.fixture(scope="module")
+def panel():
+    """3 m × 2 m fixed panel, 6 × 4 virtual meshes of 0.5 m, normal to +x, at 5 m depth."""
+    model = net_panel(3.0, 2.0, 6, 4, TWINE, normal=(1.0, 0.0, 0.0), centre=(0.0, 0.0, -5.0),
+                      fixed=True, normal_cd=CN, tangential_cd=CT, reynolds_cd=False)
+    s = make_system(model)
+    s.set_current([U, 0.0, 0.0])
+    return s
+
+
+def bar_area(model, x, springs):
+    length = np.linalg.norm(x[model.springs[springs, 1]] - x[model.springs[springs, 0]], axis=1)
+    return float((model.drag_width_m[springs] * length).sum())
+
+
+def total_hydro(s) -> np.ndarray:
+    s.compute_forces(1.0, 0)
+    return s.hydro.to_numpy().sum(axis=0)
+
+
+def rotation(yaw_deg, pitch_deg) -> np.ndarray:
+    y, p = math.radians(yaw_deg), math.radians(pitch_deg)
+    rz = np.array([[math.cos(y), -math.sin(y), 0], [math.sin(y), math.cos(y), 0], [0, 0, 1]])
+    ry = np.array([[math.cos(p), 0, -math.sin(p)], [0, 1, 0], [math.sin(p), 0, math.cos(p)]])
+    return rz @ ry
+
+
+def test_panel_projected_twine_area(panel):
+    """Mesh grouping keeps the real net's projected twine area: Σ drag_width × length =
+    2 (d/l) W H, d/l W H in each bar direction (half bands on the boundary rows and
+    columns); the knot overlap (d/l)² W H is what separates it from the solidity Sn."""
+    m = panel.model
+    area = 3.0 * 2.0
+    r = TWINE.diameter_m / TWINE.mesh_bar_m
+    x = m.position_m
+    a_u, a_v = bar_area(m, x, m.info["springs_u"]), bar_area(m, x, m.info["springs_v"])
+    assert a_u == pytest.approx(r * area, rel=1e-13)
+    assert a_v == pytest.approx(r * area, rel=1e-13)
+    assert a_u + a_v == pytest.approx(m.info["projected_twine_area_m2"], rel=1e-13)
+    assert (a_u + a_v) - TWINE.solidity * area == pytest.approx(r * r * area, rel=1e-12)
+    # mass of twine as in the real net: two bars of length l per l² of netting
+    twine_mass = 2 * TWINE.density_kg_m3 * math.pi * TWINE.diameter_m**2 / 4 * area / \
+        TWINE.mesh_bar_m
+    assert m.total_mass_kg() == pytest.approx(twine_mass, rel=1e-13)
+
+
+def test_panel_drag_normal_flow(panel):
+    """Flow normal to the panel: every bar is cross-flow, F = ½ ρ C_n (Σ w L) U² along the
+    flow, no lift, to round-off."""
+    s = panel
+    s.set_state(s.model.position_m)
+    f = total_hydro(s)
+    a_tw = s.model.info["projected_twine_area_m2"]
+    expected = 0.5 * RHO * CN * a_tw * U * U
+    assert f[0] == pytest.approx(expected, rel=1e-13)
+    assert abs(f[1]) < 1e-13 * expected and abs(f[2]) < 1e-13 * expected
+
+
+def test_panel_drag_yawed(panel):
+    """Panel turned by θ = 30° about the vertical (normal n = (cos θ, sin θ, 0), in-plane
+    horizontal u = (-sin θ, cos θ, 0)). Cross-flow principle on square-hung bars, A_b = (d/l)
+    W H per direction: vertical bars see the whole flow normal to them, F = ½ ρ C_n A_b U² x̂;
+    horizontal bars see V_n = U cos θ n, V_t = -U sin θ u. Normal and tangential parts:
+    F·n = ½ ρ U² A_b C_n (cos θ + cos² θ), F·u = -½ ρ U² A_b (C_n sin θ + C_t sin² θ)."""
+    s = panel
+    m = s.model
+    theta = math.radians(30.0)
+    c0 = np.array([0.0, 0.0, -5.0])
+    rot = rotation(30.0, 0.0)
+    x = (m.position_m - c0) @ rot.T + c0
+    s.set_state(x)
+    f = total_hydro(s)
+    n = np.array([math.cos(theta), math.sin(theta), 0.0])
+    u = np.array([-math.sin(theta), math.cos(theta), 0.0])
+    a_b = m.info["projected_twine_area_m2"] / 2
+    q = 0.5 * RHO * U * U * a_b
+    f_n = q * CN * (math.cos(theta) + math.cos(theta) ** 2)
+    f_u = -q * (CN * math.sin(theta) + CT * math.sin(theta) ** 2)
+    scale = q * CN
+    assert abs(f @ n - f_n) < 1e-13 * scale
+    assert abs(f @ u - f_u) < 1e-13 * scale
+    assert abs(f[2]) < 1e-13 * scale
+    # in flow axes: drag and lift
+    assert f[0] == pytest.approx(f_n * math.cos(theta) - f_u * math.sin(theta), rel=1e-13)
+
+
+def test_panel_drag_compound_tilt(panel):
+    """Panel yawed 30° and pitched 20°: both bar families are oblique. For a family of
+    direction e with projected area A_b, cos α = x̂·e: F = ½ ρ A_b U² (C_n sin α (x̂ - cos α e)
+    + C_t |cos α| cos α e)."""
+    s = panel
+    m = s.model
+    c0 = np.array([0.0, 0.0, -5.0])
+    rot = rotation(30.0, 20.0)
+    s.set_state((m.position_m - c0) @ rot.T + c0)
+    f = total_hydro(s)
+    u0, v0, _ = panel_basis((1.0, 0.0, 0.0))
+    a_b = m.info["projected_twine_area_m2"] / 2
+    xh = np.array([1.0, 0.0, 0.0])
+    expected = np.zeros(3)
+    for e in (rot @ u0, rot @ v0):
+        ca = float(xh @ e)
+        sa = math.sqrt(1 - ca * ca)
+        expected += 0.5 * RHO * a_b * U * U * (CN * sa * (xh - ca * e) + CT * abs(ca) * ca * e)
+    assert np.abs(f - expected).max() < 1e-13 * 0.5 * RHO * a_b * U * U * CN
+
+
+# ---------------------------------------------------------------- Choo & Casarella C_n
+def choo_casarella(re):
+    """001 eq. 15 / PHYSICS.md §2 in numpy (Re clipped to [1e-3, 2.33e5] like the kernel)."""
+    re = np.clip(np.asarray(re, float), 1e-3, None)
+    s = -0.07721565 + np.log(8.0 / re)
+    low = 8 * np.pi / (re * s) * (1 - 0.87 / s**2)
+    mid = 1.45 + 8.55 * re**-0.90
+    high = 1.1 + 4.0 / np.sqrt(np.minimum(re, 2.33e5))
+    return np.where(re <= 1, low, np.where(re <= 30, mid, high))
+
+
+def test_choo_casarella_cn():
+    """One Ø4 mm bar across the flow, Re-dependent C_n: the kernel's F / (½ ρ d L U²) equals
+    the numpy law at Re from 1e-4 to 1e6 (to 1e-12); the published piecewise fit jumps by
+    1.7 % at Re = 1 and 1.1 % at Re = 30 (kernel and numpy alike), and is flat above 2.33e5."""
+    d, length = 0.004, 1.0
+    model = chain([0.0, -0.5, -5.0], [0.0, 0.5, -5.0], 1, length, 1e3, 0.0, 0.0,
+                  drag_width_m=d, twine_diameter_m=d, reynolds_cd=True, normal_cd=9.9,
+                  tangential_cd=0.1)
+    s = make_system(model)
+    eps = 1e-9
+    res = np.array([1e-4, 2e-3, 0.05, 0.5, 1 - eps, 1 + eps, 5.0, 30 - 30 * eps,
+                    30 + 30 * eps, 1e3, 1e5, 2.33e5, 1e6])
+    cn = []
+    for re in res:
+        speed = re * NU / d
+        s.set_current([speed, 0.0, 0.0])
+        f = total_hydro(s)
+        q = 0.5 * RHO * d * length * speed * speed
+        assert abs(f[1]) < 1e-14 * q and abs(f[2]) < 1e-14 * q
+        cn.append(f[0] / q)
+    cn = np.array(cn)
+    np.testing.assert_allclose(cn, choo_casarella(res), rtol=1e-12)
+    jump_1 = abs(cn[5] / cn[4] - 1)
+    jump_30 = abs(cn[8] / cn[7] - 1)
+    assert 0.015 < jump_1 < 0.02 and 0.01 < jump_30 < 0.012
+    assert cn[-1] == pytest.approx(cn[-2], rel=1e-12)
+
+
+# ------------------------------------------------------------------------------- volume
+K_SLICES, M_RINGS = 12, 5
+
+
+def ring_model(rings: np.ndarray, apex=None) -> ModelBuilder:
+    """Fixed nodes on rings (M, K, 3) (top first, angles increasing), optionally closing at an
+    apex node, with a trivial ring of springs on the top ring."""
+    m, k = rings.shape[:2]
+    b = ModelBuilder(RHO, 1.0)
+    idx = b.add_nodes(rings.reshape(-1, 3), Component.CAGE_NET, fixed=True).reshape(m, k)
+    b.add_springs(idx[0], np.roll(idx[0], -1), component=Component.CAGE_NET,
+                  axial_stiffness_N=1.0, tension_only=False)
+    if apex is not None:
+        a = b.add_nodes([apex], Component.CAGE_NET, fixed=True)[0]
+        idx = np.vstack([idx, np.full((1, k), a)])
+    b.volume_rings = idx.astype(np.int64)
+    return b.finish()
+
+
+def polygon_area(radius, k=K_SLICES):
+    return 0.5 * k * radius * radius * math.sin(2 * math.pi / k)
+
+
+def rings_of(radius, z, shift=None, k=K_SLICES):
+    """Regular k-gons of the given radii at heights z, centres shifted by shift (M, 2)."""
+    th = 2 * math.pi * np.arange(k) / k
+    radius = np.broadcast_to(np.asarray(radius, float), np.shape(z))
+    out = np.stack([radius[:, None] * np.cos(th), radius[:, None] * np.sin(th),
+                    np.repeat(np.asarray(z, float)[:, None], k, axis=1)], axis=-1)
+    if shift is not None:
+        out[..., :2] += np.asarray(shift)[:, None, :]
+    return out
+
+
+def test_volume_kernel_analytic_shapes():
+    """Tetrahedral volume (002 §2.3) of polyhedra with planar faces is exact: a 12-gon prism
+    (K/2) R² sin(2π/K) H, a frustum H/3 (A1 + A2 + sqrt(A1 A2)), a prism sheared by
+    z tan 25° (Cavalieri: A H) and moved off the axis, a cone A H / 3; each to 1e-10."""
+    z = -np.linspace(0.0, 3.0, M_RINGS)
+    s = make_system(ring_model(rings_of(2.0, z)))
+    assert s.volume_m3() == pytest.approx(polygon_area(2.0) * 3.0, rel=1e-10)
+    # frustum, top radius 3, bottom 1.5, 4 m deep; sides stay planar with intermediate rings
+    zf = -np.linspace(0.0, 4.0, M_RINGS)
+    rf = 3.0 + (1.5 - 3.0) * (-zf / 4.0)
+    s.set_state(rings_of(rf, zf).reshape(-1, 3))
+    a1, a2 = polygon_area(3.0), polygon_area(1.5)
+    assert s.volume_m3() == pytest.approx(4.0 / 3 * (a1 + a2 + math.sqrt(a1 * a2)), rel=1e-10)
+    # sheared cylinder, and off the axis: rings shifted sideways by z tan φ (plus a constant)
+    shift = np.stack([-z * math.tan(math.radians(25.0)) + 7.0, np.full_like(z, -3.0)], axis=1)
+    s.set_state(rings_of(2.0, z, shift).reshape(-1, 3))
+    assert s.volume_m3() == pytest.approx(polygon_area(2.0) * 3.0, rel=1e-10)
+    # cone: rings shrinking linearly to an apex node 5 m below the top
+    zc = -np.linspace(0.0, 5.0, M_RINGS)[:-1]
+    cone = make_system(ring_model(rings_of(2.5 * (1 + zc / 5.0), zc), apex=[0.0, 0.0, -5.0]))
+    assert cone.volume_m3() == pytest.approx(polygon_area(2.5) * 5.0 / 3, rel=1e-10)
+
+
+def test_default_cage_initial_volume(make_scene):
+    """The 25 m × 15 m cage of 002 Table 1 (72 columns): its initial net is a 72-gon prism,
+    (72/2) R² sin(2π/72) H exactly, within 0.2 % of 002's π R² H = 7363.1 m³."""
+    scene = scene_from_dict({})
+    model = build_structure(scene)
+    s = make_system(model)
+    v = s.volume_m3()
+    na = scene.cage.meshes_around
+    assert v == pytest.approx(polygon_area(12.5, na) * 15.0, rel=1e-10)
+    assert abs(v - 7363.1) / 7363.1 < 2e-3
+
+
+# ------------------------------------------------------------------- Newton's third law
+def internal_force_sum(s, x, v, current):
+    """Σ over nodes of (force - fluid load - weight/buoyancy): the springs' net force."""
+    m = s.model
+    s.set_state(x, v)
+    s.set_current(current)
+    s.compute_forces(1.0, 1)
+    f = s.force.to_numpy() - s.hydro.to_numpy()
+    f[:, 2] -= -m.mass_kg * G + np.where(x[:, 2] <= 0, RHO * m.volume_m3 * G, 0.0)
+    return f.sum(axis=0), np.abs(f).sum()
+
+
+@pytest.mark.parametrize("kind", ["net", "chain"])
+def test_spring_forces_balance(kind):
+    """Newton's third law: on a randomly deformed net (bars stretched and slack) or chain,
+    moving through a current, with some nodes above the surface, the spring forces sum to
+    zero to round-off."""
+    rng = np.random.default_rng(7)
+    if kind == "net":
+        twine = Twine(knot_diameter_m=0.006)
+        model = net_panel(3.0, 2.0, 6, 4, twine, normal=(0.6, 0.8, 0.0), centre=(0, 0, -0.5),
+                          fixed=False, reynolds_cd=True)
+        jitter = 0.15
+    else:
+        model = chain([0.0, 0.0, -2.0], [8.0, 1.0, 1.0], 30, 12.0, 5e4, 1.5, 2e-4,
+                      drag_width_m=0.02)
+        jitter = 0.2
+    s = make_system(model, slack=1e-4)
+    x = model.position_m + rng.normal(0.0, jitter, model.position_m.shape)
+    v = rng.normal(0.0, 0.3, x.shape)
+    total, scale = internal_force_sum(s, x, v, [0.4, -0.2, 0.05])
+    strain = np.linalg.norm(x[model.springs[:, 1]] - x[model.springs[:, 0]], axis=1) \
+        / model.rest_length_m - 1
+    assert np.any(strain > 0.01) and np.any(strain < -0.01)  # both regimes exercised
+    assert np.any(x[:, 2] > 0) and np.any(x[:, 2] < 0)
+    assert scale > 1.0
+    assert np.abs(total).max() < 1e-13 * scale
