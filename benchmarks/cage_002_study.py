@@ -77,7 +77,7 @@ def main(argv=None) -> int:
         tag = "cached" if skipped else f"{s.get('wall_time_s', 0):.1f} s"
         print(f"  {job.label['variant']:>20s} {job.label['speed_m_s']:.1f} m/s: volume ratio "
               f"{s.get('volume_ratio', float('nan')):.4f} converged={s.get('converged')} "
-              f"({tag})", flush=True)
+              f"({tag}){' ' + s['error'] if s.get('error') else ''}", flush=True)
 
     summaries = run_jobs(jobs, args.workers, progress)
     wall = time.perf_counter() - t0

@@ -80,10 +80,34 @@ def metrics(model, x: np.ndarray, scene: Scene) -> dict:
         out["lower_rim_depth_max_m"] = float(-rim[:, 2].min())
         out["lower_rim_offset_m"] = float(rim[:, 0].mean() - model.position_m[
             sets["lower_rim.all"], 0].mean())
+    if "egg_net.lower_edge" in sets:
+        edge = sets["egg_net.lower_edge"]
+        d = scene.current.direction_deg * np.pi / 180
+        along = model.position_m[edge] @ np.array([np.cos(d), np.sin(d), 0.0])
+        out["egg_net_bottom_depth_upstream_m"] = float(-x[edge[np.argmin(along)], 2])
+        out["egg_net_bottom_depth_downstream_m"] = float(-x[edge[np.argmax(along)], 2])
+        out["egg_net_bottom_depth_min_m"] = float(-x[edge, 2].max())
     if "cage_net.lower_edge" in sets:
         edge = x[sets["cage_net.lower_edge"]]
         out["cage_lower_edge_depth_min_m"] = float(-edge[:, 2].max())
     return out
+
+
+def contact_settings(scene: Scene, model) -> dict | None:
+    """Contact parameters for the system, or None when the scene has no egg net."""
+    if not scene.egg_net.enabled:
+        return None
+    from .physics.contact import hertz_alpha
+
+    c = scene.contact
+    stiffness = c.stiffness
+    if stiffness == "hertz002":
+        cage, egg = scene.cage.net, scene.egg_net.net
+        stiffness = hertz_alpha(cage.diameter_m / 2, cage.youngs_modulus_Pa, c.poisson_ratio,
+                                egg.diameter_m / 2, egg.youngs_modulus_Pa, c.poisson_ratio)
+    mesh = scene.egg_net.height_m / scene.egg_net.meshes_deep
+    return {"thickness_m": c.thickness_m, "depth_m": c.search_depth_meshes * mesh,
+            "stiffness": stiffness, "rebuild_interval": c.rebuild_interval}
 
 
 def run_scene(scene: Scene, out_dir: str | Path, *, render: bool | None = None,
@@ -107,7 +131,8 @@ def run_scene(scene: Scene, out_dir: str | Path, *, render: bool | None = None,
     from .solvers import Diverged, Monitor, UnstableTimeStep, make_solver
 
     system = CageSystem(model, scene.water.density_kg_m3, scene.water.kinematic_viscosity_m2_s,
-                        scene.water.gravity_m_s2, scene.solver.slack_stiffness_fraction)
+                        scene.water.gravity_m_s2, scene.solver.slack_stiffness_fraction,
+                        contact=contact_settings(scene, model))
     volume_initial = system.volume_m3()
     _snapshot(model, model.position_m, out / "snapshots" / "initial.vtu", 0.0)
 
@@ -173,7 +198,7 @@ def _summary(scene, model, system, monitor, result, x, volume_initial, wall, thr
 
     last = monitor.rows[-1] if monitor.rows else {}
     volume = float(system.volume_m3())
-    system.compute_forces(1.0, 0 if scene.solver.kind == "steady" else 1)
+    system.evaluate_forces(1.0, 0 if scene.solver.kind == "steady" else 1)
     force = system.force.to_numpy()
     hydro = system.hydro.to_numpy().sum(axis=0)
     tensions = spring_tensions(model, x, system.slack)
@@ -204,6 +229,7 @@ def _summary(scene, model, system, monitor, result, x, volume_initial, wall, thr
             for c in np.unique(model.spring_component)
         },
         **metrics(model, x, scene),
+        **system.contact_stats(),
         "machine": {"node": platform.node(), "cpu": platform.processor() or platform.machine(),
                     "threads": threads, "precision": runtime.current().get("precision"),
                     "arch": runtime.current().get("arch")},

@@ -72,6 +72,49 @@ def knots_per_virtual_knot(twine: Twine, area_m2) -> np.ndarray:
     return np.asarray(area_m2) / twine.mesh_bar_m**2
 
 
+def cylinder_net(b: ModelBuilder, radius: float, height: float, na: int, nd: int, twine: Twine,
+                 component: Component, hyd) -> np.ndarray:
+    """Square-hung cylindrical net from z = 0 down to −height, top ring fixed (laced to the
+    upper rim), grouped into ``na`` × ``nd`` virtual meshes; returns node ids (nd+1, na).
+    Adds the bars, knots (if any) and the panels (for shielding, contact and drawing)."""
+    theta = 2 * math.pi * np.arange(na) / na
+    z = -height * np.arange(nd + 1) / nd
+    tt, zz = np.meshgrid(theta, z)  # (nd+1, na)
+    pos = np.stack([radius * np.cos(tt), radius * np.sin(tt), zz], axis=-1).reshape(-1, 3)
+    fixed = np.zeros((nd + 1, na), bool)
+    fixed[0] = True  # laced to the upper rim, held fixed as in 002
+    ids = b.add_nodes(pos, component, fixed=fixed.ravel()).reshape(nd + 1, na)
+    Lh = 2 * radius * math.sin(math.pi / na)  # chord between columns
+    Lv = height / nd
+    drag = dict(normal_cd=hyd.normal_drag_coefficient,
+                tangential_cd=hyd.tangential_drag_coefficient,
+                reynolds_cd=hyd.twine_drag == "reynolds")
+    # horizontal bars: ring k, columns j → j+1; band height Lv (half at the top and bottom rows)
+    band = np.full(nd + 1, Lv)
+    band[[0, -1]] = Lv / 2
+    props = _net_line_props(twine, np.repeat(band / twine.mesh_bar_m, na))
+    props.update(drag)
+    b.add_springs(ids.ravel(), np.roll(ids, -1, axis=1).ravel(), component=component, **props)
+    # vertical bars: column j, ring k → k+1; band width Lh
+    props = _net_line_props(twine, Lh / twine.mesh_bar_m)
+    props.update(drag)
+    b.add_springs(ids[:-1, :].ravel(), ids[1:, :].ravel(), component=component, **props)
+    # knots: one real knot per l² of netting, grouped onto the virtual knots
+    if twine.knot_diameter_m > 0:
+        node_area = np.outer(band, np.full(na, Lh)).ravel()
+        n_knots = knots_per_virtual_knot(twine, node_area)
+        vol_knot = math.pi * twine.knot_diameter_m**3 / 6
+        b.add_point_mass(ids.ravel(), n_knots * vol_knot * twine.density_kg_m3,
+                         n_knots * vol_knot,
+                         cda_m2=hyd.knot_drag_coefficient * n_knots * math.pi
+                         * twine.knot_diameter_m**2 / 4)
+    q = np.array([(ids[k, j], ids[k, (j + 1) % na], ids[k + 1, (j + 1) % na], ids[k + 1, j])
+                  for k in range(nd) for j in range(na)])
+    b.add_triangles(np.concatenate([q[:, [0, 1, 2]], q[:, [0, 2, 3]]]), twine.solidity,
+                    component)
+    return ids
+
+
 def build_cage(scene: Scene, b: ModelBuilder | None = None) -> Model | ModelBuilder:
     """Build the cage of ``scene``; returns a Model (or extends the given builder)."""
     own = b is None
@@ -89,43 +132,9 @@ def build_cage(scene: Scene, b: ModelBuilder | None = None) -> Model | ModelBuil
 
     # ---------------------------------------------------------- side net
     theta = 2 * math.pi * np.arange(na) / na
-    z = -H * np.arange(nd + 1) / nd
-    tt, zz = np.meshgrid(theta, z)  # (nd+1, na)
-    side_pos = np.stack([R * np.cos(tt), R * np.sin(tt), zz], axis=-1).reshape(-1, 3)
-    fixed = np.zeros((nd + 1, na), bool)
-    fixed[0] = True  # laced to the upper rim, held fixed as in 002
-    side = b.add_nodes(side_pos, Component.CAGE_NET, fixed=fixed.ravel()).reshape(nd + 1, na)
-
+    side = cylinder_net(b, R, H, na, nd, net, Component.CAGE_NET, hyd)
     Lh = 2 * R * math.sin(math.pi / na)  # chord between columns
     Lv = H / nd
-    # horizontal bars: ring k, columns j → j+1; band height Lv (half at the top and bottom rows)
-    band = np.full(nd + 1, Lv)
-    band[[0, -1]] = Lv / 2
-    hi = side[:, :].ravel()
-    hj = np.roll(side, -1, axis=1).ravel()
-    n_par_h = np.repeat(band / net.mesh_bar_m, na)
-    props = _net_line_props(net, n_par_h)
-    props.update(normal_cd=cn, tangential_cd=ct, reynolds_cd=use_re)
-    b.add_springs(hi, hj, component=Component.CAGE_NET, **props)
-    # vertical bars: column j, ring k → k+1; band width Lh
-    vi = side[:-1, :].ravel()
-    vj = side[1:, :].ravel()
-    props = _net_line_props(net, Lh / net.mesh_bar_m)
-    props.update(normal_cd=cn, tangential_cd=ct, reynolds_cd=use_re)
-    b.add_springs(vi, vj, component=Component.CAGE_NET, **props)
-    # knots: one real knot per l² of netting, grouped onto the virtual knots
-    node_area = np.outer(band, np.full(na, Lh)).ravel()
-    if net.knot_diameter_m > 0:
-        n_knots = knots_per_virtual_knot(net, node_area)
-        vol_knot = math.pi * net.knot_diameter_m**3 / 6
-        b.add_point_mass(side.ravel(), n_knots * vol_knot * net.density_kg_m3,
-                         n_knots * vol_knot,
-                         cda_m2=hyd.knot_drag_coefficient * n_knots * math.pi
-                         * net.knot_diameter_m**2 / 4)
-    quads = [(side[k, j], side[k, (j + 1) % na], side[k + 1, (j + 1) % na], side[k + 1, j])
-             for k in range(nd) for j in range(na)]
-    q = np.array(quads)
-    b.add_triangles(np.concatenate([q[:, [0, 1, 2]], q[:, [0, 2, 3]]]), sn, Component.CAGE_NET)
     rings = [side[k] for k in range(nd + 1)]
     b.node_sets["cage_net.top_ring"] = side[0].copy()
     b.node_sets["cage_net.lower_edge"] = side[-1].copy()

@@ -46,6 +46,9 @@ class Model:
     triangle_component: np.ndarray  # (T,)
     # --- volume: rings × slices node indices, top ring first, closing at the bottom centre ---
     volume_rings: np.ndarray  # (M, K) int
+    #: (N,) +1/−1: side of the other net's panels (outward normal positive) a node must keep in
+    #: net-to-net contact; 0 = takes no part in contact
+    contact_side: np.ndarray = field(default_factory=lambda: np.zeros(0))
     node_sets: dict[str, np.ndarray] = field(default_factory=dict)
     info: dict = field(default_factory=dict)
 
@@ -104,6 +107,7 @@ class ModelBuilder:
         # lumped line-element properties, resolved in finish()
         self._lumped: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
         self._extra_cda: list[tuple[np.ndarray, np.ndarray]] = []
+        self._contact: list[tuple[np.ndarray, float]] = []
 
     # ---------------------------------------------------------------- nodes
     def add_nodes(self, positions, component: Component, fixed=False) -> np.ndarray:
@@ -191,6 +195,10 @@ class ModelBuilder:
         self._tri_sn.append(np.full(len(tris), float(solidity)))
         self._tri_comp.append(np.full(len(tris), int(component)))
 
+    def set_contact_side(self, nodes, side: float) -> None:
+        """Tag nodes for net-to-net contact with the side of the other net they keep."""
+        self._contact.append((np.asarray(nodes, np.int64), float(side)))
+
     def positions(self) -> np.ndarray:
         return np.concatenate(self._pos) if self._pos else np.zeros((0, 3))
 
@@ -219,6 +227,9 @@ class ModelBuilder:
             bad = int(np.flatnonzero((mass + amass <= 0) & free)[0])
             raise ValueError(f"node {bad} is free but has no mass")
         tris = np.concatenate(self._tri) if self._tri else np.zeros((0, 3), np.int64)
+        contact_side = np.zeros(n)
+        for nodes, side in self._contact:
+            contact_side[nodes] = side
         return Model(
             position_m=np.concatenate(self._pos),
             mass_kg=mass,
@@ -243,6 +254,7 @@ class ModelBuilder:
                                 else np.zeros(0, int)),
             volume_rings=(self.volume_rings if self.volume_rings is not None
                           else np.zeros((0, 0), np.int64)),
+            contact_side=contact_side,
             node_sets=dict(self.node_sets),
             info=dict(self.info, n_nodes=n),
         )

@@ -25,12 +25,16 @@ import numpy as np
 import taichi as ti
 
 from ..build.model import Model
+from .contact import ContactSet
+
+#: ``stiffness: auto``: penalty stiffness as a fraction of the contacting node's Σ EA/l
+CONTACT_AUTO_FRACTION = 0.25
 
 vec3 = ti.types.vector(3, ti.f64)
 
 # FIRE parameters (Bitzek et al. 2006; Guénolé et al. 2020 defaults). Steps are in units of the
 # Gershgorin-stable step of the fictitious masses (stability limit √2).
-FIRE_DT_START, FIRE_DT_MAX = 0.1, 1.0
+FIRE_DT_START, FIRE_DT_MAX, FIRE_DT_MIN = 0.1, 1.0, 0.02
 FIRE_N_MIN, FIRE_F_INC, FIRE_F_DEC = 5, 1.1, 0.5
 FIRE_ALPHA_START, FIRE_F_ALPHA = 0.1, 0.99
 
@@ -53,7 +57,9 @@ def choo_casarella_cn(re):
 @ti.data_oriented
 class CageSystem:
     def __init__(self, model: Model, water_density: float, viscosity: float, gravity: float,
-                 slack_stiffness_fraction: float = 0.0):
+                 slack_stiffness_fraction: float = 0.0, contact: dict | None = None):
+        """``contact``: None, or dict(thickness_m, depth_m, stiffness ('auto' | N/m),
+        rebuild_interval) for penalty contact between the tagged nets."""
         self.model = model
         n, s = model.n_nodes, model.n_springs
         self.n, self.s = n, s
@@ -150,7 +156,21 @@ class CageSystem:
         np.add.at(stiff, model.springs[:, 0], k)
         np.add.at(stiff, model.springs[:, 1], k)
         self.dr_mass.from_numpy(np.maximum(stiff, 1e-12))
+        self.contact = None
+        self.rebuild_interval = 1
+        if contact is not None and np.any(model.contact_side != 0):
+            k = contact["stiffness"]
+            k_nodes = (CONTACT_AUTO_FRACTION * stiff if k == "auto"
+                       else np.full(n, float(k)))
+            self.contact = ContactSet(model, contact["thickness_m"], contact["depth_m"],
+                                      k_nodes)
+            self.rebuild_interval = int(contact["rebuild_interval"])
+            # a contact adds up to its stiffness on the node and on the panel's vertices
+            tagged = model.contact_side != 0
+            stiff = stiff + 2.0 * k_nodes * tagged
+            self.dr_mass.from_numpy(np.maximum(stiff, 1e-12))
         self.node_stiffness = stiff
+        self.has_contact = self.contact is not None
 
     # ------------------------------------------------------------ host side
     def set_current(self, u) -> None:
@@ -220,6 +240,8 @@ class CageSystem:
                 fb = (0.25 * self.rho * self.width[s] * length) * (
                     cn * vn_mag * vn + self.ct[s] * vt.norm() * vt)
                 fh += fb  # half of the bar's load goes to each end
+        if ti.static(self.has_contact):
+            f += self.contact.node_force(i, X)
         return f + fh, fh
 
     @ti.kernel
@@ -230,6 +252,12 @@ class CageSystem:
             f, fh = self.node_force(i, self.x, self.v, ramp, use_vel)
             self.force[i] = f
             self.hydro[i] = fh
+
+    def evaluate_forces(self, ramp: float, use_vel: int) -> None:
+        """``compute_forces`` with fresh contact candidate lists."""
+        if self.contact is not None:
+            self.contact.build(self.x)
+        self.compute_forces(ramp, use_vel)
 
     # ------------------------------------------ dynamic relaxation (steady)
     # FIRE (Bitzek et al. 2006; FIRE 2.0 restart, Guénolé et al. 2020) on the fictitious masses
@@ -269,7 +297,7 @@ class CageSystem:
             self.fire_positive[None] = 0
             self.fire_restart[None] = 1
             self.fire_restarts[None] += 1
-            self.fire_dt[None] *= FIRE_F_DEC
+            self.fire_dt[None] = ti.max(self.fire_dt[None] * FIRE_F_DEC, FIRE_DT_MIN)
             self.fire_alpha[None] = FIRE_ALPHA_START
 
     @ti.func
@@ -336,13 +364,36 @@ class CageSystem:
         self.fire_restarts[None] = 0
 
     def relax_steps(self, n_steps: int, serial: bool) -> None:
-        if serial:
-            self.relax_steps_serial(n_steps)
-        else:
-            for _ in range(n_steps):
-                self.relax_forces()
-                self.relax_reduce()
-                self.relax_update()
+        for chunk in self._chunks(n_steps):
+            if serial:
+                self.relax_steps_serial(chunk)
+            else:
+                for _ in range(chunk):
+                    self.relax_forces()
+                    self.relax_reduce()
+                    self.relax_update()
+
+    def _chunks(self, n_steps: int):
+        """Split a batch at contact rebuilds (the candidate lists are refreshed first)."""
+        if self.contact is None:
+            if n_steps > 0:
+                yield n_steps
+            return
+        while n_steps > 0:
+            chunk = min(n_steps, self.rebuild_interval)
+            self.contact.build(self.x)
+            yield chunk
+            n_steps -= chunk
+
+    def contact_stats(self) -> dict:
+        if self.contact is None:
+            return {}
+        self.contact.build(self.x)
+        self.contact.stats(self.x)
+        return {"contacts": int(self.contact.n_active[None]),
+                "max_penetration_m": float(self.contact.max_pen[None]),
+                "contact_thickness_m": self.contact.thickness,
+                "contact_overflow": bool(self.contact.overflow[None])}
 
     @ti.func
     def node_inertia(self, i, X):

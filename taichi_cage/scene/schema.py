@@ -148,6 +148,48 @@ class Cage(Strict):
                                                                         weight_in_water_N=0.0))
 
 
+class EggNet(Strict):
+    """Egg collection net outside the top of the cage net, hung from the upper rim
+    (002 Table 1: PET, twine 353 µm, mesh bar 818 µm, Sn 0.6768, D 25.8 m, height 2.6 m, with
+    sinkers every 1 m along its lower edge)."""
+
+    enabled: bool = True
+    diameter_m: float = Field(25.8, gt=0, lt=1000)
+    height_m: float = Field(2.6, gt=0, lt=1000)
+    #: virtual meshes down the net (columns follow the cage: ``cage.meshes_around``)
+    meshes_deep: int = Field(4, ge=3, le=5000)
+    net: Twine = Field(default_factory=lambda: Twine(
+        material="PET", diameter_m=353e-6, mesh_bar_m=818e-6, density_kg_m3=1470.0,
+        # polyester textile yarn, ~10 GPa (Morton & Hearle, Physical Properties of Textile
+        # Fibres); the egg net's shape is set by drag and sinkers, not by its stretch
+        youngs_modulus_Pa=1.0e10))
+    #: weight in water of each sinker on the lower edge (002: 0, 19.6, 39.2, 58.9, 78.5 N)
+    sinker_weight_N: float = Field(0.0, ge=0, lt=1e6)
+    sinker_spacing_m: float = Field(1.0, gt=0, lt=1000)
+    sinker_density_kg_m3: float = Field(7850.0, gt=1100, lt=30000)  # iron
+    sinker_diameter_m: float = Field(0.05, gt=0, lt=5)
+
+
+class Contact(Strict):
+    """Penalty contact between the egg net and the cage net (002 §2.2): node against panel,
+    both ways, found by a spatial hash."""
+
+    #: gap the penalty keeps between a node and the other net's panels
+    thickness_m: float = Field(0.02, gt=0, lt=10)
+    #: penalty stiffness: ``auto`` = the contacting node's own spring stiffness Σ EA/l (keeps
+    #: the explicit step and the relaxation masses as they are), ``hertz002`` = 002 eqs. 12-13
+    #: α = (4/3)(1/σ) sqrt(R_i R_j/(R_i+R_j)) applied linearly as 002 does (N/m per virtual
+    #: contact; units of α are N/m^1.5 in Hertz's law), or a number in N/m
+    stiffness: Literal["auto", "hertz002"] | float = "auto"
+    poisson_ratio: float = Field(0.4, ge=0, lt=0.5)  # polymer twines
+    #: a node found up to this far on the wrong side of a panel is pushed back (side memory:
+    #: each node keeps the side of the other net it started on), in virtual meshes
+    search_depth_meshes: float = Field(0.5, gt=0, le=5)
+    #: iterations (or steps) between rebuilds of the hash's candidate lists (the narrow phase
+    #: runs at every force evaluation on those candidates, found with a skin of one search depth)
+    rebuild_interval: int = Field(10, ge=1, le=100000)
+
+
 class Hydrodynamics(Strict):
     #: normal drag coefficient of twines: Choo & Casarella's Re-dependent law (001 eq. 15) or a
     #: constant (PHYSICS.md §2: C_n = 1.2, C_t = 0.1)
@@ -200,6 +242,8 @@ class Scene(Strict):
     water: Water = Field(default_factory=Water)
     current: Current = Field(default_factory=Current)
     cage: Cage = Field(default_factory=Cage)
+    egg_net: EggNet = Field(default_factory=lambda: EggNet(enabled=False))
+    contact: Contact = Field(default_factory=Contact)
     hydrodynamics: Hydrodynamics = Field(default_factory=Hydrodynamics)
     solver: Solver = Field(default_factory=Solver)
     output: Output = Field(default_factory=Output)

@@ -65,8 +65,8 @@ class Monitor:
     # ------------------------------------------------------------ sampling
     def sample(self, step: int, time_s: float, residual: float, ke: float) -> dict:
         s = self.system
-        s.compute_forces(1.0 if self.scene.solver.kind == "steady" else self.ramp(time_s),
-                         0 if self.scene.solver.kind == "steady" else 1)
+        s.evaluate_forces(1.0 if self.scene.solver.kind == "steady" else self.ramp(time_s),
+                          0 if self.scene.solver.kind == "steady" else 1)
         hydro = s.hydro.to_numpy().sum(axis=0)
         x = s.positions()
         t = spring_tensions(s.model, x, s.slack)
@@ -74,6 +74,10 @@ class Monitor:
                    drag_x_N=hydro[0], drag_y_N=hydro[1], drag_z_N=hydro[2],
                    residual_N=residual, kinetic_energy_J=ke,
                    max_tension_N=float(t.max()) if len(t) else 0.0)
+        stats = s.contact_stats()
+        if stats:
+            row["contacts"] = stats["contacts"]
+            row["max_penetration_m"] = stats["max_penetration_m"]
         self.rows.append(row)
         self._maybe_snapshot(step, time_s, x)
         return row

@@ -47,17 +47,18 @@ class _Explicit:
         while step < n_steps:
             todo = min(sample_every - step % sample_every, n_steps - step,
                        cfg.shielding_interval - step % cfg.shielding_interval)
-            if serial:
-                # one launch for the whole batch: on one thread the launches cost more than
-                # the arithmetic of a cage-size step
-                self.steps_serial(system, todo, dt, t, cfg.ramp_s)
-                step += todo
-                t = step * dt
-            else:
-                for _ in range(todo):
-                    self.step(system, dt, t, monitor)
-                    step += 1
+            for chunk in system._chunks(todo):
+                if serial:
+                    # one launch for the whole batch: on one thread the launches cost more
+                    # than the arithmetic of a cage-size step
+                    self.steps_serial(system, chunk, dt, t, cfg.ramp_s)
+                    step += chunk
                     t = step * dt
+                else:
+                    for _ in range(chunk):
+                        self.step(system, dt, t, monitor)
+                        step += 1
+                        t = step * dt
             if step % cfg.shielding_interval == 0:
                 update_shielding(system, scene)
             if step % sample_every and step < n_steps:

@@ -1,0 +1,31 @@
+# The 25 m tuna cage of Lee, Kwon & Ji 2025 with its egg collection net (Table 1): PET, twine
+# 353 µm, mesh bar 818 µm, Sn 0.6768, 25.8 m across, 2.6 m high, outside the top of the cage
+# net, sinkers every 1 m along its lower edge. Penalty contact between the two nets.
+name: tuna_cage_egg_net_002
+description: 002 cage with egg collection net; sinkers 0-78.5 N, currents 0.2-0.6 m/s
+current:
+  speed_m_s: 0.2
+cage:
+  diameter_m: 25.0
+  depth_m: 15.0
+  meshes_around: 72
+  meshes_deep: 14
+  bottom_meshes_radial: 11
+egg_net:
+  enabled: true
+  diameter_m: 25.8
+  height_m: 2.6
+  meshes_deep: 4
+  sinker_weight_N: 0.0      # the paper: 0, 19.6, 39.2, 58.9, 78.5
+  sinker_spacing_m: 1.0
+contact:
+  thickness_m: 0.02
+  stiffness: auto
+hydrodynamics:
+  twine_drag: reynolds
+  shielding: kim2009
+solver:
+  kind: steady
+output:
+  snapshots: 5
+  render: true

@@ -1,0 +1,298 @@
+"""Penalty contact between two nets (002 §2.2), found by a spatial hash.
+
+Node against panel, both ways: every tagged node of one net is kept on its own side of the
+other net's panels (``Model.contact_side``: +1 outside = along the panels' outward normal, −1
+inside). For a node at signed distance ``d`` on its side of a panel (``d < thickness``, not
+deeper than ``depth`` on the wrong side, its projection inside the triangle) the penalty
+force ``k (thickness − d)`` pushes it back along the normal, and the panel's three nodes get
+the opposite force split by the barycentric weights of the projection (Newton's third law).
+The side memory is what stops tunnelling: a node that crossed a panel between two steps is
+still within ``depth`` of it and is pushed back to its own side.
+
+Broad phase: each contact panel's bounding box, inflated by the skin ``depth``, is binned by
+counting sort into a hashed uniform grid (count → serial prefix scan → serial fill, so every
+list has a fixed order); each node takes the candidate panels of its own cell. Rebuilt every
+``rebuild_interval`` evaluations; the narrow phase runs on the candidates at every force
+evaluation. Forces are gathered: a node sums its own pairs and, through a panel → pairs list,
+the reactions of the panels it is a vertex of, so sums are bit-reproducible.
+"""
+
+import math
+
+import numpy as np
+import taichi as ti
+
+from ..components import Component
+
+vec3 = ti.types.vector(3, ti.f64)
+
+MAX_CANDIDATES = 24  # panels a node may be near at once
+EDGE_BLEND = 0.25  # barycentric distance over which a panel's contact fades at its edges
+
+
+def hertz_alpha(r_i, e_i, nu_i, r_j, e_j, nu_j) -> float:
+    """002 eqs. 12-13: α = (4/3)(1/σ) sqrt(R_i R_j / (R_i + R_j)),
+    σ = (1 − ν_i²)/E_i + (1 − ν_j²)/E_j. In Hertz's law α has units N/m^1.5 (F = α δ^1.5);
+    002 applies it linearly, F = α δ, which is what is done here (N/m per virtual contact)."""
+    sigma = (1 - nu_i**2) / e_i + (1 - nu_j**2) / e_j
+    return 4.0 / 3.0 / sigma * math.sqrt(r_i * r_j / (r_i + r_j))
+
+
+def _hash_table_size(n_items: int) -> int:
+    size = 1024
+    while size < 4 * n_items:
+        size *= 2
+    return size
+
+
+@ti.data_oriented
+class ContactSet:
+    def __init__(self, model, thickness: float, depth: float, stiffness_per_node: np.ndarray):
+        n = model.n_nodes
+        side = np.asarray(model.contact_side, float)
+        group = np.zeros(n, np.int32)
+        group[(side != 0) & (model.node_component == Component.CAGE_NET)] = 1
+        group[(side != 0) & (model.node_component == Component.EGG_NET)] = 2
+        tri_group = np.zeros(len(model.triangles), np.int32)
+        tri_group[model.triangle_component == Component.CAGE_NET] = 1
+        tri_group[model.triangle_component == Component.EGG_NET] = 2
+        sel = np.flatnonzero(tri_group > 0)
+        tris = model.triangles[sel].astype(np.int32)
+        tgroup = tri_group[sel]
+        nt = max(len(tris), 1)
+        self.n, self.nt = n, len(tris)
+        self.thickness, self.depth = float(thickness), float(depth)
+        # cell size: the largest inflated panel box, so a box spans at most 2 cells per axis
+        x = model.position_m
+        if len(tris):
+            ext = (x[tris].max(axis=1) - x[tris].min(axis=1)).max()
+        else:
+            ext = 1.0
+        self.cell = float(1.25 * ext + 2 * depth)
+        self.table = _hash_table_size(8 * nt)
+        # node → contact panel CSR with the node's vertex slot (0, 1, 2)
+        ends = tris.ravel()
+        slots = np.tile(np.arange(3), len(tris))
+        tid = np.repeat(np.arange(len(tris)), 3)
+        order = np.lexsort((tid, ends))
+        counts = np.bincount(ends, minlength=n)
+        off = np.zeros(n + 1, np.int32)
+        np.cumsum(counts, out=off[1:])
+
+        f64, i32 = ti.f64, ti.i32
+        self.side = ti.field(f64, n)
+        self.group = ti.field(i32, n)
+        self.k = ti.field(f64, n)
+        self.tri = ti.Vector.field(3, i32, nt)
+        self.tri_group = ti.field(i32, nt)
+        self.nt_off = ti.field(i32, n + 1)
+        self.nt_tri = ti.field(i32, max(len(ends), 1))
+        self.nt_slot = ti.field(i32, max(len(ends), 1))
+        self.cell_count = ti.field(i32, self.table)
+        self.cell_start = ti.field(i32, self.table + 1)
+        self.cell_fill = ti.field(i32, self.table)
+        self.cell_items = ti.field(i32, 27 * nt)
+        self.cand = ti.field(i32, (n, MAX_CANDIDATES))
+        self.cand_n = ti.field(i32, n)
+        self.rt_count = ti.field(i32, nt)
+        self.rt_off = ti.field(i32, nt + 1)
+        self.rt_fill = ti.field(i32, nt)
+        self.rt_q = ti.field(i32, max(n * MAX_CANDIDATES, 1))
+        self.overflow = ti.field(i32, ())
+        self.n_active = ti.field(i32, ())
+        self.max_pen = ti.field(f64, ())
+
+        self.side.from_numpy(side)
+        self.group.from_numpy(group)
+        self.k.from_numpy(np.asarray(stiffness_per_node, float))
+        if len(tris):
+            self.tri.from_numpy(tris)
+            self.tri_group.from_numpy(tgroup)
+        self.nt_off.from_numpy(off)
+        if len(ends):
+            self.nt_tri.from_numpy(tid[order].astype(np.int32))
+            self.nt_slot.from_numpy(slots[order].astype(np.int32))
+        self.contact_nodes = np.flatnonzero(group > 0)
+
+    # ------------------------------------------------------------- hashing
+    @ti.func
+    def cell_of(self, p):
+        return ti.cast(ti.floor(p / self.cell), ti.i32)
+
+    @ti.func
+    def bucket(self, c):
+        h = (c[0] * 73856093) ^ (c[1] * 19349663) ^ (c[2] * 83492791)
+        return h & (self.table - 1)
+
+    @ti.func
+    def box(self, X, t):
+        a = X[self.tri[t][0]]
+        b = X[self.tri[t][1]]
+        c = X[self.tri[t][2]]
+        lo = ti.min(a, ti.min(b, c)) - self.depth
+        hi = ti.max(a, ti.max(b, c)) + self.depth
+        return lo, hi
+
+    @ti.kernel
+    def build(self, X: ti.template()):
+        """Rebuild the candidate lists (counting sort of panels into hashed cells)."""
+        for h in range(self.table):
+            self.cell_count[h] = 0
+        ti.loop_config(serialize=True)
+        for t in range(self.nt):
+            lo, hi = self.box(X, t)
+            c0 = self.cell_of(lo)
+            c1 = self.cell_of(hi)
+            for ix, iy, iz in ti.ndrange((c0[0], c1[0] + 1), (c0[1], c1[1] + 1),
+                                         (c0[2], c1[2] + 1)):
+                self.cell_count[self.bucket(ti.Vector([ix, iy, iz]))] += 1
+        ti.loop_config(serialize=True)
+        for h in range(self.table):
+            if h == 0:
+                self.cell_start[0] = 0
+            self.cell_start[h + 1] = self.cell_start[h] + self.cell_count[h]
+            self.cell_fill[h] = self.cell_start[h]
+        ti.loop_config(serialize=True)
+        for t in range(self.nt):
+            lo, hi = self.box(X, t)
+            c0 = self.cell_of(lo)
+            c1 = self.cell_of(hi)
+            for ix, iy, iz in ti.ndrange((c0[0], c1[0] + 1), (c0[1], c1[1] + 1),
+                                         (c0[2], c1[2] + 1)):
+                h = self.bucket(ti.Vector([ix, iy, iz]))
+                slot = self.cell_fill[h]
+                if slot < 27 * self.nt:
+                    self.cell_items[slot] = t
+                self.cell_fill[h] = slot + 1
+        for q in range(self.n):
+            self.cand_n[q] = 0
+            g = self.group[q]
+            if g > 0:
+                p = X[q]
+                h = self.bucket(self.cell_of(p))
+                for s in range(self.cell_start[h], self.cell_start[h + 1]):
+                    t = self.cell_items[s]
+                    tv = self.tri[t]
+                    if self.tri_group[t] != g and tv[0] != q and tv[1] != q and tv[2] != q:
+                        lo, hi = self.box(X, t)
+                        if (p >= lo).all() and (p <= hi).all():
+                            dup = 0
+                            for k in range(self.cand_n[q]):
+                                if self.cand[q, k] == t:
+                                    dup = 1
+                            if dup == 0:
+                                if self.cand_n[q] < MAX_CANDIDATES:
+                                    self.cand[q, self.cand_n[q]] = t
+                                    self.cand_n[q] += 1
+                                else:
+                                    self.overflow[None] = 1
+        # panel → candidate nodes, in node order
+        for t in range(self.nt):
+            self.rt_count[t] = 0
+        ti.loop_config(serialize=True)
+        for q in range(self.n):
+            for k in range(self.cand_n[q]):
+                self.rt_count[self.cand[q, k]] += 1
+        ti.loop_config(serialize=True)
+        for t in range(self.nt):
+            if t == 0:
+                self.rt_off[0] = 0
+            self.rt_off[t + 1] = self.rt_off[t] + self.rt_count[t]
+            self.rt_fill[t] = self.rt_off[t]
+        ti.loop_config(serialize=True)
+        for q in range(self.n):
+            for k in range(self.cand_n[q]):
+                t = self.cand[q, k]
+                self.rt_q[self.rt_fill[t]] = q
+                self.rt_fill[t] += 1
+
+    # -------------------------------------------------------- narrow phase
+    @ti.func
+    def _raw(self, q, t, X):
+        """Penetration force of node q against panel t's plane (before edge blending), the
+        barycentric weights of its projection, the edge-blend weight s and the signed distance
+        d on q's side (d = 1e30 when out of range)."""
+        a = X[self.tri[t][0]]
+        b = X[self.tri[t][1]]
+        c = X[self.tri[t][2]]
+        n = (b - a).cross(c - a)
+        nn = n.norm()
+        f = vec3(0.0, 0.0, 0.0)
+        w = vec3(0.0, 0.0, 0.0)
+        s = 0.0
+        d = 1e30
+        if nn > 1e-14:
+            n_out = -n / nn  # builders wind panels so that −(b−a)×(c−a) points outward
+            dist = (X[q] - a).dot(n_out)
+            dq = dist * self.side[q]
+            if dq < self.thickness and dq > -self.depth:
+                p = X[q] - dist * n_out
+                wa = (b - p).cross(c - p).dot(n) / (nn * nn)
+                wb = (c - p).cross(a - p).dot(n) / (nn * nn)
+                wc = 1.0 - wa - wb
+                s = ti.min(1.0, ti.max(0.0, 1.0 + ti.min(wa, ti.min(wb, wc)) / EDGE_BLEND))
+                if s > 0.0:
+                    # reactions go to the panel's nodes by the weights clipped into the panel
+                    w = ti.max(vec3(wa, wb, wc), 0.0)
+                    w = w / w.sum()
+                    f = self.k[q] * (self.thickness - dq) * self.side[q] * n_out
+                    d = dq
+        return f, w, s, d
+
+    @ti.func
+    def _blend_total(self, q, X):
+        total = 0.0
+        for k in range(self.cand_n[q]):
+            f, w, s, d = self._raw(q, self.cand[q, k], X)
+            total += s
+        return ti.max(total, 1.0)
+
+    @ti.func
+    def pair(self, q, t, X):
+        """Penalty force on node q from panel t, the weights that share its reaction among the
+        panel's nodes, and the signed distance d on q's side (1e30 when not in contact).
+
+        A projection that leaves the panel by less than EDGE_BLEND (in barycentric units)
+        still counts with a weight falling linearly to zero, and each node's panel weights are
+        normalised to sum to at most one: the force stays continuous when a node slides from
+        one panel to the next (a hard in/out test makes it jump, and relaxation then stalls)."""
+        f, w, s, d = self._raw(q, t, X)
+        if s > 0.0:
+            f *= s / self._blend_total(q, X)
+        return f, w, d
+
+    @ti.func
+    def node_force(self, i, X):
+        """Contact force gathered on node i: its own pairs plus its panels' reactions."""
+        f = vec3(0.0, 0.0, 0.0)
+        if self.group[i] > 0:
+            for k in range(self.cand_n[i]):
+                fp, w, d = self.pair(i, self.cand[i, k], X)
+                f += fp
+            for p in range(self.nt_off[i], self.nt_off[i + 1]):
+                t = self.nt_tri[p]
+                slot = self.nt_slot[p]
+                for r in range(self.rt_off[t], self.rt_off[t + 1]):
+                    fp, w, d = self.pair(self.rt_q[r], t, X)
+                    f -= w[slot] * fp
+        return f
+
+    @ti.kernel
+    def stats(self, X: ti.template()):
+        """Number of active contacts and the largest penetration (thickness − d)."""
+        self.n_active[None] = 0
+        self.max_pen[None] = 0.0
+        for q in range(self.n):
+            for k in range(self.cand_n[q]):
+                fp, w, d = self.pair(q, self.cand[q, k], X)
+                if d < 1e29:
+                    self.n_active[None] += 1
+                    ti.atomic_max(self.max_pen[None], self.thickness - d)
+
+    def pairs_numpy(self):
+        """Candidate (node, model-independent contact panel index) pairs, for tests."""
+        n = self.cand_n.to_numpy()
+        c = self.cand.to_numpy()
+        q = np.repeat(np.arange(self.n), n)
+        t = np.concatenate([c[i, : n[i]] for i in range(self.n)]) if n.sum() else np.zeros(0)
+        return q, t.astype(np.int64)
