@@ -39,6 +39,15 @@ def _cmd_run(args) -> int:
     return 0
 
 
+def _cmd_sweep(args) -> int:
+    from .sweep import run_sweep
+
+    rows = run_sweep(args.sweep, args.out, workers=args.workers, quiet=args.quiet)
+    bad = [r for r in rows if r.get("converged") is not True]
+    print(f"{len(rows)} runs, {len(rows) - len(bad)} converged -> {Path(args.out) / 'results.csv'}")
+    return 0 if not bad else 3
+
+
 def _cmd_render(args) -> int:
     from .output import render as r
 
@@ -79,6 +88,13 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--threads", type=int, default=None,
                    help="CPU threads (default: 1 below 50k nodes, else all cores)")
     r.set_defaults(func=_cmd_run)
+
+    w = sub.add_parser("sweep", help="run every combination of a sweep file in parallel")
+    w.add_argument("sweep", help="sweep YAML (base scene + values to vary)")
+    w.add_argument("--out", required=True, help="output folder (results.csv, one folder a run)")
+    w.add_argument("--workers", type=int, default=None, help="worker processes (default: cores)")
+    w.add_argument("--quiet", action="store_true")
+    w.set_defaults(func=_cmd_sweep)
 
     d = sub.add_parser("render", help="render snapshots of finished runs (PNG, GIF)")
     d.add_argument("runs", nargs="+", help="run folders")

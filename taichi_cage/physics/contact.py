@@ -101,6 +101,7 @@ class ContactSet:
         self.overflow = ti.field(i32, ())
         self.n_active = ti.field(i32, ())
         self.max_pen = ti.field(f64, ())
+        self.blend = ti.field(f64, n)  # per-node normaliser of the edge-blend weights
 
         self.side.from_numpy(side)
         self.group.from_numpy(group)
@@ -248,6 +249,13 @@ class ContactSet:
         return ti.max(total, 1.0)
 
     @ti.func
+    def prepass(self, X):
+        """Edge-blend normalisers of every contact node at state X (before the gather)."""
+        for q in range(self.n):
+            if self.group[q] > 0:
+                self.blend[q] = self._blend_total(q, X)
+
+    @ti.func
     def pair(self, q, t, X):
         """Penalty force on node q from panel t, the weights that share its reaction among the
         panel's nodes, and the signed distance d on q's side (1e30 when not in contact).
@@ -258,7 +266,7 @@ class ContactSet:
         one panel to the next (a hard in/out test makes it jump, and relaxation then stalls)."""
         f, w, s, d = self._raw(q, t, X)
         if s > 0.0:
-            f *= s / self._blend_total(q, X)
+            f *= s / self.blend[q]
         return f, w, d
 
     @ti.func
@@ -282,6 +290,7 @@ class ContactSet:
         """Number of active contacts and the largest penetration (thickness − d)."""
         self.n_active[None] = 0
         self.max_pen[None] = 0.0
+        self.prepass(X)
         for q in range(self.n):
             for k in range(self.cand_n[q]):
                 fp, w, d = self.pair(q, self.cand[q, k], X)

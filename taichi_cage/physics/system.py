@@ -248,6 +248,8 @@ class CageSystem:
     def compute_forces(self, ramp: ti.f64, use_vel: ti.i32):
         """Forces at the current state into ``force`` (total) and ``hydro`` (fluid part);
         on fixed nodes ``force`` is minus the load the structure puts on its support."""
+        if ti.static(self.has_contact):
+            self.contact.prepass(self.x)
         for i in range(self.n):
             f, fh = self.node_force(i, self.x, self.v, ramp, use_vel)
             self.force[i] = f
@@ -328,6 +330,8 @@ class CageSystem:
 
     @ti.kernel
     def relax_forces(self):
+        if ti.static(self.has_contact):
+            self.contact.prepass(self.x)
         for i in range(self.n):
             self._relax_force_node(i)
 
@@ -348,6 +352,8 @@ class CageSystem:
         """``n_steps`` FIRE iterations in one serial launch (one thread, cage sizes)."""
         ti.loop_config(serialize=True)
         for _ in range(n_steps):
+            if ti.static(self.has_contact):
+                self.contact.prepass(self.x)
             for i in range(self.n):
                 self._relax_force_node(i)
             self._relax_reduce()
@@ -421,6 +427,8 @@ class CageSystem:
     @ti.kernel
     def se_step(self, xin: ti.template(), vin: ti.template(), xout: ti.template(),
                 vout: ti.template(), dt: ti.f64, ramp: ti.f64):
+        if ti.static(self.has_contact):
+            self.contact.prepass(xin)
         for i in range(self.n):
             self._se_node(i, xin, vin, xout, vout, dt, ramp)
 
@@ -431,6 +439,8 @@ class CageSystem:
         ti.loop_config(serialize=True)
         for step in range(n_steps):
             ramp = ramp_factor(t0 + step * dt, ramp_s)
+            if ti.static(self.has_contact):
+                self.contact.prepass(self.x)
             for i in range(self.n):
                 self._se_node(i, self.x, self.v, self.xa, self.va, dt, ramp)
             for i in range(self.n):
@@ -470,6 +480,8 @@ class CageSystem:
                   weight: ti.f64, first: ti.i32, last: ti.i32):
         """Evaluate one RK4 stage at (xin, vin); accumulate its slope; write the next stage's
         state (x + c_next dt k) or, on the last stage, the new state into x, v."""
+        if ti.static(self.has_contact):
+            self.contact.prepass(xin)
         for i in range(self.n):
             self._rk4_node(i, xin, vin, xout, vout, dt, ramp, c_next, weight, first, last)
 
@@ -482,12 +494,20 @@ class CageSystem:
             r0 = ramp_factor(t, ramp_s)
             rh = ramp_factor(t + 0.5 * dt, ramp_s)
             r1 = ramp_factor(t + dt, ramp_s)
+            if ti.static(self.has_contact):
+                self.contact.prepass(self.x)
             for i in range(self.n):
                 self._rk4_node(i, self.x, self.v, self.xa, self.va, dt, r0, 0.5, 1.0, 1, 0)
+            if ti.static(self.has_contact):
+                self.contact.prepass(self.xa)
             for i in range(self.n):
                 self._rk4_node(i, self.xa, self.va, self.xb, self.vb, dt, rh, 0.5, 2.0, 0, 0)
+            if ti.static(self.has_contact):
+                self.contact.prepass(self.xb)
             for i in range(self.n):
                 self._rk4_node(i, self.xb, self.vb, self.xa, self.va, dt, rh, 1.0, 2.0, 0, 0)
+            if ti.static(self.has_contact):
+                self.contact.prepass(self.xa)
             for i in range(self.n):
                 self._rk4_node(i, self.xa, self.va, self.xb, self.vb, dt, r1, 0.0, 1.0, 0, 1)
 

@@ -11,7 +11,7 @@ bottom centre kept resetting the whole structure every few steps.
 The fluid load uses the current alone (the structure is at rest at the steady state), and the
 shielding is refreshed from the geometry every ``solver.shielding_interval`` iterations while
 the structure still moves (some node moved 2 % of the median spring length since the last
-refresh). Converged when the largest out-of-balance force on a
+refresh) and is far from balance (residual above 100 × tolerance). Converged when the largest out-of-balance force on a
 free node is below ``solver.residual_tol_N`` *and* the cage volume changed by less than
 ``solver.volume_tol`` (relative) over the last ``check_interval`` iterations, with shielding
 factors computed from a geometry at most one interval old. A node on the edge of a net's shadow
@@ -29,8 +29,12 @@ from ..physics import runtime
 from .base import Monitor, SolveResult, current_vector, update_shielding
 
 #: refresh the shielding on schedule only once some node has moved this fraction of the median
-#: spring length since the last refresh (a still geometry keeps its factors: no kicks)
+#: spring length since the last refresh (a still geometry keeps its factors: no kicks) ...
 SHIELD_MOVE_FRACTION = 0.02
+#: ... and while the residual is above this multiple of the tolerance: near balance a node on
+#: the edge of a shadow flips in and out of it at every refresh, a jump in its drag that
+#: relaxation cannot settle; there only the refreshes at balance (below) happen
+SHIELD_REFRESH_RESIDUAL = 100.0
 #: refreshes allowed once balanced; then the factors are frozen (reported in the summary)
 FINAL_REFRESHES = 3
 
@@ -78,7 +82,8 @@ class SteadySolver:
                 break
             fresh = False
             moved = 0.0
-            if shielded and not frozen and since_shield >= cfg.shielding_interval:
+            if (shielded and not frozen and since_shield >= cfg.shielding_interval
+                    and resid > SHIELD_REFRESH_RESIDUAL * cfg.residual_tol_N):
                 moved = float(np.abs(system.positions() - x_shield).max())
             if shielded and not frozen and (balanced or moved > move_tol):
                 # far from balance the geometry still moves: refresh on schedule. Balanced on

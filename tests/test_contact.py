@@ -1,0 +1,187 @@
+"""Net-to-net penalty contact and its spatial hash (002 §2.2), and the egg collection net."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from taichi_cage.build import build_structure
+from taichi_cage.build.model import ModelBuilder
+from taichi_cage.components import Component
+from taichi_cage.physics.system import CageSystem
+from taichi_cage.run import contact_settings, run_scene
+from taichi_cage.scene import load_scene, scene_from_dict
+from taichi_cage.solvers import Monitor, make_solver
+
+ROOT = Path(__file__).resolve().parents[1]
+EGG_SCENE = ROOT / "scenes" / "tuna_cage_egg_net.yaml"
+#: a coarse 002 cage with its egg net (fast enough for the suite)
+COARSE_EGG = ["cage.meshes_around=24", "cage.meshes_deep=6", "cage.bottom_meshes_radial=4",
+              "egg_net.meshes_deep=3", "output.snapshots=0", "output.render=false"]
+
+
+def _grid(b, comp, z, n, size, offset=0.0, fixed=False, mass=0.1):
+    """Horizontal square grid of n × n nodes at height z, wound so that −(b−a)×(c−a) = +z."""
+    u = (np.arange(n) - (n - 1) / 2) * size / (n - 1) + offset
+    xx, yy = np.meshgrid(u, u, indexing="ij")
+    pos = np.stack([xx.ravel(), yy.ravel(), np.full(n * n, z)], axis=1)
+    ids = b.add_nodes(pos, comp, fixed=fixed).reshape(n, n)
+    h = dict(component=comp, axial_stiffness_N=1e4, tension_only=True)
+    b.add_springs(ids[:-1, :].ravel(), ids[1:, :].ravel(), **h)
+    b.add_springs(ids[:, :-1].ravel(), ids[:, 1:].ravel(), **h)
+    b.add_point_mass(ids.ravel(), mass, 0.0, added_mass_coefficient=0.0)
+    quads = np.array([(ids[i, j], ids[i, j + 1], ids[i + 1, j + 1], ids[i + 1, j])
+                      for i in range(n - 1) for j in range(n - 1)])
+    # (a, b, c) = (i,j), (i,j+1), (i+1,j+1): (b−a) = +y, (c−a) = +x+y → (b−a)×(c−a) = −z
+    tris = np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]])
+    b.add_triangles(tris, 0.3, comp)
+    return ids
+
+
+def _two_panels(gap, lower_fixed=True, mass=0.2, n=6, size=2.0):
+    """Lower panel (cage net) at z = −5, upper panel (egg net) ``gap`` above it, offset by a
+    third of a mesh so its nodes project inside the lower panel's triangles."""
+    b = ModelBuilder(1025.0, 1.0)
+    low = _grid(b, Component.CAGE_NET, -5.0, n, size, fixed=lower_fixed, mass=0.2)
+    up = _grid(b, Component.EGG_NET, -5.0 + gap, n - 1, size * (n - 2) / (n - 1),
+               offset=size / (n - 1) / 3, mass=mass)
+    b.set_contact_side(up.ravel(), +1.0)  # the upper panel keeps above the lower one
+    b.set_contact_side(low.ravel(), -1.0)  # and the lower one below the upper one
+    return b.finish(), low, up
+
+
+def _system(model, thickness=0.05, depth=0.3, stiffness=2e4, gravity=9.81):
+    return CageSystem(model, 1025.0, 1.19e-6, gravity, 0.0,
+                      contact={"thickness_m": thickness, "depth_m": depth,
+                               "stiffness": stiffness, "rebuild_interval": 1})
+
+
+def test_contact_forces_sum_to_zero():
+    """Newton's third law: on deformed, interpenetrating panels the contact forces on all
+    nodes add up to zero (springs' internal forces do too; no gravity, no current)."""
+    model, low, up = _two_panels(0.02, lower_fixed=False)
+    sysm = _system(model, gravity=0.0)
+    rng = np.random.default_rng(3)
+    x = model.position_m + rng.normal(0, 0.01, model.position_m.shape)
+    sysm.set_state(x)
+    sysm.evaluate_forces(1.0, 0)
+    f = sysm.force.to_numpy()
+    stats = sysm.contact_stats()
+    assert stats["contacts"] > 10
+    contact_part = np.abs(f).sum()
+    assert np.abs(f.sum(axis=0)).max() < 1e-12 * contact_part
+
+
+def test_panels_pushed_together_rest_at_contact_thickness():
+    """An upper panel pressed by its weight onto a fixed lower one comes to rest one contact
+    thickness above it, less the penalty's give, never passing through. Contact works both
+    ways (upper nodes against lower panels and lower nodes against upper panels), so the give
+    lies between W/(2k) and W/k."""
+    thickness, k, m = 0.05, 2e4, 0.2
+    model, low, up = _two_panels(0.3, mass=m)
+    sysm = _system(model, thickness=thickness, stiffness=k)
+    scene = scene_from_dict({"hydrodynamics": {"shielding": "none"},
+                             "solver": {"residual_tol_N": 1e-4, "volume_tol": 0.5,
+                                        "check_interval": 200, "max_iterations": 40000},
+                             "output": {"progress_interval_s": 1e9}})
+    result = make_solver("steady").run(sysm, scene, Monitor(sysm, scene, quiet=True))
+    assert result.converged, result.message
+    x = sysm.positions()
+    gap = x[up.ravel(), 2] - (-5.0)
+    w = model.mass_kg[up.ravel()] * 9.81  # weight of each upper node (no volume: no buoyancy)
+    assert np.all(gap > 0), "passed through"
+    give = thickness - gap
+    assert np.all(give > w / (2 * k) * 0.5), (give.min(), w[0] / k)
+    assert np.all(give < w / k * 1.01), (give.max(), w[0] / k)
+
+
+def test_side_memory_stops_tunnelling():
+    """A panel thrown at the other one fast enough to cross it within one step is pushed back
+    to its own side (symplectic Euler, no drag)."""
+    model, low, up = _two_panels(0.06, mass=0.2)
+    sysm = _system(model, thickness=0.05, depth=0.5, stiffness=2e4)
+    v = np.zeros_like(model.position_m)
+    v[up.ravel(), 2] = -8.0  # 8 m/s down: crosses the 6 cm gap in under 1 ms
+    sysm.set_state(model.position_m, v)
+    dt = 0.9 * sysm.stable_dt()
+    for _ in range(400):
+        sysm.contact.build(sysm.x)
+        sysm.se_step(sysm.x, sysm.v, sysm.xa, sysm.va, dt, 1.0)
+        sysm.x.copy_from(sysm.xa)
+        sysm.v.copy_from(sysm.va)
+    x = sysm.positions()
+    assert np.all(x[up.ravel(), 2] > -5.0)
+
+
+def test_hash_finds_exactly_the_brute_force_pairs():
+    """Candidate (node, panel) pairs from the spatial hash equal an all-pairs search
+    (other net, not a vertex, node inside the panel's box inflated by the search depth) on a
+    randomly deformed cage with egg net."""
+    scene = load_scene(EGG_SCENE, COARSE_EGG)
+    model = build_structure(scene)
+    sysm = CageSystem(model, 1025.0, 1.19e-6, 9.81, 0.0, contact=contact_settings(scene, model))
+    rng = np.random.default_rng(7)
+    x = model.position_m + rng.normal(0, 0.15, model.position_m.shape)
+    sysm.set_state(x)
+    cs = sysm.contact
+    cs.build(sysm.x)
+    q, t = cs.pairs_numpy()
+    got = set(zip(q.tolist(), t.tolist(), strict=True))
+    tris = cs.tri.to_numpy()
+    tgroup = cs.tri_group.to_numpy()
+    group = cs.group.to_numpy()
+    lo = x[tris].min(axis=1) - cs.depth
+    hi = x[tris].max(axis=1) + cs.depth
+    want = set()
+    for node in np.flatnonzero(group > 0):
+        inside = np.all((x[node] >= lo) & (x[node] <= hi), axis=1)
+        ok = inside & (tgroup != group[node]) & np.all(tris != node, axis=1)
+        want |= {(int(node), int(tt)) for tt in np.flatnonzero(ok)}
+    assert len(want) > 50
+    assert got == want
+    assert not cs.overflow[None]
+
+
+@pytest.fixture(scope="module")
+def coarse_egg_runs(tmp_path_factory):
+    out = tmp_path_factory.mktemp("egg")
+    runs = {}
+    for name, extra in {"still": ["current.speed_m_s=0"],
+                        "still_sinkers": ["current.speed_m_s=0",
+                                          "egg_net.sinker_weight_N=78.5"],
+                        # shielding off: with it, nodes on a shadow's edge keep the relaxation
+                        # from settling on this coarse mesh (see the README's open problems)
+                        "current": ["current.speed_m_s=0.3", "hydrodynamics.shielding=none"]
+                        }.items():
+        scene = load_scene(EGG_SCENE, COARSE_EGG + extra)
+        runs[name] = (scene, run_scene(scene, out / name, quiet=True, threads=1), out / name)
+    return runs
+
+
+@pytest.mark.parametrize("case", ["still", "still_sinkers"])
+def test_egg_net_hangs_at_its_height_in_still_water(coarse_egg_runs, case):
+    scene, s, _ = coarse_egg_runs[case]
+    assert s["converged"], s["message"]
+    h = scene.egg_net.height_m
+    assert abs(s["egg_net_bottom_depth_upstream_m"] - h) < 0.01 * h
+    assert abs(s["egg_net_bottom_depth_downstream_m"] - h) < 0.01 * h
+    assert s["contacts"] == 0
+
+
+def test_egg_net_in_current_is_symmetric_and_does_not_penetrate(coarse_egg_runs):
+    from taichi_cage.output.snapshots import read_snapshot
+
+    scene, s, out = coarse_egg_runs["current"]
+    assert s["converged"], s["message"]
+    assert s["contacts"] > 0
+    assert s["max_penetration_m"] < s["contact_thickness_m"]
+    x = read_snapshot(out / "snapshots" / "final.vtu").points
+    x0 = build_structure(scene).position_m
+    mirror = x0 * np.array([1, -1, 1])
+    d = np.linalg.norm(mirror[:, None, :] - x0[None, :, :], axis=2)
+    partner = d.argmin(axis=1)
+    assert np.all(d[np.arange(len(x0)), partner] < 1e-9)
+    err = np.abs(x[partner] * np.array([1, -1, 1]) - x).max()
+    assert err < 1e-3 * scene.cage.diameter_m, err
