@@ -108,11 +108,26 @@ def cylinder_net(b: ModelBuilder, radius: float, height: float, na: int, nd: int
                          n_knots * vol_knot,
                          cda_m2=hyd.knot_drag_coefficient * n_knots * math.pi
                          * twine.knot_diameter_m**2 / 4)
-    q = np.array([(ids[k, j], ids[k, (j + 1) % na], ids[k + 1, (j + 1) % na], ids[k + 1, j])
-                  for k in range(nd) for j in range(na)])
-    b.add_triangles(np.concatenate([q[:, [0, 1, 2]], q[:, [0, 2, 3]]]), twine.solidity,
-                    component)
+    b.add_triangles(quad_triangles([ids[k] for k in range(nd + 1)]), twine.solidity, component)
     return ids
+
+
+def quad_triangles(rings: list[np.ndarray]) -> np.ndarray:
+    """Two triangles per quad between consecutive rings of nodes (a ring may be one repeated
+    node: the quad then degenerates to one triangle). The diagonal alternates like a
+    checkerboard, so with an even number of columns the panels are mirror-symmetric about the
+    current axis (one fixed diagonal breaks the symmetry of contact and shielding). Wound so
+    that −(b−a)×(c−a) points out of the cage."""
+    tris = []
+    for k in range(len(rings) - 1):
+        upper, lower = rings[k], rings[k + 1]
+        na = len(upper)
+        for j in range(na):
+            j1 = (j + 1) % na
+            a, b_, c, d = upper[j], upper[j1], lower[j1], lower[j]
+            pair = [(a, b_, c), (a, c, d)] if (k + j) % 2 == 0 else [(a, b_, d), (b_, c, d)]
+            tris += [t for t in pair if len(set(t)) == 3]
+    return np.array(tris, dtype=np.int64)
 
 
 def build_cage(scene: Scene, b: ModelBuilder | None = None) -> Model | ModelBuilder:
@@ -175,16 +190,7 @@ def build_cage(scene: Scene, b: ModelBuilder | None = None) -> Model | ModelBuil
                              n_knots * vol_knot,
                              cda_m2=hyd.knot_drag_coefficient * n_knots * math.pi
                              * net.knot_diameter_m**2 / 4)
-        tris = []
-        for k in range(nb):
-            outer = ring_nodes[k]
-            if k + 1 < nb:
-                inner = ring_nodes[k + 1]
-                for j in range(na):
-                    j1 = (j + 1) % na
-                    tris += [(outer[j], outer[j1], inner[j1]), (outer[j], inner[j1], inner[j])]
-            else:
-                tris += [(outer[j], outer[(j + 1) % na], centre) for j in range(na)]
+        tris = quad_triangles(ring_nodes + [np.full(na, centre)])
         b.add_triangles(tris, sn, Component.BOTTOM_NET)
         rings += [bottom[k] for k in range(nb - 1)] + [np.full(na, centre)]
         b.node_sets["bottom_net.centre"] = np.array([centre])
