@@ -13,5 +13,18 @@ demo: bootstrap
 test: bootstrap
 	.venv/bin/pytest -q
 
+# Example images in renders/ (README): the 002 cage at 0.2 and 0.6 m/s, side and iso views.
+renders: bootstrap
+	.venv/bin/taichi-cage run scenes/tuna_cage.yaml --out runs/renders_0.2 --set current.speed_m_s=0.2 --quiet
+	.venv/bin/taichi-cage run scenes/tuna_cage.yaml --out runs/renders_0.6 --set current.speed_m_s=0.6 --quiet
+	.venv/bin/taichi-cage render runs/renders_0.2 runs/renders_0.6 --view side --view iso
+	.venv/bin/taichi-cage render runs/renders_0.2 runs/renders_0.6 --overlay --view side
+	mkdir -p renders
+	cp runs/renders_0.2/renders/final_side.png renders/tuna_cage_0.2_side.png
+	cp runs/renders_0.2/renders/final_iso.png renders/tuna_cage_0.2_iso.png
+	cp runs/renders_0.6/renders/final_side.png renders/tuna_cage_0.6_side.png
+	cp runs/renders_0.6/renders/final_iso.png renders/tuna_cage_0.6_iso.png
+	cp runs/renders_0.2/renders/overlay_side.png renders/tuna_cage_0.2_vs_0.6_side.png
+
 lint: bootstrap
 	.venv/bin/ruff check .

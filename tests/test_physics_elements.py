@@ -330,30 +330,45 @@ def choo_casarella(re):
 
 def test_choo_casarella_cn():
     """One Ø4 mm bar across the flow, Re-dependent C_n: the kernel's F / (½ ρ d L U²) equals
-    the numpy law at Re from 1e-4 to 1e6 (to 1e-12); the published piecewise fit jumps by
-    1.7 % at Re = 1 and 1.1 % at Re = 30 (kernel and numpy alike), and is flat above 2.33e5."""
+    the published law (001 eq. 15) to 1e-12 away from its breakpoints, is continuous across
+    Re = 1 and Re = 30 (where the published fit jumps by 1.7 % and 1.1 %; the kernel blends the
+    branches within ±10 %, staying within those jumps of either branch), and is flat above
+    2.33e5."""
+    from taichi_cage.physics.system import RE_BLEND
+
     d, length = 0.004, 1.0
     model = chain([0.0, -0.5, -5.0], [0.0, 0.5, -5.0], 1, length, 1e3, 0.0, 0.0,
                   drag_width_m=d, twine_diameter_m=d, reynolds_cd=True, normal_cd=9.9,
                   tangential_cd=0.1)
     s = make_system(model)
-    eps = 1e-9
-    res = np.array([1e-4, 2e-3, 0.05, 0.5, 1 - eps, 1 + eps, 5.0, 30 - 30 * eps,
-                    30 + 30 * eps, 1e3, 1e5, 2.33e5, 1e6])
-    cn = []
-    for re in res:
-        speed = re * NU / d
-        s.set_current([speed, 0.0, 0.0])
-        f = total_hydro(s)
-        q = 0.5 * RHO * d * length * speed * speed
-        assert abs(f[1]) < 1e-14 * q and abs(f[2]) < 1e-14 * q
-        cn.append(f[0] / q)
-    cn = np.array(cn)
-    np.testing.assert_allclose(cn, choo_casarella(res), rtol=1e-12)
-    jump_1 = abs(cn[5] / cn[4] - 1)
-    jump_30 = abs(cn[8] / cn[7] - 1)
-    assert 0.015 < jump_1 < 0.02 and 0.01 < jump_30 < 0.012
+
+    def kernel_cn(res):
+        out = []
+        for re in res:
+            speed = re * NU / d
+            s.set_current([speed, 0.0, 0.0])
+            f = total_hydro(s)
+            q = 0.5 * RHO * d * length * speed * speed
+            assert abs(f[1]) < 1e-14 * q and abs(f[2]) < 1e-14 * q
+            out.append(f[0] / q)
+        return np.array(out)
+
+    away = np.array([1e-4, 2e-3, 0.05, 0.5, 0.85, 1.2, 5.0, 25.0, 35.0, 1e3, 1e5, 2.33e5, 1e6])
+    cn = kernel_cn(away)
+    np.testing.assert_allclose(cn, choo_casarella(away), rtol=1e-12)
     assert cn[-1] == pytest.approx(cn[-2], rel=1e-12)
+    eps = 1e-9
+    for b, jump in ((1.0, 0.017), (30.0, 0.011)):
+        # the published fit jumps here ...
+        published = choo_casarella(np.array([b * (1 - eps), b * (1 + eps)]))
+        assert abs(published[1] / published[0] - 1) == pytest.approx(jump, abs=0.002)
+        # ... the kernel does not, and stays between the branches inside the band
+        inside = kernel_cn(np.array([b * (1 - eps), b * (1 + eps)]))
+        assert abs(inside[1] / inside[0] - 1) < 1e-6
+        band = np.linspace(b * (1 - RE_BLEND), b * (1 + RE_BLEND), 9)
+        k = kernel_cn(band)
+        ref = choo_casarella(band)
+        assert np.all(np.abs(k / ref - 1) < jump + 0.002)
 
 
 # ------------------------------------------------------------------------------- volume
@@ -433,7 +448,10 @@ def internal_force_sum(s, x, v, current):
     s.set_current(current)
     s.compute_forces(1.0, 1)
     f = s.force.to_numpy() - s.hydro.to_numpy()
-    f[:, 2] -= -m.mass_kg * G + np.where(x[:, 2] <= 0, RHO * m.volume_m3 * G, 0.0)
+    from taichi_cage.physics.system import SURFACE_BAND_M
+
+    wet = np.clip(1.0 - x[:, 2] / SURFACE_BAND_M, 0.0, 1.0)  # buoyancy fades above the surface
+    f[:, 2] -= -m.mass_kg * G + wet * RHO * m.volume_m3 * G
     return f.sum(axis=0), np.abs(f).sum()
 
 

@@ -14,8 +14,8 @@ Files are written atomically (temporary file in the same directory, then ``os.re
 a reader (a renderer, ParaView, a run that is being watched) never sees half a file.
 
 Run layout used by the run writer and the renderer: ``<run_dir>/snapshots/initial.vtu``,
-``<run_dir>/snapshots/step_XXXXXX.vtu`` (see :func:`step_snapshot_path`) and
-``<run_dir>/snapshots/final.vtu``.
+``<run_dir>/snapshots/step_XXXXXXXX.vtu`` (see :func:`step_snapshot_path`) and
+``<run_dir>/snapshots/final.vtu`` (``last_good.vtu`` after a failed run).
 """
 
 from __future__ import annotations
@@ -163,7 +163,9 @@ def write_snapshot(
             raise ValueError(f"point_data name {COMPONENT_FIELD!r} is reserved")
         arr = np.asarray(values)
         if arr.shape[:1] != (n,) or arr.ndim > 2:
-            raise ValueError(f"point_data[{name!r}] must have shape (N,) or (N, k), got {arr.shape}")
+            raise ValueError(
+                f"point_data[{name!r}] must have shape (N,) or (N, k), got {arr.shape}"
+            )
         if arr.dtype == bool:
             arr = arr.astype(np.uint8)
         pdata[name] = np.ascontiguousarray(arr)
@@ -256,16 +258,19 @@ def read_snapshot(path: str | os.PathLike) -> Snapshot:
     )
 
 
-def step_snapshot_path(run_dir: str | os.PathLike, step: int) -> Path:
-    """``<run_dir>/snapshots/step_XXXXXX.vtu`` for an intermediate snapshot."""
-    return Path(run_dir) / SNAPSHOT_DIR / f"step_{int(step):06d}.vtu"
+def step_snapshot_path(run_dir: str | os.PathLike, step: int, digits: int = 8) -> Path:
+    """``<run_dir>/snapshots/step_<step, zero-padded>.vtu`` for an intermediate snapshot.
+
+    Eight digits by default, as the run writer (taichi_cage.run) names them.
+    """
+    return Path(run_dir) / SNAPSHOT_DIR / f"step_{int(step):0{int(digits)}d}.vtu"
 
 
 def list_snapshots(run_dir: str | os.PathLike) -> list[Path]:
-    """Snapshot files of a run in write order: initial, steps by step number, final.
+    """Snapshot files of a run in write (= time) order: initial, steps by step number, final.
 
-    The order is by file name; :func:`taichi_cage.output.render.render_timelapse` sorts by the
-    stored time as well.
+    Step files of any digit count are accepted (``step_000100.vtu``, ``step_00000100.vtu``);
+    a failed run's ``last_good.vtu`` takes the place of ``final.vtu``.
     """
     snap_dir = Path(run_dir) / SNAPSHOT_DIR
     if not snap_dir.is_dir():
@@ -280,7 +285,9 @@ def list_snapshots(run_dir: str | os.PathLike) -> list[Path]:
         if m and p.is_file():
             steps.append((int(m.group(1)), p))
     out.extend(p for _, p in sorted(steps))
-    final = snap_dir / "final.vtu"
-    if final.is_file():
-        out.append(final)
+    for name in ("final.vtu", "last_good.vtu"):  # last_good: state kept by a failed run
+        final = snap_dir / name
+        if final.is_file():
+            out.append(final)
+            break
     return out

@@ -53,6 +53,9 @@ class ContactSet:
         group = np.zeros(n, np.int32)
         group[(side != 0) & (model.node_component == Component.CAGE_NET)] = 1
         group[(side != 0) & (model.node_component == Component.EGG_NET)] = 2
+        # nodes held fixed (both nets' top rings, laced to the rim 0.4 m apart) cannot answer a
+        # contact: against the other net's tilted top panels they only lock those panels
+        group[model.fixed] = 0
         tri_group = np.zeros(len(model.triangles), np.int32)
         tri_group[model.triangle_component == Component.CAGE_NET] = 1
         tri_group[model.triangle_component == Component.EGG_NET] = 2

@@ -8,7 +8,8 @@ writes the node's new state into another (ping-pong), so a whole step costs one 
 Forces on node i (002 eqs. 1-7, 000 eqs. 7-12, 001 eqs. 9-16):
 * springs: ``T = EA (|r|/l0 - 1)`` along the bar; netting and ropes are tension-only (a slack
   bar keeps ``slack_stiffness_fraction`` of EA, a documented regularisation);
-* weight in air, and buoyancy ``ρ V g`` while the node is below the still-water surface;
+* weight in air, and buoyancy ``ρ V g`` while the node is below the still-water surface
+  (fluid loads fade out over ``SURFACE_BAND_M`` above it);
 * spheres (knots, sinkers): ``½ ρ C_d A |V| V``;
 * line elements, cross-flow principle: with the relative velocity ``V`` at the bar's midpoint
   split into normal ``V_n`` and tangential ``V_t`` parts, ``F = ½ ρ w L (C_n |V_n| V_n +
@@ -39,18 +40,50 @@ FIRE_N_MIN, FIRE_F_INC, FIRE_F_DEC = 5, 1.1, 0.5
 FIRE_ALPHA_START, FIRE_F_ALPHA = 0.1, 0.99
 
 
+#: relative half-width of the Reynolds-number bands over which Choo & Casarella's branches are
+#: blended: the published fit jumps by 1.7 % at Re = 1 and 1.1 % at Re = 30, and a force that
+#: jumps keeps relaxation from settling where a twine's Re sits at a breakpoint
+RE_BLEND = 0.1
+
+
+@ti.func
+def _cc_low(re):
+    s = -0.07721565 + ti.log(8.0 / re)
+    return 8.0 * math.pi / (re * s) * (1.0 - 0.87 / (s * s))
+
+
+@ti.func
+def _cc_mid(re):
+    return 1.45 + 8.55 * ti.pow(re, -0.90)
+
+
+@ti.func
+def _cc_high(re):
+    return 1.1 + 4.0 / ti.sqrt(ti.min(re, 2.33e5))
+
+
+@ti.func
+def _blend(lo_val, hi_val, re, b):
+    t = (re - b * (1.0 - RE_BLEND)) / (2.0 * RE_BLEND * b)
+    return (1.0 - t) * lo_val + t * hi_val
+
+
 @ti.func
 def choo_casarella_cn(re):
-    """Normal drag coefficient of a circular cylinder vs Reynolds number (001 eq. 15)."""
+    """Normal drag coefficient of a circular cylinder vs Reynolds number (001 eq. 15; Choo &
+    Casarella 1971), the branches blended linearly within ±RE_BLEND of Re = 1 and Re = 30."""
     re = ti.max(re, 1e-3)
     cn = 0.0
-    if re <= 1.0:
-        s = -0.07721565 + ti.log(8.0 / re)
-        cn = 8.0 * math.pi / (re * s) * (1.0 - 0.87 / (s * s))
-    elif re <= 30.0:
-        cn = 1.45 + 8.55 * ti.pow(re, -0.90)
+    if re <= 1.0 - RE_BLEND:
+        cn = _cc_low(re)
+    elif re < 1.0 + RE_BLEND:
+        cn = _blend(_cc_low(re), _cc_mid(re), re, 1.0)
+    elif re <= 30.0 * (1.0 - RE_BLEND):
+        cn = _cc_mid(re)
+    elif re < 30.0 * (1.0 + RE_BLEND):
+        cn = _blend(_cc_mid(re), _cc_high(re), re, 30.0)
     else:
-        cn = 1.1 + 4.0 / ti.sqrt(ti.min(re, 2.33e5))
+        cn = _cc_high(re)
     return cn
 
 
@@ -211,11 +244,12 @@ class CageSystem:
         f = vec3(0.0, 0.0, -self.mass[i] * self.g)
         fh = vec3(0.0, 0.0, 0.0)
         u_cur = self.current[None] * ramp
-        if xi.z <= 0.0:
-            f.z += self.rho * self.volume[i] * self.g
+        wet = wetted(xi.z)
+        if wet > 0.0:
+            f.z += wet * self.rho * self.volume[i] * self.g
             if self.cda[i] > 0.0:
                 vr = u_cur * self.shield[i] - vi
-                fh += 0.5 * self.rho * self.cda[i] * vr.norm() * vr
+                fh += (0.5 * wet * self.rho * self.cda[i] * vr.norm()) * vr
         for p in range(self.adj_off[i], self.adj_off[i + 1]):
             s = self.adj_s[p]
             j = self.adj_o[p]
@@ -228,7 +262,8 @@ class CageSystem:
             if strain < 0.0 and self.tonly[s] != 0:
                 tension *= self.slack
             f += tension * e
-            if self.width[s] > 0.0 and 0.5 * (xi.z + xj.z) <= 0.0:
+            wet_bar = wetted(0.5 * (xi.z + xj.z))
+            if self.width[s] > 0.0 and wet_bar > 0.0:
                 um = u_cur * (0.5 * (self.shield[i] + self.shield[j]))
                 vr = um - 0.5 * (vi + V[j] * use_vel)
                 vt = vr.dot(e) * e
@@ -237,7 +272,7 @@ class CageSystem:
                 cn = self.cn[s]
                 if self.use_re[s] != 0:
                     cn = choo_casarella_cn(vn_mag * self.dtw[s] / self.nu)
-                fb = (0.25 * self.rho * self.width[s] * length) * (
+                fb = (0.25 * wet_bar * self.rho * self.width[s] * length) * (
                     cn * vn_mag * vn + self.ct[s] * vt.norm() * vt)
                 fh += fb  # half of the bar's load goes to each end
         if ti.static(self.has_contact):
@@ -404,10 +439,7 @@ class CageSystem:
     @ti.func
     def node_inertia(self, i, X):
         """Mass plus added mass while submerged (weight in air only above the surface)."""
-        m = self.mass[i]
-        if X[i].z <= 0.0:
-            m += self.added[i]
-        return m
+        return self.mass[i] + wetted(X[i].z) * self.added[i]
 
     # ---------------------------------------------------- symplectic Euler
     @ti.func
@@ -552,6 +584,18 @@ class CageSystem:
         if not self.has_volume:
             return float("nan")
         return float(self._volume_kernel(self.x))
+
+
+#: height above the still-water surface over which a node (a bar's midpoint) dries out: a
+#: grouped knot stands for netting spread around it, and a load that is continuous across the
+#: surface lets a net that floats up to it (an egg net's lower edge) find its equilibrium
+SURFACE_BAND_M = 0.05
+
+
+@ti.func
+def wetted(z):
+    """Wetted fraction: 1 at or below the surface, falling linearly to 0 at SURFACE_BAND_M."""
+    return ti.min(1.0, ti.max(0.0, 1.0 - z / SURFACE_BAND_M))
 
 
 @ti.func
