@@ -14,9 +14,10 @@ the structure still moves (some node moved 2 % of the median spring length since
 refresh) and is far from balance (residual above 100 × tolerance). Converged when the largest
 out-of-balance force on a free node is below ``solver.residual_tol_N`` *and* the cage volume
 changed by less than ``solver.volume_tol`` (relative) over the last ``check_interval``
-iterations, with shielding factors computed from a geometry at most one interval old. A node on the edge of a net's shadow
-can flip in and out of it at each refresh; after ``FINAL_REFRESHES`` refreshes at balance the
-factors are frozen and the summary says so (``solver_shielding_frozen``).
+iterations, with shielding factors computed from a geometry at most one interval old. A node
+on the edge of a net's shadow can flip in and out of it at each refresh; after
+``FINAL_REFRESHES`` refreshes at balance the factors are frozen and the summary says so
+(``solver_shielding_frozen``).
 """
 
 from __future__ import annotations
