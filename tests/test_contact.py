@@ -151,8 +151,8 @@ def coarse_egg_runs(tmp_path_factory):
     for name, extra in {"still": ["current.speed_m_s=0"],
                         "still_sinkers": ["current.speed_m_s=0",
                                           "egg_net.sinker_weight_N=78.5"],
-                        # shielding off: with it, nodes on a shadow's edge keep the relaxation
-                        # from settling on this coarse mesh (see the README's open problems)
+                        # shielding off: with it, the relaxation of the light egg net does not
+                        # settle yet (see the README, egg collection net)
                         "current": ["current.speed_m_s=0.3", "hydrodynamics.shielding=none"]
                         }.items():
         scene = load_scene(EGG_SCENE, COARSE_EGG + extra)

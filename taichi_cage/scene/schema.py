@@ -120,6 +120,14 @@ class Sinkers(Strict):
     diameter_m: float = Field(0.15, gt=0, lt=5)
 
 
+class EdgeSinkers(Sinkers):
+    """Sinkers on the net's lower edge: none unless a scene asks (own class so that setting
+    one key does not bring in the bottom sinkers' defaults)."""
+
+    count: int = Field(0, ge=0, le=10000)
+    weight_in_water_N: float = Field(0.0, ge=0, lt=1e7)
+
+
 class Cage(Strict):
     """Cylindrical gravity cage: side net + bottom net + ropes + rims (002 Table 1 defaults)."""
 
@@ -144,25 +152,33 @@ class Cage(Strict):
     bottom_sinkers: Sinkers = Field(default_factory=Sinkers)
     #: sinkers hung along the net's lower edge, shared equally by its knots (model cages, 000
     #: §3.4: 16 sinkers of 0.4-0.8 kg); none on the 002 cage, whose lower rim is the weight
-    lower_edge_sinkers: Sinkers = Field(default_factory=lambda: Sinkers(count=0,
-                                                                        weight_in_water_N=0.0))
+    lower_edge_sinkers: EdgeSinkers = Field(default_factory=EdgeSinkers)
+
+
+class EggNetTwine(Twine):
+    """Egg collection net fabric, 002 Table 1: PET (SG 1.47), twine 353 µm, mesh bar 818 µm.
+    (Its own class so that overriding one key keeps the others' PET defaults.)"""
+
+    material: str = "PET"
+    diameter_m: float = Field(353e-6, gt=0, lt=0.1)
+    mesh_bar_m: float = Field(818e-6, gt=0, lt=2.0)
+    density_kg_m3: float = Field(1470.0, gt=0, lt=20000)
+    #: polyester textile yarn, ~10 GPa (Morton & Hearle, Physical Properties of Textile
+    #: Fibres); the egg net's shape is set by drag and sinkers, not by its stretch
+    youngs_modulus_Pa: float = Field(1.0e10, gt=0, lt=1e12)
 
 
 class EggNet(Strict):
     """Egg collection net outside the top of the cage net, hung from the upper rim
     (002 Table 1: PET, twine 353 µm, mesh bar 818 µm, Sn 0.6768, D 25.8 m, height 2.6 m, with
-    sinkers every 1 m along its lower edge)."""
+    sinkers every 1 m along its lower edge). Off unless a scene sets ``enabled: true``."""
 
-    enabled: bool = True
+    enabled: bool = False
     diameter_m: float = Field(25.8, gt=0, lt=1000)
     height_m: float = Field(2.6, gt=0, lt=1000)
     #: virtual meshes down the net (columns follow the cage: ``cage.meshes_around``)
     meshes_deep: int = Field(4, ge=3, le=5000)
-    net: Twine = Field(default_factory=lambda: Twine(
-        material="PET", diameter_m=353e-6, mesh_bar_m=818e-6, density_kg_m3=1470.0,
-        # polyester textile yarn, ~10 GPa (Morton & Hearle, Physical Properties of Textile
-        # Fibres); the egg net's shape is set by drag and sinkers, not by its stretch
-        youngs_modulus_Pa=1.0e10))
+    net: EggNetTwine = Field(default_factory=EggNetTwine)
     #: weight in water of each sinker on the lower edge (002: 0, 19.6, 39.2, 58.9, 78.5 N)
     sinker_weight_N: float = Field(0.0, ge=0, lt=1e6)
     sinker_spacing_m: float = Field(1.0, gt=0, lt=1000)
@@ -242,7 +258,7 @@ class Scene(Strict):
     water: Water = Field(default_factory=Water)
     current: Current = Field(default_factory=Current)
     cage: Cage = Field(default_factory=Cage)
-    egg_net: EggNet = Field(default_factory=lambda: EggNet(enabled=False))
+    egg_net: EggNet = Field(default_factory=EggNet)
     contact: Contact = Field(default_factory=Contact)
     hydrodynamics: Hydrodynamics = Field(default_factory=Hydrodynamics)
     solver: Solver = Field(default_factory=Solver)
