@@ -25,6 +25,9 @@ renders: bootstrap
 	cp runs/renders_0.6/renders/final_side.png renders/tuna_cage_0.6_side.png
 	cp runs/renders_0.6/renders/final_iso.png renders/tuna_cage_0.6_iso.png
 	cp runs/renders_0.2/renders/overlay_side.png renders/tuna_cage_0.2_vs_0.6_side.png
+	.venv/bin/taichi-cage sweep scenes/sweeps/cage_002_speeds.yaml --out runs/sweep_cage
+	.venv/bin/taichi-cage plot runs/sweep_cage
+	cp runs/sweep_cage/plots/volume_ratio.png renders/cage_002_volume_ratio.png
 
 lint: bootstrap
 	.venv/bin/ruff check .

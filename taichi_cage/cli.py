@@ -48,6 +48,19 @@ def _cmd_sweep(args) -> int:
     return 0 if not bad else 3
 
 
+def _cmd_plot(args) -> int:
+    from .output.plots import plot_results
+
+    for run in args.sweeps:
+        path = Path(run)
+        csv_path = path / "results.csv" if path.is_dir() else path
+        if not csv_path.is_file():
+            raise SystemExit(f"error: {csv_path}: no results.csv (run taichi-cage sweep first)")
+        for p in plot_results(csv_path, args.out):
+            print(p)
+    return 0
+
+
 def _cmd_render(args) -> int:
     from .output import render as r
 
@@ -95,6 +108,11 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--workers", type=int, default=None, help="worker processes (default: cores)")
     w.add_argument("--quiet", action="store_true")
     w.set_defaults(func=_cmd_sweep)
+
+    pl = sub.add_parser("plot", help="figures (PNG, SVG) from a sweep's results.csv")
+    pl.add_argument("sweeps", nargs="+", help="sweep output folders (or results.csv files)")
+    pl.add_argument("--out", default=None, help="folder for the figures (default: SWEEP/plots)")
+    pl.set_defaults(func=_cmd_plot)
 
     d = sub.add_parser("render", help="render snapshots of finished runs (PNG, GIF)")
     d.add_argument("runs", nargs="+", help="run folders")
