@@ -34,8 +34,26 @@ def _cmd_run(args) -> int:
     from .scene import load_scene
 
     scene = load_scene(args.scene, args.overrides)
-    run_scene(scene, args.out, render=True if args.render else None, quiet=args.quiet,
-              arch=args.arch, threads=args.threads, scene_path=str(args.scene))
+    if args.compare_without_egg_net and not scene.egg_net.enabled:
+        raise SystemExit("error: --compare-without-egg-net: the scene has no egg net "
+                         "(egg_net.enabled is false)")
+    summary = run_scene(scene, args.out, render=True if args.render else None,
+                        quiet=args.quiet, arch=args.arch, threads=args.threads,
+                        scene_path=str(args.scene))
+    if args.compare_without_egg_net:
+        from .run import write_json
+
+        bare = load_scene(args.scene, args.overrides + ["egg_net.enabled=false"])
+        ref = run_scene(bare, Path(args.out) / "without_egg_net", render=False,
+                        quiet=args.quiet, arch=args.arch, threads=args.threads,
+                        scene_path=str(args.scene))
+        summary["volume_ratio_without_egg_net"] = ref["volume_ratio"]
+        summary["volume_ratio_loss_pp"] = 100 * (ref["volume_ratio"] - summary["volume_ratio"])
+        write_json(Path(args.out) / "summary.json", summary)
+        if not args.quiet:
+            print(f"volume ratio {summary['volume_ratio']:.4f} with the egg net, "
+                  f"{ref['volume_ratio']:.4f} without: loss "
+                  f"{summary['volume_ratio_loss_pp']:.2f} percentage points")
     return 0
 
 
@@ -97,6 +115,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", required=True, help="output folder")
     r.add_argument("--render", action="store_true", help="render the final shape (PNG)")
     r.add_argument("--quiet", action="store_true", help="no progress lines")
+    r.add_argument("--compare-without-egg-net", action="store_true",
+                   help="also run the scene without its egg net (into OUT/without_egg_net) and "
+                        "report the volume-ratio difference")
     r.add_argument("--arch", choices=["cpu", "gpu"], default="cpu")
     r.add_argument("--threads", type=int, default=None,
                    help="CPU threads (default: 1 below 50k nodes, else all cores)")
