@@ -79,6 +79,15 @@ def _cmd_plot(args) -> int:
     return 0
 
 
+def _cmd_bench(args) -> int:
+    import subprocess
+
+    script = Path(__file__).resolve().parents[1] / "benchmarks" / "bench.py"
+    if not script.is_file():
+        raise SystemExit(f"error: {script}: the benchmark runs from a source checkout")
+    return subprocess.call([sys.executable, str(script), *args.bench_args])
+
+
 def _cmd_render(args) -> int:
     from .output import render as r
 
@@ -135,6 +144,12 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--out", default=None, help="folder for the figures (default: SWEEP/plots)")
     pl.set_defaults(func=_cmd_plot)
 
+    bn = sub.add_parser("bench", help="kernel throughput benchmark (benchmarks/bench.py)",
+                        add_help=False)
+    bn.add_argument("bench_args", nargs=argparse.REMAINDER,
+                    help="arguments for benchmarks/bench.py, e.g. --out FILE --quick")
+    bn.set_defaults(func=_cmd_bench)
+
     d = sub.add_parser("render", help="render snapshots of finished runs (PNG, GIF)")
     d.add_argument("runs", nargs="+", help="run folders")
     d.add_argument("--view", action="append", choices=["side", "iso", "top"])
@@ -146,6 +161,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["bench"]:  # everything after 'bench' belongs to benchmarks/bench.py
+        return _cmd_bench(argparse.Namespace(bench_args=argv[1:]))
     args = build_parser().parse_args(argv)
     from .scene import SceneError
 

@@ -154,7 +154,6 @@ class CageSystem:
         self.red_v2 = ti.field(f64, n)
         self.red_a2 = ti.field(f64, n)
         self.resid = ti.field(f64, ())
-        self.vmax = ti.field(f64, ())
         self.vol = ti.field(f64, ())
 
         # upload
@@ -290,6 +289,14 @@ class CageSystem:
             self.force[i] = f
             self.hydro[i] = fh
 
+    def residual_N(self) -> float:
+        """Largest force on a free node in ``force`` (the last relaxation evaluation): read on
+        the host at check intervals (a shared atomic max in the kernel stops two threads from
+        scaling)."""
+        f = self.force.to_numpy()
+        free = ~self.model.fixed
+        return float(np.linalg.norm(f[free], axis=1).max()) if np.any(free) else 0.0
+
     def evaluate_forces(self, ramp: float, use_vel: int) -> None:
         """``compute_forces`` with fresh contact candidate lists."""
         if self.contact is not None:
@@ -311,7 +318,6 @@ class CageSystem:
         self.red_power[i] = f.dot(vi)
         self.red_v2[i] = m * vi.norm_sqr()
         self.red_a2[i] = f.norm_sqr() / m
-        ti.atomic_max(self.resid[None], f.norm())
 
     @ti.func
     def _relax_reduce(self):
@@ -454,7 +460,6 @@ class CageSystem:
             vout[i] = vn
             xout[i] = xin[i] + dt * vn
             self.ke_node[i] = 0.5 * m * vn.norm_sqr()
-            ti.atomic_max(self.vmax[None], vn.norm())
 
     @ti.kernel
     def se_step(self, xin: ti.template(), vin: ti.template(), xout: ti.template(),
@@ -499,7 +504,6 @@ class CageSystem:
             self.x[i] = self.x[i] + dt / 6.0 * ax
             self.v[i] = vn
             self.ke_node[i] = 0.5 * m * vn.norm_sqr()
-            ti.atomic_max(self.vmax[None], vn.norm())
         else:
             self.acc_x[i] = ax
             self.acc_v[i] = av

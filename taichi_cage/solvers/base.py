@@ -107,7 +107,7 @@ class Monitor:
               f"volume={row['volume_m3']:10.2f} m3", flush=True)
 
     # --------------------------------------------------------------- guard
-    def check(self, step: int, time_s: float, vmax: float = 0.0) -> None:
+    def check(self, step: int, time_s: float) -> None:
         """Raise :class:`Diverged` (restoring the last good state) if the state is bad."""
         s = self.system
         x = s.positions()

@@ -42,7 +42,6 @@ class _Explicit:
         t = 0.0
         step = 0
         row = monitor.sample(0, 0.0, math.nan, 0.0)
-        system.vmax[None] = 0.0
         serial = runtime.current().get("threads") == 1
         while step < n_steps:
             todo = min(sample_every - step % sample_every, n_steps - step,
@@ -55,16 +54,14 @@ class _Explicit:
                     step += chunk
                     t = step * dt
                 else:
-                    for _ in range(chunk):
-                        self.step(system, dt, t, monitor)
-                        step += 1
-                        t = step * dt
+                    self.steps_parallel(system, chunk, dt, t, monitor)
+                    step += chunk
+                    t = step * dt
             if step % cfg.shielding_interval == 0:
                 update_shielding(system, scene)
             if step % sample_every and step < n_steps:
                 continue
-            monitor.check(step, t, float(system.vmax[None]))
-            system.vmax[None] = 0.0
+            monitor.check(step, t)
             ke = float(system.sum_kinetic_energy())
             row = monitor.sample(step, t, math.nan, ke)
             monitor.progress(row, self.name)
@@ -82,10 +79,17 @@ class SymplecticEuler(_Explicit):
     def steps_serial(self, system, n, dt, t0, ramp_s):
         system.se_steps_serial(n, dt, t0, ramp_s)
 
-    def step(self, system, dt, t, monitor):
-        system.se_step(system.x, system.v, system.xa, system.va, dt, monitor.ramp(t))
-        system.x.copy_from(system.xa)
-        system.v.copy_from(system.va)
+    def steps_parallel(self, system, n, dt, t0, monitor):
+        """Ping-pong through (xa, va) and back: one launch a step; an odd last step copies
+        its state home."""
+        s = system
+        for k in range(0, n - 1, 2):
+            s.se_step(s.x, s.v, s.xa, s.va, dt, monitor.ramp(t0 + k * dt))
+            s.se_step(s.xa, s.va, s.x, s.v, dt, monitor.ramp(t0 + (k + 1) * dt))
+        if n % 2:
+            s.se_step(s.x, s.v, s.xa, s.va, dt, monitor.ramp(t0 + (n - 1) * dt))
+            s.x.copy_from(s.xa)
+            s.v.copy_from(s.va)
 
 
 class RK4(_Explicit):
@@ -94,6 +98,10 @@ class RK4(_Explicit):
 
     def steps_serial(self, system, n, dt, t0, ramp_s):
         system.rk4_steps_serial(n, dt, t0, ramp_s)
+
+    def steps_parallel(self, system, n, dt, t0, monitor):
+        for k in range(n):
+            self.step(system, dt, t0 + k * dt, monitor)
 
     def step(self, system, dt, t, monitor):
         r0, rh, r1 = monitor.ramp(t), monitor.ramp(t + dt / 2), monitor.ramp(t + dt)

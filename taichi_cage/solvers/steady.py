@@ -61,13 +61,11 @@ class SteadySolver:
         x_shield = system.positions()
         move_tol = SHIELD_MOVE_FRACTION * float(np.median(system.model.rest_length_m))
         while it < cfg.max_iterations:
-            system.relax_steps(interval - 1, serial)
-            system.resid[None] = 0.0  # residual of the last iteration of the interval
-            system.relax_steps(1, serial)
+            system.relax_steps(interval, serial)
             it += interval
             since_shield += interval
             monitor.check(it, float(it))
-            resid = float(system.resid[None])
+            resid = system.residual_N()  # of the interval's last iteration
             ke = float(system.ke[None])
             row = monitor.sample(it, float(it), resid, ke)
             vol = row["volume_m3"]
