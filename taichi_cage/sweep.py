@@ -19,8 +19,6 @@ each run finishes.
 
 from __future__ import annotations
 
-import csv
-import io
 import itertools
 import math
 import sys
@@ -30,7 +28,7 @@ from pathlib import Path
 import yaml
 
 from .batch import Job, run_jobs
-from .run import atomic_write_text
+from .run import write_csv
 from .scene import SceneError
 from .scene.loader import read_scene_yaml
 
@@ -133,13 +131,7 @@ def _add_volume_differences(rows: list[dict]) -> None:
 
 
 def write_results(path: Path, rows: list[dict]) -> None:
-    buf = io.StringIO()
-    if rows:
-        w = csv.DictWriter(buf, fieldnames=list(rows[0].keys()))
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: (f"{v:.8g}" if isinstance(v, float) else v) for k, v in r.items()})
-    atomic_write_text(path, buf.getvalue())
+    write_csv(path, rows, digits=8)
 
 
 def run_sweep(sweep_path: str | Path, out_dir: str | Path, workers: int | None = None,
