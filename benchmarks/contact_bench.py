@@ -50,20 +50,6 @@ def two_nets(n_per_net: int, seed: int = 0):
     return scene, model, x
 
 
-def brute_pairs(cs, x):
-    tris = cs.tri.to_numpy()
-    tgroup = cs.tri_group.to_numpy()
-    group = cs.group.to_numpy()
-    lo = x[tris].min(axis=1) - cs.depth
-    hi = x[tris].max(axis=1) + cs.depth
-    pairs = set()
-    for node in np.flatnonzero(group > 0):
-        inside = np.all((x[node] >= lo) & (x[node] <= hi), axis=1)
-        ok = inside & (tgroup != group[node]) & np.all(tris != node, axis=1)
-        pairs |= {(int(node), int(t)) for t in np.flatnonzero(ok)}
-    return pairs
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "contact_hash.json"))
@@ -104,7 +90,7 @@ def main(argv=None) -> int:
                "hash_build_s_min": float(np.min(times)), "first_call_s": compile_s}
         if n <= BRUTE_LIMIT:
             t0 = time.perf_counter()
-            brute = brute_pairs(cs, x)
+            brute = cs.brute_force_pairs(x)
             row["brute_force_s"] = time.perf_counter() - t0
             row["same_pairs"] = brute == hashed
         rows.append(row)

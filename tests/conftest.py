@@ -46,3 +46,20 @@ def make_scene():
         return scene_from_dict(data)
 
     return factory
+
+
+@pytest.fixture
+def mirror_error():
+    """Largest distance between a deformed shape and its mirror image about the current axis
+    (y → −y), pairing each node with the node at its mirrored initial position (which must
+    exist: the model is built symmetric)."""
+    import numpy as np
+
+    def error(x0, x):
+        flip = np.array([1.0, -1.0, 1.0])
+        d = np.linalg.norm((x0 * flip)[:, None, :] - x0[None, :, :], axis=2)
+        partner = d.argmin(axis=1)
+        assert np.all(d[np.arange(len(x0)), partner] < 1e-9), "model is not mirror-symmetric"
+        return float(np.abs(x[partner] * flip - x).max())
+
+    return error

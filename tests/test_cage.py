@@ -63,16 +63,12 @@ def test_steady_state_balances_loads(steady_coarse):
     assert abs(rim[2] - (drag[2] - w)) < tol
 
 
-def test_symmetric_about_current_axis(steady_coarse):
+def test_symmetric_about_current_axis(steady_coarse, mirror_error):
     """The cage and the current are symmetric under y → −y; so must the deformed shape be."""
     _, x, _ = steady_coarse
     scene = load_scene(MODEL_CAGE, COARSE)
     x0 = build_structure(scene).position_m
-    mirror = x0 * np.array([1, -1, 1])
-    d = np.linalg.norm(mirror[:, None, :] - x0[None, :, :], axis=2)
-    partner = d.argmin(axis=1)
-    assert np.all(d[np.arange(len(x0)), partner] < 1e-9)
-    err = np.abs(x[partner] * np.array([1, -1, 1]) - x).max()
+    err = mirror_error(x0, x)
     assert err < 1e-4 * scene.cage.diameter_m, err
     assert np.abs(x[:, 0] - x0[:, 0]).max() > 0.05  # it did deform downstream
 

@@ -129,16 +129,7 @@ def test_hash_finds_exactly_the_brute_force_pairs():
     cs.build(sysm.x)
     q, t = cs.pairs_numpy()
     got = set(zip(q.tolist(), t.tolist(), strict=True))
-    tris = cs.tri.to_numpy()
-    tgroup = cs.tri_group.to_numpy()
-    group = cs.group.to_numpy()
-    lo = x[tris].min(axis=1) - cs.depth
-    hi = x[tris].max(axis=1) + cs.depth
-    want = set()
-    for node in np.flatnonzero(group > 0):
-        inside = np.all((x[node] >= lo) & (x[node] <= hi), axis=1)
-        ok = inside & (tgroup != group[node]) & np.all(tris != node, axis=1)
-        want |= {(int(node), int(tt)) for tt in np.flatnonzero(ok)}
+    want = cs.brute_force_pairs(x)
     assert len(want) > 50
     assert got == want
     assert not cs.overflow[None]
@@ -172,7 +163,7 @@ def test_egg_net_hangs_at_its_height_in_still_water(coarse_egg_runs, case):
     assert s["contacts"] == 0
 
 
-def test_egg_net_in_current_is_symmetric_and_does_not_penetrate(coarse_egg_runs):
+def test_egg_net_in_current_is_symmetric_and_does_not_penetrate(coarse_egg_runs, mirror_error):
     from taichi_cage.output.snapshots import read_snapshot
 
     scene, s, out = coarse_egg_runs["current"]
@@ -180,12 +171,7 @@ def test_egg_net_in_current_is_symmetric_and_does_not_penetrate(coarse_egg_runs)
     assert s["contacts"] > 0
     assert s["max_penetration_m"] < s["contact_thickness_m"]
     x = read_snapshot(out / "snapshots" / "final.vtu").points
-    x0 = build_structure(scene).position_m
-    mirror = x0 * np.array([1, -1, 1])
-    d = np.linalg.norm(mirror[:, None, :] - x0[None, :, :], axis=2)
-    partner = d.argmin(axis=1)
-    assert np.all(d[np.arange(len(x0)), partner] < 1e-9)
-    err = np.abs(x[partner] * np.array([1, -1, 1]) - x).max()
+    err = mirror_error(build_structure(scene).position_m, x)
     # slack cage netting pressed by the egg net is nearly singular: round-off grows into
     # ~1e-3 D of asymmetry at the worst node (the cage alone stays within 1e-4 D)
     assert err < 2e-3 * scene.cage.diameter_m, err

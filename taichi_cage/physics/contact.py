@@ -301,6 +301,22 @@ class ContactSet:
                     self.n_active[None] += 1
                     ti.atomic_max(self.max_pen[None], self.thickness - d)
 
+    def brute_force_pairs(self, x: np.ndarray) -> set[tuple[int, int]]:
+        """Reference for the hash (tests, benchmark): every (node, panel) pair an all-pairs
+        search finds — other net, node not a vertex, node inside the panel's box inflated by
+        the search depth. O(nodes × panels)."""
+        tris = self.tri.to_numpy()
+        tgroup = self.tri_group.to_numpy()
+        group = self.group.to_numpy()
+        lo = x[tris].min(axis=1) - self.depth
+        hi = x[tris].max(axis=1) + self.depth
+        pairs = set()
+        for node in np.flatnonzero(group > 0):
+            inside = np.all((x[node] >= lo) & (x[node] <= hi), axis=1)
+            ok = inside & (tgroup != group[node]) & np.all(tris != node, axis=1)
+            pairs |= {(int(node), int(t)) for t in np.flatnonzero(ok)}
+        return pairs
+
     def pairs_numpy(self):
         """Candidate (node, model-independent contact panel index) pairs, for tests."""
         n = self.cand_n.to_numpy()
