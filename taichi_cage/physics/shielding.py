@@ -31,14 +31,17 @@ def _basis(direction: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return u, e1, e2
 
 
-def crossed_layers(positions, triangles, direction, query_nodes=None, min_gap=0.0):
+def crossed_layers(positions, triangles, direction, query_nodes=None, min_gap=0.0,
+                   node_net=None, triangle_net=None):
     """Pairs (node, triangle) where the ray from the node against the current crosses the
-    triangle more than ``min_gap`` upstream of the node (triangles having the node as a vertex
-    are skipped). Crossings of one net at one point (a ray through a shared edge) count once.
+    triangle upstream of the node (triangles having the node as a vertex are skipped).
+    Crossings of one net at one point (a ray through a shared edge) count once.
 
-    ``min_gap`` (a virtual mesh length in the solvers) keeps a fold of the same netting from
-    counting as a separate screen: Kim's reduction is for the wake of a distinct layer, and a
-    fold's panels flip in and out of a node's ray as the fold moves."""
+    ``min_gap`` (a virtual mesh length in the solvers) keeps a fold of the node's own netting
+    from counting as a separate screen: Kim's reduction is for the wake of a distinct layer,
+    and a fold's panels flip in and out of a node's ray as the fold moves. With ``node_net``
+    and ``triangle_net`` (net ids) the gap applies only to panels of the node's own net: a
+    different net is a layer however close (the egg net 0.4 m outside the cage net)."""
     x = np.asarray(positions, float)
     tris = np.asarray(triangles, np.int64)
     if len(tris) == 0:
@@ -88,7 +91,11 @@ def crossed_layers(positions, triangles, direction, query_nodes=None, min_gap=0.
     l0 = 1.0 - l1 - l2
     inside = ok & not_vertex & (l0 >= 0) & (l1 >= 0) & (l2 >= 0)
     s_hit = l0 * s[t[:, 0]] + l1 * s[t[:, 1]] + l2 * s[t[:, 2]]
-    upstream = s_hit < s[pair_node] - max(min_gap, 1e-6 * h)
+    gap = np.full(len(pair_node), max(min_gap, 1e-6 * h))
+    if node_net is not None and triangle_net is not None:
+        other = np.asarray(node_net)[pair_node] != np.asarray(triangle_net)[pair_tri]
+        gap[other] = 1e-6 * h
+    upstream = s_hit < s[pair_node] - gap
     keep = inside & upstream
     pn, pt, sh = pair_node[keep], pair_tri[keep], s_hit[keep]
     # one crossing per (node, point along the ray): rays through shared edges hit twice
@@ -98,12 +105,14 @@ def crossed_layers(positions, triangles, direction, query_nodes=None, min_gap=0.
 
 
 def shielding_factors(positions, triangles, triangle_solidity, direction, mode="kim2009",
-                      constant_factor=0.85, min_gap=0.0) -> np.ndarray:
+                      constant_factor=0.85, min_gap=0.0, node_net=None,
+                      triangle_net=None) -> np.ndarray:
     """Per-node velocity factor (1 = free stream) from the layers crossed upstream."""
     n = len(positions)
     if mode == "none" or len(triangles) == 0 or not np.any(direction):
         return np.ones(n)
-    pn, pt = crossed_layers(positions, triangles, direction, min_gap=min_gap)
+    pn, pt = crossed_layers(positions, triangles, direction, min_gap=min_gap,
+                            node_net=node_net, triangle_net=triangle_net)
     if mode == "kim2009":
         r = kim2009_factor(np.asarray(triangle_solidity)[pt])
     elif mode == "constant":

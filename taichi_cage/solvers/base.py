@@ -143,14 +143,27 @@ def shielding_gap(model) -> float:
     return float(np.median(model.rest_length_m[net])) if np.any(net) else 0.0
 
 
+def shielding_for(model, scene, x: np.ndarray) -> np.ndarray:
+    """Per-node shielding factors for geometry ``x`` under the scene's shielding settings."""
+    hyd = scene.hydrodynamics
+    d = scene.current.direction_deg * math.pi / 180
+    tris, solidity = model.triangles, model.triangle_solidity
+    tri_comp = model.triangle_component
+    if not hyd.egg_net_shields:
+        keep = tri_comp != int(Component.EGG_NET)
+        tris, solidity, tri_comp = tris[keep], solidity[keep], tri_comp[keep]
+    # net ids: the egg net, and the cage net with everything mounted on it
+    egg = int(Component.EGG_NET)
+    node_net = np.where(model.node_component == egg, 2, 1)
+    triangle_net = np.where(tri_comp == egg, 2, 1)
+    return shielding_factors(x, tris, solidity, np.array([math.cos(d), math.sin(d), 0.0]),
+                             hyd.shielding, hyd.shielding_factor, min_gap=shielding_gap(model),
+                             node_net=node_net, triangle_net=triangle_net)
+
+
 def update_shielding(system, scene) -> np.ndarray:
     """Recompute the per-node shielding factors from the present geometry."""
-    hyd = scene.hydrodynamics
-    m = system.model
-    d = scene.current.direction_deg * math.pi / 180
-    f = shielding_factors(system.positions(), m.triangles, m.triangle_solidity,
-                          np.array([math.cos(d), math.sin(d), 0.0]), hyd.shielding,
-                          hyd.shielding_factor, min_gap=shielding_gap(m))
+    f = shielding_for(system.model, scene, system.positions())
     system.set_shielding(f)
     return f
 
