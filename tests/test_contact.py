@@ -142,12 +142,7 @@ def coarse_egg_runs(tmp_path_factory):
     for name, extra in {"still": ["current.speed_m_s=0"],
                         "still_sinkers": ["current.speed_m_s=0",
                                           "egg_net.sinker_weight_N=78.5"],
-                        # shielding off: with it, the relaxation of the light egg net does not
-                        # settle yet (see the README, egg collection net); even so the residual
-                        # stalls at 1-2 N on this coarse mesh (egg-net nodes carry ~100 N of
-                        # drag), so the test accepts 3 N
-                        "current": ["current.speed_m_s=0.3", "hydrodynamics.shielding=none",
-                                    "solver.residual_tol_N=3"]}.items():
+                        "current": ["current.speed_m_s=0.2"]}.items():
         scene = load_scene(EGG_SCENE, COARSE_EGG + extra)
         runs[name] = (scene, run_scene(scene, out / name, quiet=True, threads=1), out / name)
     return runs
@@ -175,3 +170,32 @@ def test_egg_net_in_current_is_symmetric_and_does_not_penetrate(coarse_egg_runs,
     # slack cage netting pressed by the egg net is nearly singular: round-off grows into
     # ~1e-3 D of asymmetry at the worst node (the cage alone stays within 1e-4 D)
     assert err < 2e-3 * scene.cage.diameter_m, err
+
+
+def test_shielding_through_all_layers_of_both_nets():
+    """Undeformed, current along +x: in the egg-net band the upstream cage net sits behind the
+    egg net (Kim's factor for Sn 0.6768), the downstream egg net behind egg → cage → cage;
+    with ``hydrodynamics.egg_net_shields: false`` only the cage net's layers count."""
+    from taichi_cage.physics.shielding import kim2009_factor
+    from taichi_cage.solvers.base import shielding_for
+
+    for shields in (True, False):
+        scene = load_scene(EGG_SCENE, COARSE_EGG + [f"hydrodynamics.egg_net_shields={shields}"])
+        m = build_structure(scene)
+        sn = {c: m.triangle_solidity[m.triangle_component == c] for c in
+              (Component.EGG_NET, Component.CAGE_NET)}
+        assert np.allclose(sn[Component.EGG_NET], 0.6768, atol=2e-4)  # 002 Table 1
+        assert np.allclose(sn[Component.CAGE_NET], 0.2135, atol=2e-4)
+        r_egg = kim2009_factor(sn[Component.EGG_NET][0])
+        r_cage = kim2009_factor(sn[Component.CAGE_NET][0])
+        assert np.isclose(r_egg, 0.13, atol=3e-3)  # PHYSICS.md §2: 0.13 for the egg net
+        want_cage, want_egg = (r_egg, r_egg * r_cage**2) if shields else (1.0, r_cage**2)
+        x = m.position_m
+        f = shielding_for(m, scene, x)
+        band = (x[:, 2] < -0.1) & (x[:, 2] > -scene.egg_net.height_m + 0.05)
+        axis = np.abs(x[:, 1]) < 0.3 * scene.cage.diameter_m
+        cage_up = band & axis & (x[:, 0] < 0) & (m.node_component == Component.CAGE_NET)
+        egg_down = band & axis & (x[:, 0] > 0) & (m.node_component == Component.EGG_NET)
+        assert cage_up.sum() >= 2 and egg_down.sum() >= 2
+        assert np.allclose(f[cage_up], want_cage, rtol=1e-9), (shields, f[cage_up])
+        assert np.allclose(f[egg_down], want_egg, rtol=1e-9), (shields, f[egg_down])

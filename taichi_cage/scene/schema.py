@@ -219,6 +219,11 @@ class Hydrodynamics(Strict):
     #: solidity), a constant factor per layer (000: 0.85 model / 0.93 full scale), or none
     shielding: Literal["kim2009", "constant", "none"] = "kim2009"
     shielding_factor: float = Field(0.85, gt=0, le=1)  # used when shielding = constant
+    #: whether the egg collection net's layers shadow what lies behind them. 002 §2.1 counts
+    #: them (egg → cage → cage → egg; Kim's factor for Sn 0.68 is 0.13). Off, the egg net is
+    #: still loaded by the flow it sees but leaves the velocity behind it unchanged: a
+    #: sensitivity case for that extrapolation (see the README, egg collection net)
+    egg_net_shields: bool = True
 
 
 class Solver(Strict):
