@@ -290,16 +290,20 @@ class ContactSet:
 
     @ti.kernel
     def stats(self, X: ti.template()):
-        """Number of active contacts and the largest penetration (thickness − d)."""
+        """Number of active contacts (edge-blended ones included) and the largest penetration
+        (thickness − d) of a node whose projection falls inside the panel. In the blend fringe
+        just past a panel's edge the extended plane is not the net: at a crease a node there
+        can be behind that plane while on its own side of the neighbouring panel, which is
+        the one that holds it."""
         self.n_active[None] = 0
         self.max_pen[None] = 0.0
-        self.prepass(X)
         for q in range(self.n):
             for k in range(self.cand_n[q]):
-                fp, w, d = self.pair(q, self.cand[q, k], X)
+                f, w, s, d = self._raw(q, self.cand[q, k], X)
                 if d < 1e29:
                     self.n_active[None] += 1
-                    ti.atomic_max(self.max_pen[None], self.thickness - d)
+                    if s >= 1.0:
+                        ti.atomic_max(self.max_pen[None], self.thickness - d)
 
     def brute_force_pairs(self, x: np.ndarray) -> set[tuple[int, int]]:
         """Reference for the hash (tests, benchmark): every (node, panel) pair an all-pairs
