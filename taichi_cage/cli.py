@@ -60,7 +60,20 @@ def _cmd_run(args) -> int:
 def _cmd_sweep(args) -> int:
     from .sweep import run_sweep
 
-    rows = run_sweep(args.sweep, args.out, workers=args.workers, quiet=args.quiet)
+    ray_options = {}
+    if args.backend == "ray":
+        from .cluster import RayUnavailable, _import_ray
+
+        try:
+            _import_ray()
+        except RayUnavailable as exc:
+            raise SystemExit(f"error: --backend ray: {exc}") from None
+        ray_options = dict(address=args.address, task_cpus=args.task_cpus,
+                           task_gpus=args.task_gpus, max_retries=args.max_retries)
+    elif args.address:
+        raise SystemExit("error: --address needs --backend ray")
+    rows = run_sweep(args.sweep, args.out, workers=args.workers, quiet=args.quiet,
+                     backend=args.backend, keep=args.keep, **ray_options)
     bad = [r for r in rows if r.get("converged") is not True]
     print(f"{len(rows)} runs, {len(rows) - len(bad)} converged -> {Path(args.out) / 'results.csv'}")
     return 0 if not bad else 3
@@ -92,6 +105,14 @@ def _cmd_render(args) -> int:
     from .output import render as r
 
     views = args.view or ["side", "iso"]
+    if args.grid:
+        for run in args.runs:
+            for view in views:
+                out = Path(run) / "renders" / f"grid_{args.group}_{view}.png"
+                r.render_sweep_grid(run, out, group=args.group, row_key=args.rows,
+                                    col_key=args.cols, view=view)
+                print(out)
+        return 0
     if args.overlay:
         if len(args.runs) < 2:
             raise SystemExit("error: --overlay needs two or more run folders")
@@ -135,7 +156,22 @@ def build_parser() -> argparse.ArgumentParser:
     w = sub.add_parser("sweep", help="run every combination of a sweep file in parallel")
     w.add_argument("sweep", help="sweep YAML (base scene + values to vary)")
     w.add_argument("--out", required=True, help="output folder (results.csv, one folder a run)")
-    w.add_argument("--workers", type=int, default=None, help="worker processes (default: cores)")
+    w.add_argument("--workers", type=int, default=None,
+                   help="worker processes (default: cores; with a Ray address: ignored)")
+    w.add_argument("--backend", choices=["pool", "ray"], default="pool",
+                   help="local process pool (default) or Ray tasks (pip install "
+                        "'taichi-cage[cluster]')")
+    w.add_argument("--address", default=None,
+                   help="Ray cluster to join (auto, HOST:6379, ray://HEAD:10001); default: "
+                        "start a local Ray")
+    w.add_argument("--keep", choices=["snapshots", "summaries"], default="snapshots",
+                   help="keep each run's snapshots and renders, or only summary.json and "
+                        "timeseries.csv")
+    w.add_argument("--task-cpus", type=float, default=1.0, help="Ray: CPUs per run (1)")
+    w.add_argument("--task-gpus", type=float, default=0.0,
+                   help="Ray: GPUs per run (0; > 0 runs on Taichi's GPU backend)")
+    w.add_argument("--max-retries", type=int, default=2,
+                   help="Ray: retries of a run whose worker died (2)")
     w.add_argument("--quiet", action="store_true")
     w.set_defaults(func=_cmd_sweep)
 
@@ -151,11 +187,18 @@ def build_parser() -> argparse.ArgumentParser:
     bn.set_defaults(func=_cmd_bench)
 
     d = sub.add_parser("render", help="render snapshots of finished runs (PNG, GIF)")
-    d.add_argument("runs", nargs="+", help="run folders")
+    d.add_argument("runs", nargs="+", help="run folders (sweep folders with --grid)")
     d.add_argument("--view", action="append", choices=["side", "iso", "top"])
     d.add_argument("--which", default="final", choices=["final", "initial"])
     d.add_argument("--overlay", action="store_true", help="superimpose the runs' final shapes")
     d.add_argument("--timelapse", action="store_true", help="animated GIF of the snapshots")
+    d.add_argument("--grid", action="store_true",
+                   help="the folders are sweeps: one grid image of a group's final shapes "
+                        "(002 Fig. 8)")
+    d.add_argument("--group", default="egg_net", help="--grid: the sweep group (egg_net)")
+    d.add_argument("--rows", default="speed_m_s", help="--grid: key of the rows (speed_m_s)")
+    d.add_argument("--cols", default="sinker_weight_N",
+                   help="--grid: key of the columns (sinker_weight_N)")
     d.set_defaults(func=_cmd_render)
     return p
 

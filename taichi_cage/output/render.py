@@ -991,3 +991,84 @@ def render_timelapse(
         Path(tmp).unlink(missing_ok=True)
         raise
     return out
+
+
+# --------------------------------------------------------------------------------------
+# Sweep grids (002 Fig. 8: rows = current speeds, columns = sinker weights)
+# --------------------------------------------------------------------------------------
+
+#: units for the grid labels of the usual sweep keys (last part of the dotted key)
+_GRID_UNITS = {"speed_m_s": "m/s", "sinker_weight_N": "N", "direction_deg": "°"}
+
+
+def _parse_tag(name: str) -> dict[str, str]:
+    """``speed_m_s=0.2,sinker_weight_N=19.6`` → {"speed_m_s": "0.2", ...} (sweep folders)."""
+    out = {}
+    for part in name.split(","):
+        key, sep, value = part.partition("=")
+        if sep:
+            out[key] = value
+    return out
+
+
+def _grid_runs(group_dir: Path, row_key: str, col_key: str):
+    runs = {}
+    for run in sorted(p for p in group_dir.iterdir() if p.is_dir()):
+        tag = _parse_tag(run.name)
+        if row_key in tag and col_key in tag and (run / SNAPSHOT_DIR / "final.vtu").is_file():
+            runs[(tag[row_key], tag[col_key])] = run
+    if not runs:
+        raise FileNotFoundError(f"no finished runs with {row_key} and {col_key} under "
+                                f"{group_dir}")
+    rows = sorted({r for r, _ in runs}, key=float)
+    cols = sorted({c for _, c in runs}, key=float)
+    return runs, rows, cols
+
+
+def render_sweep_grid(
+    sweep_dir: str | os.PathLike,
+    out_png: str | os.PathLike,
+    group: str = "egg_net",
+    row_key: str = "speed_m_s",
+    col_key: str = "sinker_weight_N",
+    view: str = "side",
+    cell_width: int = 480,
+    cell_height: int = 270,
+    *,
+    supersample: int = 2,
+) -> Path:
+    """One image of a sweep's final shapes on a grid, rows by ``row_key`` and columns by
+    ``col_key`` (the last part of the swept dotted keys, as in the run folder names), every
+    cell with the same camera (the union of the runs' initial boxes) — 002 Fig. 8 for the
+    egg-net study. A missing run leaves its cell blank."""
+    from PIL import Image, ImageDraw, ImageFont
+
+    runs, rows, cols = _grid_runs(Path(sweep_dir) / group, row_key, col_key)
+    snaps = {k: read_snapshot(_snapshot_file(r, "final")) for k, r in runs.items()}
+    boxes = np.array([_run_bounds(runs[k], s) for k, s in snaps.items()])
+    bounds = np.stack([boxes[:, 0].min(axis=0), boxes[:, 1].max(axis=0)])
+    current = _run_current_dir(next(iter(runs.values())))
+    font_px = max(12, cell_height // 12)
+    try:
+        font = ImageFont.load_default(size=font_px)
+    except TypeError:  # Pillow < 10.1
+        font = ImageFont.load_default()
+    left, top = 4 * font_px, 2 * font_px
+    grid = Image.new("RGB", (left + len(cols) * cell_width, top + len(rows) * cell_height),
+                     (255, 255, 255))
+    draw = ImageDraw.Draw(grid)
+    unit = {k: _GRID_UNITS.get(k, "") for k in (row_key, col_key)}
+    for j, c in enumerate(cols):
+        draw.text((left + j * cell_width + cell_width // 2, top // 2), f"{c} {unit[col_key]}",
+                  fill=(0, 0, 0), font=font, anchor="mm")
+    for i, r in enumerate(rows):
+        draw.text((left // 2, top + i * cell_height + cell_height // 2),
+                  f"{r}\n{unit[row_key]}", fill=(0, 0, 0), font=font, anchor="mm",
+                  align="center")
+        for j, c in enumerate(cols):
+            if (r, c) not in snaps:
+                continue
+            img = render_image(snaps[(r, c)], view=view, bounds=bounds, current_dir=current,
+                               width=cell_width, height=cell_height, supersample=supersample)
+            grid.paste(Image.fromarray(img), (left + j * cell_width, top + i * cell_height))
+    return _save_png(np.asarray(grid), out_png)
