@@ -5,6 +5,10 @@ already holds a finished ``summary.json`` is not run again, so an interrupted ba
 Workers are separate processes started with ``spawn``: Taichi keeps one runtime per process and
 compiles kernels from module source, so each worker imports the library and initialises Taichi
 once (one thread each: at cage sizes one process per core beats threads within a process).
+
+``keep``: ``"snapshots"`` keeps each run's whole folder (snapshots, renders); ``"summaries"``
+runs in a scratch folder and keeps only ``summary.json`` and ``timeseries.csv``, so a large
+sweep does not fill the disk. The Ray backend for clusters is :mod:`taichi_cage.cluster`.
 """
 
 from __future__ import annotations
@@ -12,6 +16,8 @@ from __future__ import annotations
 import json
 import multiprocessing as mp
 import os
+import shutil
+import tempfile
 from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
@@ -36,28 +42,47 @@ def finished_summary(out_dir: str | Path) -> dict | None:
         return None
 
 
-def _run_job(job: Job) -> dict:
+KEEP_CHOICES = ("snapshots", "summaries")
+#: the files a ``keep="summaries"`` run leaves in its folder
+SUMMARY_FILES = ("timeseries.csv", "summary.json")  # summary last: it marks the run finished
+
+
+def run_job(job: Job, keep: str = "snapshots", arch: str = "cpu") -> dict:
+    """Run one job in this process (one thread); returns its summary. A failed run (diverged,
+    bad scene) returns ``converged: False`` and ``error``; other exceptions propagate."""
     from .run import RunFailed, run_scene
     from .scene import SceneError, load_scene
 
+    if keep not in KEEP_CHOICES:
+        raise ValueError(f"keep must be one of {KEEP_CHOICES}, not {keep!r}")
+    out = Path(job.out_dir)
+    work = out if keep == "snapshots" else Path(tempfile.mkdtemp(prefix="taichi-cage-run-"))
     try:
-        scene = load_scene(job.scene_path, job.overrides)
-        summary = run_scene(scene, job.out_dir, quiet=True, threads=1,
-                            scene_path=job.scene_path)
-    except (RunFailed, SceneError) as exc:
-        summary = finished_summary(job.out_dir) or {}
-        summary.update(converged=False, error=str(exc))
+        try:
+            scene = load_scene(job.scene_path, job.overrides)
+            summary = run_scene(scene, work, quiet=True, threads=1, arch=arch,
+                                scene_path=job.scene_path,
+                                render=None if keep == "snapshots" else False)
+        except (RunFailed, SceneError) as exc:
+            summary = finished_summary(work) or {}
+            summary.update(converged=False, error=str(exc))
+        if work != out:
+            out.mkdir(parents=True, exist_ok=True)
+            for name in SUMMARY_FILES:
+                if (work / name).is_file():
+                    tmp = out / f".{name}.tmp{os.getpid()}"
+                    shutil.copyfile(work / name, tmp)
+                    os.replace(tmp, out / name)
+    finally:
+        if work != out:
+            shutil.rmtree(work, ignore_errors=True)
     return summary
 
 
-def run_jobs(jobs: Iterable[Job], workers: int | None = None,
-             on_result: Callable[[Job, dict, bool], None] | None = None) -> list[dict]:
-    """Run every job (skipping finished ones); returns summaries in job order.
-
-    ``on_result(job, summary, skipped)`` is called as each job finishes (progress, streaming).
-    """
-    jobs = list(jobs)
-    results: dict[int, dict] = {}
+def pending_jobs(jobs: list[Job], results: dict[int, dict],
+                 on_result: Callable[[Job, dict, bool], None] | None) -> list[int]:
+    """Indices of the jobs still to run; finished ones (a ``summary.json`` without an error)
+    go into ``results`` and are reported as skipped."""
     todo = []
     for k, job in enumerate(jobs):
         done = finished_summary(job.out_dir)
@@ -67,11 +92,22 @@ def run_jobs(jobs: Iterable[Job], workers: int | None = None,
                 on_result(job, done, True)
         else:
             todo.append(k)
+    return todo
+
+
+def run_jobs(jobs: Iterable[Job], workers: int | None = None,
+             on_result: Callable[[Job, dict, bool], None] | None = None,
+             keep: str = "snapshots") -> list[dict]:
+    """Run every job (skipping finished ones) in a local process pool; returns summaries in
+    job order. ``on_result(job, summary, skipped)`` is called as each job finishes."""
+    jobs = list(jobs)
+    results: dict[int, dict] = {}
+    todo = pending_jobs(jobs, results, on_result)
     workers = max(1, min(workers or os.cpu_count() or 1, len(todo) or 1))
     if todo:
         ctx = mp.get_context("spawn")
         with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-            futures = {pool.submit(_run_job, jobs[k]): k for k in todo}
+            futures = {pool.submit(run_job, jobs[k], keep): k for k in todo}
             for fut in as_completed(futures):
                 k = futures[fut]
                 try:

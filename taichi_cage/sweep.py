@@ -135,7 +135,11 @@ def write_results(path: Path, rows: list[dict]) -> None:
 
 
 def run_sweep(sweep_path: str | Path, out_dir: str | Path, workers: int | None = None,
-              quiet: bool = False) -> list[dict]:
+              quiet: bool = False, backend: str = "pool", keep: str = "snapshots",
+              **ray_options) -> list[dict]:
+    """Run a sweep on the local process pool (``backend="pool"``) or on Ray (``"ray"``,
+    ``ray_options`` for :func:`taichi_cage.cluster.run_jobs_ray`: address, task_cpus,
+    task_gpus, max_retries). Both give the same table."""
     out = Path(out_dir)
     jobs = expand(sweep_path, out)
     summaries: dict[int, dict] = {}
@@ -156,5 +160,12 @@ def run_sweep(sweep_path: str | Path, out_dir: str | Path, workers: int | None =
             print(f"[{bar:<30}] {done[0]:>3}/{n} {job.label} {state} "
                   f"({time.perf_counter() - t0:.0f} s)", file=sys.stderr, flush=True)
 
-    run_jobs(jobs, workers, on_result)
+    if backend == "ray":
+        from .cluster import run_jobs_ray
+
+        run_jobs_ray(jobs, workers=workers, keep=keep, on_result=on_result, **ray_options)
+    elif backend == "pool":
+        run_jobs(jobs, workers, on_result, keep=keep)
+    else:
+        raise ValueError(f"unknown backend {backend!r} (pool or ray)")
     return results_rows(jobs, summaries)
