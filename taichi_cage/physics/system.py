@@ -113,6 +113,7 @@ class CageSystem:
         self.acc_v = ti.Vector.field(3, f64, n)
         self.force = ti.Vector.field(3, f64, n)
         self.hydro = ti.Vector.field(3, f64, n)
+        self.relax_drag_scale = ti.field(f64, ())  # see relax_reset
         # node properties
         self.mass = ti.field(f64, n)
         self.volume = ti.field(f64, n)
@@ -237,7 +238,8 @@ class CageSystem:
     # ------------------------------------------------------------- physics
     @ti.func
     def node_force(self, i, X, V, ramp, use_vel):
-        """Total force and its hydrodynamic part on node i for state (X, V)."""
+        """Total force and its hydrodynamic part on node i for state (X, V); the fluid sees
+        the structure's velocity times ``use_vel`` (1 in transients, 0 for a load at rest)."""
         xi = X[i]
         vi = V[i] * use_vel
         f = vec3(0.0, 0.0, -self.mass[i] * self.g)
@@ -309,7 +311,8 @@ class CageSystem:
     # fields so a batch of iterations can run inside one serial launch.
     @ti.func
     def _relax_force_node(self, i):
-        f, fh = self.node_force(i, self.x, self.v, 1.0, 0)
+        # the fluid sees the pseudo velocity scaled by relax_drag_scale (see relax_reset)
+        f, fh = self.node_force(i, self.x, self.v, 1.0, self.relax_drag_scale[None])
         if self.fixed[i] != 0:
             f = vec3(0.0, 0.0, 0.0)
         self.force[i] = f
@@ -402,8 +405,15 @@ class CageSystem:
             for i in range(self.n):
                 self._relax_update_node(i, mix)
 
-    def relax_reset(self) -> None:
+    def relax_reset(self, drag_velocity_scale: float = 0.0) -> None:
+        """Start a relaxation from rest. ``drag_velocity_scale`` λ: the fluid load uses the
+        relative velocity u − λ v of the pseudo velocity v, so water resists the fictitious
+        motion as it resists real motion. That damps what FIRE (made for potential forces)
+        cannot: drag is a follower load, and a light net streaming in the flow (an egg net's
+        flanks) flutters under it. At rest the load is the steady one: the balance found does
+        not depend on λ, only how fast it is found."""
         self.v.fill(0)
+        self.relax_drag_scale[None] = float(drag_velocity_scale)
         self.fire_dt[None] = FIRE_DT_START
         self.fire_alpha[None] = FIRE_ALPHA_START
         self.fire_positive[None] = 0

@@ -243,6 +243,11 @@ class Solver(Strict):
     #: how often the shielding factors are recomputed from the deformed geometry (iterations or
     #: steps)
     shielding_interval: int = Field(2000, ge=1, le=10_000_000)
+    #: steady solver: the fluid resists the relaxation's pseudo velocity scaled by this factor
+    #: (a numerical damping of drag-driven flutter; the converged balance does not depend on
+    #: it). 100 converged the coarse egg-net case at 0.3 m/s in 4e4 iterations where 0
+    #: (no damping) fluttered and 1000 crept (overdamped)
+    relax_drag_velocity_scale: float = Field(100.0, ge=0, le=1e5)
     #: slack-spring regularisation: compressed netting/rope keeps this fraction of its axial
     #: stiffness (0 = pure tension-only); 1e-5 moves the 002 volume ratios by < 0.1 pp
     slack_stiffness_fraction: float = Field(1e-5, ge=0, le=1)

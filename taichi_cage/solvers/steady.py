@@ -8,7 +8,9 @@ the step up to ``FIRE_DT_MAX``, and restarts from rest (half a step back) when t
 negative. It converged here where plain kinetic damping (Barnes) stalled: fine netting near the
 bottom centre kept resetting the whole structure every few steps.
 
-The fluid load uses the current alone (the structure is at rest at the steady state), and the
+The fluid load uses the current less ``solver.relax_drag_velocity_scale`` × the pseudo
+velocity: at the steady state the structure is at rest, and on the way the water damps the
+flutter of light netting under its follower drag load, which FIRE alone does not. The
 shielding is refreshed from the geometry every ``solver.shielding_interval`` iterations while
 the structure still moves (some node moved 2 % of the median spring length since the last
 refresh) and is far from balance (residual above 100 × tolerance). Converged when the largest
@@ -47,7 +49,7 @@ class SteadySolver:
         cfg = scene.solver
         system.set_current(current_vector(scene))
         update_shielding(system, scene)
-        system.relax_reset()
+        system.relax_reset(cfg.relax_drag_velocity_scale)
         interval = cfg.check_interval
         v_prev = system.volume_m3()
         it = 0
