@@ -480,3 +480,45 @@ def test_spring_forces_balance(kind):
     assert np.any(x[:, 2] > 0) and np.any(x[:, 2] < 0)
     assert scale > 1.0
     assert np.abs(total).max() < 1e-13 * scale
+
+
+def test_mooring_line_with_seabed_touchdown_matches_the_catenary(make_scene):
+    """A chain (20 kg/m steel, w = 170.6 N/m in water, EA = 50 MN, Ø 50 mm) from an anchor on
+    a seabed at 20 m depth to a fairlead 70 m away at 2 m depth, 80 m long, 160 segments,
+    relaxed on MoorDyn's seabed (k = 3e6 Pa/m): fairlead tension, horizontal tension and the
+    touchdown point within 1 % of the elastic catenary with a frictionless seabed. Touchdown
+    is read from the seabed's total reaction (the grounded weight), not from a node."""
+    from taichi_cage.physics.catenary import line_with_touchdown
+
+    depth, span, fair_z, length, mu, ea, dia, n = 20.0, 70.0, -2.0, 80.0, 20.0, 5e7, 0.05, 160
+    area = mu / 7850.0
+    w = (mu - RHO * area) * G
+    ref = line_with_touchdown(length, w, ea, span, depth + fair_z)
+    assert 0.2 * length < ref.touchdown_x_m < 0.9 * span  # a real touchdown case
+    model = chain([0.0, 0.0, -depth], [span, 0.0, fair_z], n, length, ea, mu, area,
+                  drag_width_m=dia)
+    seabed = {"depth_m": depth, "stiffness_Pa_m": 3e6, "damping_Pa_s_m": 3e5}
+    s = CageSystem(model, RHO, NU, G, 0.0, seabed=seabed)
+    x0 = model.position_m.copy()
+    x0[:, 2] = np.maximum(x0[:, 2], -depth)  # start on the seabed, not below it
+    s.set_state(x0)
+    scene = make_scene(solver={"kind": "steady", "residual_tol_N": 1e-6,
+                               "max_iterations": 400_000, "check_interval": 500},
+                       hydrodynamics={"shielding": "none"})
+    res = solve(SteadySolver(), s, scene)
+    assert res.converged, res.message
+    x = s.positions()
+    # tension in the segment at the fairlead, and its horizontal part
+    d = x[-1] - x[-2]
+    t_top = ea * (np.linalg.norm(d) / (length / n) - 1)
+    h = t_top * abs(d[0]) / np.linalg.norm(d)
+    assert abs(t_top - ref.fairlead_tension_N) / ref.fairlead_tension_N < 0.01
+    assert abs(h - ref.horizontal_N) / ref.horizontal_N < 0.01
+    # grounded length: the seabed carries its weight (the anchor node its own half segment)
+    pen = np.maximum(-depth - x[1:-1, 2], 0.0)
+    seabed_area = dia * length / n  # interior nodes: half of two segments each
+    reaction = float((3e6 * pen * seabed_area).sum())
+    grounded = reaction / w + 0.5 * length / n
+    touchdown = grounded * (1 + h / ea)
+    assert abs(touchdown - ref.touchdown_x_m) / ref.touchdown_x_m < 0.01
+    assert -depth - x[:, 2].min() < 2 * w / (3e6 * dia)  # sinks into it by ~ w / (k d) only

@@ -90,9 +90,12 @@ def choo_casarella_cn(re):
 @ti.data_oriented
 class CageSystem:
     def __init__(self, model: Model, water_density: float, viscosity: float, gravity: float,
-                 slack_stiffness_fraction: float = 0.0, contact: dict | None = None):
+                 slack_stiffness_fraction: float = 0.0, contact: dict | None = None,
+                 seabed: dict | None = None):
         """``contact``: None, or dict(thickness_m, depth_m, stiffness ('auto' | N/m),
-        rebuild_interval) for penalty contact between the tagged nets."""
+        rebuild_interval) for penalty contact between the tagged nets. ``seabed``: None (deep
+        water), or dict(depth_m, stiffness_Pa_m, damping_Pa_s_m) for a flat seabed at
+        z = −depth that pushes on the nodes below it (see ``_seabed_force``)."""
         self.model = model
         n, s = model.n_nodes, model.n_springs
         self.n, self.s = n, s
@@ -202,6 +205,22 @@ class CageSystem:
             tagged = model.contact_side != 0
             stiff = stiff + 2.0 * k_nodes * tagged
             self.dr_mass.from_numpy(np.maximum(stiff, 1e-12))
+        # seabed (MoorDyn's model, Hall 2015): a node below it is pushed up by
+        # (k δ − c v_z) × its contact area, the diameter × length of line it stands for
+        self.has_seabed = seabed is not None
+        self.seabed_z = -float(seabed["depth_m"]) if seabed else 0.0
+        self.seabed_k = float(seabed["stiffness_Pa_m"]) if seabed else 0.0
+        self.seabed_c = float(seabed["damping_Pa_s_m"]) if seabed else 0.0
+        area = np.zeros(n)
+        if s:
+            share = 0.5 * model.drag_width_m * model.rest_length_m
+            np.add.at(area, model.springs[:, 0], share)
+            np.add.at(area, model.springs[:, 1], share)
+        self.seabed_area = ti.field(f64, n)
+        self.seabed_area.from_numpy(area)
+        if self.has_seabed:
+            stiff = stiff + self.seabed_k * area
+            self.dr_mass.from_numpy(np.maximum(stiff, 1e-12))
         self.node_stiffness = stiff
         self.has_contact = self.contact is not None
 
@@ -278,7 +297,18 @@ class CageSystem:
                 fh += fb  # half of the bar's load goes to each end
         if ti.static(self.has_contact):
             f += self.contact.node_force(i, X)
+        if ti.static(self.has_seabed):
+            f.z += self._seabed_force(i, xi.z, vi.z)
         return f + fh, fh
+
+    @ti.func
+    def _seabed_force(self, i, z, vz):
+        """Upward seabed reaction on node i at height z (penetration δ = z_bed − z > 0)."""
+        r = 0.0
+        pen = self.seabed_z - z
+        if pen > 0.0:
+            r = self.seabed_area[i] * (self.seabed_k * pen - self.seabed_c * vz)
+        return r
 
     @ti.kernel
     def compute_forces(self, ramp: ti.f64, use_vel: ti.i32):
