@@ -62,9 +62,13 @@ def test_regular_wave_kinematics_decay_continuity_and_surface_condition():
         deta_dt = (sea.elevation(x0, tt + h) - sea.elevation(x0, tt - h)) / (2 * h)
         deta_dx = (sea.elevation(x0 + ex, tt) - sea.elevation(x0 - ex, tt)) / (2 * h)
         assert np.isclose(deta_dt + u * deta_dx, sea.velocity(x0, tt)[2], atol=1e-8)
-    # acceleration is the time derivative of the velocity
+    # local acceleration = ∂u/∂t; material = ∂u/∂t + ((U + u)·∇)u
     dv = (sea.velocity(p, 0.3 + h) - sea.velocity(p, 0.3 - h)) / (2 * h)
-    assert np.allclose(sea.acceleration(p, 0.3), dv, atol=1e-7)
+    assert np.allclose(sea.acceleration(p, 0.3, convective=False), dv, atol=1e-7)
+    jac = np.stack([(sea.velocity(p + e, 0.3) - sea.velocity(p - e, 0.3)) / (2 * h)
+                    for e in np.eye(3) * h], axis=1)
+    carrier = sea.velocity(p, 0.3) + np.array([u, 0.0, 0.0])
+    assert np.allclose(sea.acceleration(p, 0.3), dv + jac @ carrier, atol=1e-7)
     # a wave along 90° moves along +y
     s90 = regular_wave(0.25, 1.6, d, direction_deg=90.0)
     v = s90.velocity(np.array([0.0, 0.0, -0.1]), 0.0)
@@ -91,3 +95,123 @@ def test_jonswap_sea_has_the_requested_hs_and_peak():
     other = jonswap_sea(hs, tp, 60.0, n_components=200, seed=8)
     assert np.array_equal(again.phase_rad, sea.phase_rad)
     assert not np.array_equal(other.phase_rad, sea.phase_rad)
+
+
+# ------------------------------------------------------------------ waves in the kernels
+RHO, NU = 1025.0, 1.19e-6
+
+
+def _transient(make_scene, kind, dt, t_end):
+    return make_scene(solver={"kind": kind, "dt_s": dt, "t_end_s": t_end, "ramp_s": 0.0,
+                              "check_interval": 100_000, "shielding_interval": 10_000_000},
+                      hydrodynamics={"shielding": "none"})
+
+
+def _run(system, scene):
+    from taichi_cage.solvers import Monitor, make_solver
+
+    return make_solver(scene.solver.kind).run(system, scene, Monitor(system, scene, quiet=True))
+
+
+def test_neutral_particle_follows_the_wave_orbit(make_scene):
+    """A neutrally buoyant sphere (no drag) under a deep-water wave: with Morison inertia
+    (C_m = 1 + C_a) and the water's material acceleration its acceleration is the water's,
+    so started with the water's velocity it circles on the orbit of radius r = a e^{kz}
+    and after one period is back where it started but for the Stokes drift ω k r² T;
+    with the local acceleration ∂u/∂t alone it would sink off its orbit by a third of r a
+    period. The kernel's flow equals the numpy kinematics."""
+    from taichi_cage.build.primitives import point_body
+    from taichi_cage.physics.system import CageSystem
+
+    sea = regular_wave(0.1, 2.0, 50.0)
+    k, a, z0, period = sea.k[0], 0.05, -1.0, 2.0
+    vol = 1e-3
+    model = point_body([0.0, 0.0, z0], mass_kg=RHO * vol, volume_m3=vol, cda_m2=0.0,
+                       added_mass_coefficient=0.5)
+    s = CageSystem(model, RHO, NU, G, 0.0, waves=sea)
+    x0 = model.position_m.copy()
+    s.set_state(x0, sea.velocity(x0, 0.0))
+    track = []
+    for _ in range(20):
+        s.rk4_steps_serial(50, 2e-3, len(track) * 0.1, 0.0)
+        track.append(s.positions()[0].copy())
+    track = np.array(track)
+    r = a * math.exp(k * z0)
+    drift = sea.omega_rad_s[0] * k * r**2 * period
+    # started at the crest phase, the particle is at the top of its orbit: the orbit's centre
+    # is r below the start, moving with the drift
+    t = 0.1 * np.arange(1, 21)
+    centre = np.stack([x0[0, 0] + drift * t / period, np.full_like(t, z0 - r)], axis=1)
+    radius = np.linalg.norm(track[:, [0, 2]] - centre, axis=1)
+    assert np.abs(radius - r).max() < 0.05 * r  # second-order terms: ka = 0.05
+    assert abs(track[-1, 2] - z0) < 0.02 * r  # back at its height after one period
+    assert abs(track[-1, 0] - x0[0, 0] - drift) < 0.1 * drift  # Stokes drift
+    # kernel flow = numpy kinematics at the particle
+    s.flow_time[None] = 0.7
+    s.compute_forces(1.0, 0)
+    xp = s.positions()
+    assert np.allclose(s.flow_u.to_numpy()[0], sea.velocity(xp[0], 0.7), atol=1e-12)
+    assert np.allclose(s.flow_a.to_numpy()[0], sea.acceleration(xp[0], 0.7), atol=1e-12)
+    assert np.isclose(s.eta.to_numpy()[0], sea.elevation(xp[0], 0.7), atol=1e-12)
+
+
+def test_no_water_load_above_the_instantaneous_surface():
+    """A node 3 cm below the still level under a 10 cm trough is 7 cm above the water,
+    beyond the 5 cm wetting band: weight only."""
+    from taichi_cage.build.primitives import point_body
+    from taichi_cage.physics.system import CageSystem
+
+    sea = regular_wave(0.2, 2.0, 50.0, phase_rad=math.pi)  # trough at x = 0, t = 0
+    model = point_body([0.0, 0.0, -0.03], mass_kg=1.0, volume_m3=1e-3, cda_m2=0.01)
+    s = CageSystem(model, RHO, NU, G, 0.0, waves=sea)
+    s.flow_time[None] = 0.0
+    s.compute_forces(1.0, 1)
+    f = s.force.to_numpy()[0]
+    assert np.allclose(f, [0.0, 0.0, -G], atol=1e-12)
+    s.flow_time[None] = 1.0  # half a period later: a crest, under water: buoyancy, drag and
+    s.compute_forces(1.0, 1)  # the Morison inertia of the water's (material) acceleration
+    x = model.position_m[0]
+    u = sea.velocity(x, 1.0)
+    drag = 0.5 * RHO * 0.01 * np.linalg.norm(u) * u
+    inertia = (RHO * 1e-3 + model.added_mass_kg[0]) * sea.acceleration(x, 1.0)
+    want = np.array([0.0, 0.0, RHO * 1e-3 * G - G]) + drag + inertia
+    assert np.allclose(s.force.to_numpy()[0], want, rtol=1e-12, atol=1e-12)
+
+
+def test_symplectic_euler_energy_does_not_grow(make_scene):
+    """An undamped spring network in air (a stretched, tilted chain of springs that also
+    carry compression, fixed at both ends, released from rest off equilibrium): symplectic
+    Euler keeps kinetic + elastic + gravitational energy within 5 % of the pluck's energy
+    over 20,000 steps, with no drift between the first and the last thousand."""
+    from taichi_cage.build.primitives import chain
+    from taichi_cage.physics.system import CageSystem
+
+    n, length, ea, mu = 20, 10.0, 2e3, 1.0
+    model = chain([0.0, 0.0, 50.0], [9.0, 0.0, 52.0], n, length, ea, mu, 0.0,
+                  tension_only=False)
+    s = CageSystem(model, RHO, NU, G, 0.0)
+    x0 = model.position_m.copy()
+    x0[1:-1, 1] += 0.3 * np.sin(np.linspace(0, math.pi, n + 1)[1:-1])  # pluck sideways
+    s.set_state(x0)
+    dt = 0.1 * s.stable_dt()
+    m = model.mass_kg
+    sp = model.springs
+    l0 = model.rest_length_m
+
+    def energy():
+        x, v = s.positions(), s.velocities()
+        ln = np.linalg.norm(x[sp[:, 1]] - x[sp[:, 0]], axis=1)
+        elastic = 0.5 * (ea / l0 * (ln - l0) ** 2).sum()
+        return 0.5 * (m * (v**2).sum(axis=1)).sum() + elastic + (m * G * x[:, 2]).sum()
+
+    e0 = energy()
+    series = []
+    for _ in range(200):
+        s.se_steps_serial(100, dt, 0.0, 0.0)
+        series.append(energy())
+    series = np.array(series)
+    swing = e0 - (m * G * x0[:, 2]).sum()  # the pluck's elastic energy: the scale
+    assert swing > 10.0
+    # symplectic Euler's energy error is bounded (O(dt)), it does not accumulate
+    assert np.abs(series - e0).max() < 0.05 * swing
+    assert abs(series[-10:].mean() - series[:10].mean()) < 0.02 * swing

@@ -91,11 +91,13 @@ def choo_casarella_cn(re):
 class CageSystem:
     def __init__(self, model: Model, water_density: float, viscosity: float, gravity: float,
                  slack_stiffness_fraction: float = 0.0, contact: dict | None = None,
-                 seabed: dict | None = None):
+                 seabed: dict | None = None, waves=None):
         """``contact``: None, or dict(thickness_m, depth_m, stiffness ('auto' | N/m),
         rebuild_interval) for penalty contact between the tagged nets. ``seabed``: None (deep
         water), or dict(depth_m, stiffness_Pa_m, damping_Pa_s_m) for a flat seabed at
-        z = −depth that pushes on the nodes below it (see ``_seabed_force``)."""
+        z = −depth that pushes on the nodes below it (see ``_seabed_force``). ``waves``: None,
+        or a :class:`taichi_cage.physics.waves.Sea` whose kinematics load the structure in
+        transient runs (see ``_flow_prepass``)."""
         self.model = model
         n, s = model.n_nodes, model.n_springs
         self.n, self.s = n, s
@@ -223,6 +225,30 @@ class CageSystem:
             self.dr_mass.from_numpy(np.maximum(stiff, 1e-12))
         self.node_stiffness = stiff
         self.has_contact = self.contact is not None
+        # waves: components in fields, flow at the nodes refreshed before each evaluation
+        self.has_waves = waves is not None
+        self.flow_time = ti.field(f64, ())  # time of the state being evaluated [s]
+        self.waves_on = ti.field(i32, ())  # 0 in the steady solver (current only)
+        nw = len(waves.amplitude_m) if waves is not None else 1
+        self.n_waves = nw if waves is not None else 0
+        self.wave_a = ti.field(f64, nw)
+        self.wave_w = ti.field(f64, nw)
+        self.wave_wr = ti.field(f64, nw)
+        self.wave_k = ti.field(f64, nw)
+        self.wave_phase = ti.field(f64, nw)
+        self.wave_dir = ti.Vector.field(3, f64, ())
+        self.wave_depth = float(waves.depth_m) if waves is not None else 1.0
+        self.flow_u = ti.Vector.field(3, f64, n)  # water velocity (current, shielded, + waves)
+        self.flow_a = ti.Vector.field(3, f64, n)  # local acceleration of the water
+        self.eta = ti.field(f64, n)  # surface elevation above the node
+        if waves is not None:
+            self.wave_a.from_numpy(np.asarray(waves.amplitude_m, float))
+            self.wave_w.from_numpy(np.asarray(waves.omega_rad_s, float))
+            self.wave_wr.from_numpy(np.asarray(waves.omega_r, float))
+            self.wave_k.from_numpy(np.asarray(waves.k, float))
+            self.wave_phase.from_numpy(np.asarray(waves.phase_rad, float))
+            self.wave_dir[None] = [float(c) for c in waves.unit]
+            self.waves_on[None] = 1
 
     # ------------------------------------------------------------ host side
     def set_current(self, u) -> None:
@@ -264,11 +290,19 @@ class CageSystem:
         f = vec3(0.0, 0.0, -self.mass[i] * self.g)
         fh = vec3(0.0, 0.0, 0.0)
         u_cur = self.current[None] * ramp
-        wet = wetted(xi.z)
+        u_i = u_cur * self.shield[i]
+        eta_i = 0.0
+        if ti.static(self.has_waves):
+            u_i = self.flow_u[i]
+            eta_i = self.eta[i]
+        wet = wetted(xi.z - eta_i)
         if wet > 0.0:
             f.z += wet * self.rho * self.volume[i] * self.g
+            if ti.static(self.has_waves):
+                # Morison inertia: Froude-Krylov plus added mass (C_m = 1 + C_a)
+                fh += wet * (self.rho * self.volume[i] + self.added[i]) * self.flow_a[i]
             if self.cda[i] > 0.0:
-                vr = u_cur * self.shield[i] - vi
+                vr = u_i - vi
                 fh += (0.5 * wet * self.rho * self.cda[i] * vr.norm()) * vr
         for p in range(self.adj_off[i], self.adj_off[i + 1]):
             s = self.adj_s[p]
@@ -282,9 +316,14 @@ class CageSystem:
             if strain < 0.0 and self.tonly[s] != 0:
                 tension *= self.slack
             f += tension * e
-            wet_bar = wetted(0.5 * (xi.z + xj.z))
+            eta_bar = 0.0
+            if ti.static(self.has_waves):
+                eta_bar = 0.5 * (eta_i + self.eta[j])
+            wet_bar = wetted(0.5 * (xi.z + xj.z) - eta_bar)
             if self.width[s] > 0.0 and wet_bar > 0.0:
                 um = u_cur * (0.5 * (self.shield[i] + self.shield[j]))
+                if ti.static(self.has_waves):
+                    um = 0.5 * (u_i + self.flow_u[j])
                 vr = um - 0.5 * (vi + V[j] * use_vel)
                 vt = vr.dot(e) * e
                 vn = vr - vt
@@ -310,12 +349,66 @@ class CageSystem:
             r = self.seabed_area[i] * (self.seabed_k * pen - self.seabed_c * vz)
         return r
 
+    @ti.func
+    def _prepass(self, X, ramp):
+        """Per-node quantities the gather reads from neighbours, for state X: the contact
+        blend normalisers and, with waves, the flow at every node (at ``flow_time``)."""
+        if ti.static(self.has_contact):
+            self.contact.prepass(X)
+        if ti.static(self.has_waves):
+            self._flow_prepass(X, ramp)
+
+    @ti.func
+    def _flow_prepass(self, X, ramp):
+        """Water velocity, acceleration and surface elevation at each node (001 eqs. 1-6,
+        see :mod:`taichi_cage.physics.waves`): the shielded current plus the sum of the wave
+        components, both ramped; the acceleration is the material derivative. The profile
+        cosh k(z+d)/sinh kd is written with decaying exponentials so that short components in
+        deep water do not overflow. Shielding reduces the current only (002 eq. 10 is a wake
+        of the mean flow)."""
+        t = self.flow_time[None]
+        g = ti.cast(self.waves_on[None], ti.f64) * ramp  # wave amplitudes ramp up
+        d = self.wave_depth
+        e = self.wave_dir[None]
+        u_cur = self.current[None] * ramp
+        u_along = u_cur.x * e.x + u_cur.y * e.y  # the current convects the wave field
+        for i in range(self.n):
+            xi = X[i]
+            s = xi.x * e.x + xi.y * e.y
+            eta, us, uz, a_s, a_z = 0.0, 0.0, 0.0, 0.0, 0.0
+            dus_ds, dus_dz, duz_dz = 0.0, 0.0, 0.0
+            for c in range(self.n_waves):
+                k = self.wave_k[c]
+                th = k * s - self.wave_w[c] * t + self.wave_phase[c]
+                cs, sn = ti.cos(th), ti.sin(th)
+                a = g * self.wave_a[c]
+                eta += a * cs
+                den = 1.0 - ti.exp(-2.0 * k * d)
+                up = ti.exp(k * xi.z)
+                dn = ti.exp(-k * (xi.z + 2.0 * d))
+                ch = (up + dn) / den  # cosh k(z+d) / sinh kd
+                sh = (up - dn) / den  # sinh k(z+d) / sinh kd
+                amp = a * self.wave_wr[c]
+                us += amp * ch * cs
+                uz += amp * sh * sn
+                a_s += amp * self.wave_w[c] * ch * sn
+                a_z -= amp * self.wave_w[c] * sh * cs
+                dus_ds -= amp * k * ch * sn
+                dus_dz += amp * k * sh * cs  # = ∂u_z/∂s (irrotational)
+                duz_dz += amp * k * ch * sn
+            # material derivative: + ((U + u)·∇) u (see waves.Sea.acceleration)
+            ut = u_along + us
+            a_s += ut * dus_ds + uz * dus_dz
+            a_z += ut * dus_dz + uz * duz_dz
+            self.flow_u[i] = u_cur * self.shield[i] + vec3(us * e.x, us * e.y, uz)
+            self.flow_a[i] = vec3(a_s * e.x, a_s * e.y, a_z)
+            self.eta[i] = eta
+
     @ti.kernel
     def compute_forces(self, ramp: ti.f64, use_vel: ti.i32):
         """Forces at the current state into ``force`` (total) and ``hydro`` (fluid part);
         on fixed nodes ``force`` is minus the load the structure puts on its support."""
-        if ti.static(self.has_contact):
-            self.contact.prepass(self.x)
+        self._prepass(self.x, ramp)
         for i in range(self.n):
             f, fh = self.node_force(i, self.x, self.v, ramp, use_vel)
             self.force[i] = f
@@ -404,8 +497,7 @@ class CageSystem:
 
     @ti.kernel
     def relax_forces(self):
-        if ti.static(self.has_contact):
-            self.contact.prepass(self.x)
+        self._prepass(self.x, 1.0)
         for i in range(self.n):
             self._relax_force_node(i)
 
@@ -426,8 +518,7 @@ class CageSystem:
         """``n_steps`` FIRE iterations in one serial launch (one thread, cage sizes)."""
         ti.loop_config(serialize=True)
         for _ in range(n_steps):
-            if ti.static(self.has_contact):
-                self.contact.prepass(self.x)
+            self._prepass(self.x, 1.0)
             for i in range(self.n):
                 self._relax_force_node(i)
             self._relax_reduce()
@@ -485,7 +576,10 @@ class CageSystem:
     @ti.func
     def node_inertia(self, i, X):
         """Mass plus added mass while submerged (weight in air only above the surface)."""
-        return self.mass[i] + wetted(X[i].z) * self.added[i]
+        eta = 0.0
+        if ti.static(self.has_waves):
+            eta = self.eta[i]
+        return self.mass[i] + wetted(X[i].z - eta) * self.added[i]
 
     # ---------------------------------------------------- symplectic Euler
     @ti.func
@@ -504,8 +598,7 @@ class CageSystem:
     @ti.kernel
     def se_step(self, xin: ti.template(), vin: ti.template(), xout: ti.template(),
                 vout: ti.template(), dt: ti.f64, ramp: ti.f64):
-        if ti.static(self.has_contact):
-            self.contact.prepass(xin)
+        self._prepass(xin, ramp)
         for i in range(self.n):
             self._se_node(i, xin, vin, xout, vout, dt, ramp)
 
@@ -516,8 +609,8 @@ class CageSystem:
         ti.loop_config(serialize=True)
         for step in range(n_steps):
             ramp = ramp_factor(t0 + step * dt, ramp_s)
-            if ti.static(self.has_contact):
-                self.contact.prepass(self.x)
+            self.flow_time[None] = t0 + step * dt
+            self._prepass(self.x, ramp)
             for i in range(self.n):
                 self._se_node(i, self.x, self.v, self.xa, self.va, dt, ramp)
             for i in range(self.n):
@@ -556,8 +649,7 @@ class CageSystem:
                   weight: ti.f64, first: ti.i32, last: ti.i32):
         """Evaluate one RK4 stage at (xin, vin); accumulate its slope; write the next stage's
         state (x + c_next dt k) or, on the last stage, the new state into x, v."""
-        if ti.static(self.has_contact):
-            self.contact.prepass(xin)
+        self._prepass(xin, ramp)
         for i in range(self.n):
             self._rk4_node(i, xin, vin, xout, vout, dt, ramp, c_next, weight, first, last)
 
@@ -570,20 +662,19 @@ class CageSystem:
             r0 = ramp_factor(t, ramp_s)
             rh = ramp_factor(t + 0.5 * dt, ramp_s)
             r1 = ramp_factor(t + dt, ramp_s)
-            if ti.static(self.has_contact):
-                self.contact.prepass(self.x)
+            self.flow_time[None] = t
+            self._prepass(self.x, r0)
             for i in range(self.n):
                 self._rk4_node(i, self.x, self.v, self.xa, self.va, dt, r0, 0.5, 1.0, 1, 0)
-            if ti.static(self.has_contact):
-                self.contact.prepass(self.xa)
+            self.flow_time[None] = t + 0.5 * dt
+            self._prepass(self.xa, rh)
             for i in range(self.n):
                 self._rk4_node(i, self.xa, self.va, self.xb, self.vb, dt, rh, 0.5, 2.0, 0, 0)
-            if ti.static(self.has_contact):
-                self.contact.prepass(self.xb)
+            self._prepass(self.xb, rh)
             for i in range(self.n):
                 self._rk4_node(i, self.xb, self.vb, self.xa, self.va, dt, rh, 1.0, 2.0, 0, 0)
-            if ti.static(self.has_contact):
-                self.contact.prepass(self.xa)
+            self.flow_time[None] = t + dt
+            self._prepass(self.xa, r1)
             for i in range(self.n):
                 self._rk4_node(i, self.xa, self.va, self.xb, self.vb, dt, r1, 0.0, 1.0, 0, 1)
 

@@ -14,8 +14,9 @@ and with θ = k s − ω t + φ (s the distance along the wave direction)
     u_z =     a ω_r sinh k(z+d) / sinh(k d) · sin θ
 
 The wave part of the velocity is what this module returns (the current is added by the
-caller, with its shielding). Accelerations are the local time derivatives ∂u/∂t, the part a
-Morison inertia term uses in linear theory. Above the mean level under a crest the profile is
+caller, with its shielding). Accelerations are material derivatives (see
+:meth:`Sea.acceleration`), what a Morison inertia term needs. Above the mean level under a
+crest the profile is
 extrapolated (linear theory says nothing there; the load stops at the instantaneous surface,
 which the solver checks per node).
 
@@ -100,10 +101,13 @@ class Sea:
         return np.sum(self.amplitude_m * np.cos(self._theta(x, t)), axis=-1)
 
     def _profiles(self, z):
+        """cosh k(z+d)/sinh kd and sinh k(z+d)/sinh kd, in decaying exponentials (no
+        overflow for short components in deep water; the kernels use the same form)."""
         k, d = self.k, self.depth_m
-        kzd = k * (np.asarray(z, float)[..., None] + d)
-        sh = np.sinh(k * d)
-        return np.cosh(kzd) / sh, np.sinh(kzd) / sh
+        z = np.asarray(z, float)[..., None]
+        den = 1.0 - np.exp(-2.0 * k * d)
+        up, dn = np.exp(k * z), np.exp(-k * (z + 2.0 * d))
+        return (up + dn) / den, (up - dn) / den
 
     def velocity(self, x, t) -> np.ndarray:
         """Wave particle velocity (without the current) at points ``x`` (..., 3)."""
@@ -115,14 +119,29 @@ class Sea:
         uz = np.sum(amp * sh * np.sin(th), axis=-1)
         return np.stack([us * self.unit[0], us * self.unit[1], uz], axis=-1)
 
-    def acceleration(self, x, t) -> np.ndarray:
-        """Local acceleration ∂u/∂t of the wave velocity at fixed points ``x`` (..., 3)."""
+    def acceleration(self, x, t, convective: bool = True) -> np.ndarray:
+        """Acceleration of the water at points ``x`` (..., 3): the material derivative
+        Du/Dt = ∂u/∂t + ((U + u)·∇) u — what the pressure gradient gives a water particle,
+        the Froude-Krylov and added-mass load of a Morison term. With the current U it is
+        first order (it turns ω into ω_r: ∂u/∂t + U ∂u/∂s ∝ ω_r); the wave's own convection
+        is second order but keeps a body carried by the water on its orbit when the
+        kinematics are taken at its instantaneous position. ``convective=False``: ∂u/∂t."""
         x = np.asarray(x, float)
         th = self._theta(x, t)
         ch, sh = self._profiles(x[..., 2])
-        amp = self.amplitude_m * self.omega_r * self.omega_rad_s
-        a_s = np.sum(amp * ch * np.sin(th), axis=-1)
-        a_z = np.sum(-amp * sh * np.cos(th), axis=-1)
+        amp = self.amplitude_m * self.omega_r
+        c, s_ = np.cos(th), np.sin(th)
+        a_s = np.sum(amp * self.omega_rad_s * ch * s_, axis=-1)
+        a_z = np.sum(-amp * self.omega_rad_s * sh * c, axis=-1)
+        if convective:
+            k = self.k
+            us = self.current_m_s + np.sum(amp * ch * c, axis=-1)
+            uz = np.sum(amp * sh * s_, axis=-1)
+            dus_ds = np.sum(-amp * k * ch * s_, axis=-1)
+            dus_dz = np.sum(amp * k * sh * c, axis=-1)  # = duz_ds (irrotational)
+            duz_dz = np.sum(amp * k * ch * s_, axis=-1)
+            a_s = a_s + us * dus_ds + uz * dus_dz
+            a_z = a_z + us * dus_dz + uz * duz_dz
         return np.stack([a_s * self.unit[0], a_s * self.unit[1], a_z], axis=-1)
 
 

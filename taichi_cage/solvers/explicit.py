@@ -36,6 +36,7 @@ class _Explicit:
                 f"solver.dt_s = {dt:g} s is above the stability limit {limit:.3g} s of the "
                 f"stiffest spring for {self.name}; use solver.dt_s <= {limit:.3g}")
         system.set_current(current_vector(scene))
+        system.waves_on[None] = 1
         update_shielding(system, scene)
         n_steps = int(math.ceil(cfg.t_end_s / dt - 1e-9))
         sample_every = max(1, cfg.check_interval)
@@ -83,11 +84,15 @@ class SymplecticEuler(_Explicit):
         """Ping-pong through (xa, va) and back: one launch a step; an odd last step copies
         its state home."""
         s = system
+        def step(xin, vin, xout, vout, t):
+            s.flow_time[None] = t
+            s.se_step(xin, vin, xout, vout, dt, monitor.ramp(t))
+
         for k in range(0, n - 1, 2):
-            s.se_step(s.x, s.v, s.xa, s.va, dt, monitor.ramp(t0 + k * dt))
-            s.se_step(s.xa, s.va, s.x, s.v, dt, monitor.ramp(t0 + (k + 1) * dt))
+            step(s.x, s.v, s.xa, s.va, t0 + k * dt)
+            step(s.xa, s.va, s.x, s.v, t0 + (k + 1) * dt)
         if n % 2:
-            s.se_step(s.x, s.v, s.xa, s.va, dt, monitor.ramp(t0 + (n - 1) * dt))
+            step(s.x, s.v, s.xa, s.va, t0 + (n - 1) * dt)
             s.x.copy_from(s.xa)
             s.v.copy_from(s.va)
 
@@ -106,7 +111,10 @@ class RK4(_Explicit):
     def step(self, system, dt, t, monitor):
         r0, rh, r1 = monitor.ramp(t), monitor.ramp(t + dt / 2), monitor.ramp(t + dt)
         s = system
+        s.flow_time[None] = t
         s.rk4_stage(s.x, s.v, s.xa, s.va, dt, r0, 0.5, 1.0, 1, 0)
+        s.flow_time[None] = t + dt / 2
         s.rk4_stage(s.xa, s.va, s.xb, s.vb, dt, rh, 0.5, 2.0, 0, 0)
         s.rk4_stage(s.xb, s.vb, s.xa, s.va, dt, rh, 1.0, 2.0, 0, 0)
+        s.flow_time[None] = t + dt
         s.rk4_stage(s.xa, s.va, s.xb, s.vb, dt, r1, 0.0, 1.0, 0, 1)

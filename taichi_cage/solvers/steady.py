@@ -48,6 +48,7 @@ class SteadySolver:
     def run(self, system, scene, monitor: Monitor) -> SolveResult:
         cfg = scene.solver
         system.set_current(current_vector(scene))
+        system.waves_on[None] = 0  # the steady state is that of the current alone
         update_shielding(system, scene)
         system.relax_reset(cfg.relax_drag_velocity_scale)
         interval = cfg.check_interval
