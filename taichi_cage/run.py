@@ -112,6 +112,39 @@ def contact_settings(scene: Scene, model) -> dict | None:
             "stiffness": stiffness, "rebuild_interval": c.rebuild_interval}
 
 
+def sea_for(scene: Scene):
+    """The scene's waves as a :class:`~taichi_cage.physics.waves.Sea`, or None. The Doppler
+    shift uses the current's component along the waves' direction."""
+    from .physics.waves import jonswap_sea, regular_wave
+    from .scene import SceneError
+
+    w = scene.waves
+    if w.kind == "none":
+        return None
+    direction = scene.current.direction_deg if w.direction_deg is None else w.direction_deg
+    along = scene.current.speed_m_s * math.cos(math.radians(direction
+                                                            - scene.current.direction_deg))
+    depth, g = scene.water.depth_m, scene.water.gravity_m_s2
+    try:
+        if w.kind == "regular":
+            return regular_wave(w.height_m, w.period_s, depth, along, direction, g=g)
+        return jonswap_sea(w.significant_height_m, w.peak_period_s, depth, gamma=w.gamma,
+                           n_components=w.components, f_min_hz=w.min_frequency_hz,
+                           f_max_hz=w.max_frequency_hz, seed=w.seed, current_m_s=along,
+                           direction_deg=direction, g=g)
+    except ValueError as exc:
+        key = "waves.period_s" if w.kind == "regular" else "waves.peak_period_s"
+        raise SceneError(f"{key}: {exc}") from None
+
+
+def seabed_for(scene: Scene) -> dict | None:
+    if scene.water.depth_m is None:
+        return None
+    b = scene.water.seabed
+    return {"depth_m": scene.water.depth_m, "stiffness_Pa_m": b.stiffness_Pa_m,
+            "damping_Pa_s_m": b.damping_Pa_s_m}
+
+
 def run_scene(scene: Scene, out_dir: str | Path, *, render: bool | None = None,
               quiet: bool = False, arch: str = "cpu", threads: int | None = None,
               scene_path: str | None = None) -> dict:
@@ -122,6 +155,7 @@ def run_scene(scene: Scene, out_dir: str | Path, *, render: bool | None = None,
     """
     from .physics import runtime
 
+    sea = sea_for(scene)  # input errors before anything is built or compiled
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     t_wall = time.perf_counter()
@@ -134,7 +168,8 @@ def run_scene(scene: Scene, out_dir: str | Path, *, render: bool | None = None,
 
     system = CageSystem(model, scene.water.density_kg_m3, scene.water.kinematic_viscosity_m2_s,
                         scene.water.gravity_m_s2, scene.solver.slack_stiffness_fraction,
-                        contact=contact_settings(scene, model))
+                        contact=contact_settings(scene, model), seabed=seabed_for(scene),
+                        waves=sea)
     volume_initial = system.volume_m3()
     _snapshot(model, model.position_m, out / "snapshots" / "initial.vtu", 0.0)
 
@@ -200,7 +235,10 @@ def _summary(scene, model, system, monitor, result, x, volume_initial, wall, thr
 
     last = monitor.rows[-1] if monitor.rows else {}
     volume = float(system.volume_m3())
-    system.evaluate_forces(1.0, 0 if scene.solver.kind == "steady" else 1)
+    transient = scene.solver.kind != "steady"
+    if transient:
+        system.flow_time[None] = float(result.sim_time_s) if result else 0.0
+    system.evaluate_forces(1.0, 1 if transient else 0)
     force = system.force.to_numpy()
     hydro = system.hydro.to_numpy().sum(axis=0)
     tensions = spring_tensions(model, x, system.slack)
@@ -238,4 +276,30 @@ def _summary(scene, model, system, monitor, result, x, volume_initial, wall, thr
     }
     if result:
         summary.update({f"solver_{k}": v for k, v in result.extra.items()})
+    if transient:
+        summary["statistics"] = time_statistics(monitor.rows, scene.solver.ramp_s,
+                                                volume_initial)
     return summary
+
+
+#: time-series columns summarised by :func:`time_statistics`
+STATISTIC_COLUMNS = ("volume_m3", "drag_x_N", "drag_z_N", "max_tension_N")
+
+
+def time_statistics(rows: list[dict], discard_s: float, volume_initial: float) -> dict:
+    """Mean, min, max and standard deviation of the sampled series after the ramp-up
+    (``time_s > discard_s``), with the volume also as a ratio of the initial volume."""
+    kept = [r for r in rows if r.get("time_s", 0.0) > discard_s]
+    out: dict = {"from_s": discard_s, "samples": len(kept)}
+    if not kept:
+        return out
+    for key in STATISTIC_COLUMNS:
+        v = np.array([r[key] for r in kept if key in r], float)
+        if len(v):
+            out[key] = {"mean": float(v.mean()), "min": float(v.min()),
+                        "max": float(v.max()), "std": float(v.std())}
+    if "volume_m3" in out and volume_initial:
+        out["volume_ratio"] = {k: v / volume_initial for k, v in out["volume_m3"].items()
+                               if k != "std"} | {"std": out["volume_m3"]["std"] /
+                                                 volume_initial}
+    return out

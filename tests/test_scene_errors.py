@@ -152,3 +152,28 @@ def test_validate_ok(capsys, tmp_path, no_taichi):
     assert "\n" not in line
     assert line.startswith(f"ok: {path}: scene 'small'") and "solver rk4" in line
     assert list(tmp_path.iterdir()) == [path]  # validate writes nothing
+
+
+WAVE_ERRORS = [
+    ("waves without depth", "waves:\n  kind: regular\n  height_m: 0.2\nsolver:\n  kind: rk4\n",
+     "waves.kind", "water.depth_m"),
+    ("waves in the steady solver",
+     "water:\n  depth_m: 20\nwaves:\n  kind: regular\n  height_m: 0.2\n", "waves.kind",
+     "transient solver"),
+    ("regular wave of no height",
+     "water:\n  depth_m: 20\nwaves:\n  kind: regular\nsolver:\n  kind: rk4\n",
+     "waves.height_m", "> 0"),
+    ("wave blocked by the current",
+     "water:\n  depth_m: 50\ncurrent:\n  speed_m_s: 2\n  direction_deg: 180\n"
+     "waves:\n  kind: regular\n  height_m: 0.2\n  period_s: 1.2\n  direction_deg: 0\n"
+     "solver:\n  kind: rk4\n", "waves.period_s", "blocked"),
+    ("negative seabed stiffness", "water:\n  depth_m: 20\n  seabed:\n    stiffness_Pa_m: -1\n",
+     "water.seabed.stiffness_Pa_m", "greater than 0"),
+]
+
+
+@pytest.mark.parametrize("text,key,why", [c[1:] for c in WAVE_ERRORS],
+                         ids=[c[0] for c in WAVE_ERRORS])
+def test_bad_wave_input_names_key(capsys, tmp_path, no_taichi, text, key, why):
+    path = write(tmp_path, text)
+    assert_bad_input(*run_cli(capsys, tmp_path, path), key, why)

@@ -215,3 +215,39 @@ def test_symplectic_euler_energy_does_not_grow(make_scene):
     # symplectic Euler's energy error is bounded (O(dt)), it does not accumulate
     assert np.abs(series - e0).max() < 0.05 * swing
     assert abs(series[-10:].mean() - series[:10].mean()) < 0.02 * swing
+
+
+def test_cage_in_regular_waves_responds_at_the_wave_period(tmp_path):
+    """Coarse model cage (rim held) on a 2 m deep tank, 0.1 m / 1 s waves on a 0.2 m/s
+    current, RK4: after the ramp the drag oscillates at the apparent wave frequency (the
+    spectral peak of the detrended drag series is at 1 Hz), and the summary carries
+    statistics after the ramp-up."""
+    import csv
+    import json
+
+    from taichi_cage.cli import main
+
+    out = tmp_path / "waves"
+    sets = ["cage.meshes_around=12", "cage.meshes_deep=4", "cage.bottom_meshes_radial=3",
+            "solver.kind=rk4", "solver.dt_s=2e-4", "solver.t_end_s=4", "solver.ramp_s=1",
+            "solver.check_interval=125", "water.depth_m=2.0", "waves.kind=regular",
+            "waves.height_m=0.1", "waves.period_s=1.0", "output.snapshots=0"]
+    root = __import__("pathlib").Path(__file__).resolve().parents[1]
+    rc = main(["run", str(root / "scenes" / "model_cage.yaml"), "--out", str(out), "--quiet",
+               *sum((["--set", s] for s in sets), [])])
+    assert rc == 0
+    summary = json.loads((out / "summary.json").read_text())
+    stats = summary["statistics"]
+    assert stats["from_s"] == 1.0 and stats["samples"] == 120
+    assert stats["volume_ratio"]["min"] < stats["volume_ratio"]["mean"] \
+        < stats["volume_ratio"]["max"]
+    with open(out / "timeseries.csv") as f:
+        rows = [r for r in csv.DictReader(f) if float(r["time_s"]) > 2.0]
+    t = np.array([float(r["time_s"]) for r in rows])
+    drag = np.array([float(r["drag_x_N"]) for r in rows])
+    # the net is still settling into the current (a slow drift): take the trend out
+    wave_part = drag - np.polyval(np.polyfit(t, drag, 2), t)
+    assert wave_part.std() > 0.02 * abs(drag.mean())  # a real oscillation
+    spec = np.abs(np.fft.rfft(wave_part))
+    freq = np.fft.rfftfreq(len(drag), t[1] - t[0])
+    assert abs(freq[np.argmax(spec)] - 1.0) < 1.0 / (t[-1] - t[0]) + 1e-9

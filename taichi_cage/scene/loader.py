@@ -43,12 +43,39 @@ def scene_from_dict(data: Any, source: str = "scene") -> Scene:
         raise SceneError(f"{source}: the top level must be a mapping of keys, not "
                          f"{type(data).__name__}")
     try:
-        return Scene.model_validate(data)
+        scene = Scene.model_validate(data)
     except ValidationError as exc:
         first = exc.errors()[0]
         more = len(exc.errors()) - 1
         tail = f" (+{more} more error{'s' if more > 1 else ''})" if more else ""
         raise SceneError(f"{source}: {_describe(first)}{tail}") from None
+    problem = _cross_check(scene)
+    if problem:
+        raise SceneError(f"{source}: {problem}")
+    return scene
+
+
+def _cross_check(scene: Scene) -> str | None:
+    """Rules that join several keys (one line, naming the keys), or None."""
+    w = scene.waves
+    if w.kind == "none":
+        return None
+    if scene.water.depth_m is None:
+        return f"waves.kind: {w.kind} waves need water.depth_m (finite-depth kinematics)"
+    if scene.solver.kind == "steady":
+        return (f"waves.kind: {w.kind} waves need a transient solver (solver.kind: rk4 or "
+                "symplectic_euler); the steady solver finds the current's equilibrium")
+    if w.kind == "regular" and w.height_m <= 0:
+        return "waves.height_m: must be > 0 for regular waves"
+    if w.kind == "jonswap" and w.significant_height_m <= 0:
+        return "waves.significant_height_m: must be > 0 for a JONSWAP sea"
+    from ..run import sea_for  # numpy only: a wave the current blocks is an input error
+
+    try:
+        sea_for(scene)
+    except SceneError as exc:
+        return str(exc)
+    return None
 
 
 def _parse_value(text: str) -> Any:

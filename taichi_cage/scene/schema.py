@@ -17,10 +17,41 @@ class Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False, validate_assignment=True)
 
 
+class Seabed(Strict):
+    """Flat seabed at ``water.depth_m``: a node below it is pushed up by (k δ − c v_z) × its
+    contact area (line diameter × length). Defaults: MoorDyn's (Hall 2015; kbot, cbot)."""
+
+    stiffness_Pa_m: float = Field(3.0e6, gt=0, lt=1e12)
+    damping_Pa_s_m: float = Field(3.0e5, ge=0, lt=1e12)
+
+
 class Water(Strict):
     density_kg_m3: float = Field(1025.0, gt=900, lt=1100)  # sea water (PHYSICS.md conventions)
     kinematic_viscosity_m2_s: float = Field(1.19e-6, gt=0, lt=1e-4)  # sea water at 15 °C (ITTC)
     gravity_m_s2: float = Field(9.81, gt=0, lt=20)
+    #: water depth: the seabed and the wave kinematics (finite depth, 001 eqs. 1-6); None =
+    #: deep water without a seabed (waves then need a depth)
+    depth_m: float | None = Field(None, gt=0, lt=12000)
+    seabed: Seabed = Field(default_factory=Seabed)
+
+
+class Waves(Strict):
+    """Linear waves on the current (001 §2.1): ``regular`` (height, apparent period) or an
+    irregular ``jonswap`` sea (Hs, Tp, γ; 003: 200 components over 0.0482-0.9632 Hz),
+    travelling towards ``direction_deg`` (default: the current's direction). Transient
+    solvers only; the wave amplitudes ramp up with the current over ``solver.ramp_s``."""
+
+    kind: Literal["none", "regular", "jonswap"] = "none"
+    height_m: float = Field(0.0, ge=0, lt=40)  # regular: crest-to-trough height H
+    period_s: float = Field(10.0, gt=0, lt=60)  # regular: apparent period T (fixed observer)
+    significant_height_m: float = Field(0.0, ge=0, lt=30)  # jonswap: Hs
+    peak_period_s: float = Field(10.0, gt=0, lt=60)  # jonswap: Tp
+    gamma: float = Field(3.3, ge=1, le=10)  # JONSWAP peak enhancement (DNV-RP-C205: 3.3)
+    components: int = Field(200, ge=1, le=5000)
+    min_frequency_hz: float | None = Field(None, gt=0)  # default 0.5 / Tp
+    max_frequency_hz: float | None = Field(None, gt=0)  # default 10 / Tp
+    seed: int = Field(0, ge=0)
+    direction_deg: float | None = Field(None, ge=-360, le=360)
 
 
 class Current(Strict):
@@ -267,6 +298,7 @@ class Scene(Strict):
     description: str = ""
     water: Water = Field(default_factory=Water)
     current: Current = Field(default_factory=Current)
+    waves: Waves = Field(default_factory=Waves)
     cage: Cage = Field(default_factory=Cage)
     egg_net: EggNet = Field(default_factory=EggNet)
     contact: Contact = Field(default_factory=Contact)

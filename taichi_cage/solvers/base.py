@@ -65,6 +65,8 @@ class Monitor:
     # ------------------------------------------------------------ sampling
     def sample(self, step: int, time_s: float, residual: float, ke: float) -> dict:
         s = self.system
+        if self.scene.solver.kind != "steady":
+            s.flow_time[None] = time_s  # waves at the sampled instant
         s.evaluate_forces(1.0 if self.scene.solver.kind == "steady" else self.ramp(time_s),
                           0 if self.scene.solver.kind == "steady" else 1)
         hydro = s.hydro.to_numpy().sum(axis=0)
