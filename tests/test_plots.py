@@ -10,12 +10,13 @@ def test_plots_from_small_results_table(tmp_path):
     for u in (0.2, 0.4, 0.6):
         rows.append({"group": "cage_only", "current.speed_m_s": u, "converged": True,
                      "volume_ratio": eq21(u) / 100})
-        for w in (0.0, 78.5):
-            rows.append({"group": "egg_net", "current.speed_m_s": u,
-                         "egg_net.sinker_weight_N": w, "converged": True,
-                         "volume_ratio": eq21(u) / 100 - 0.003,
-                         "egg_net_bottom_depth_upstream_m": 1.6 - u,
-                         "egg_net_bottom_depth_downstream_m": 0.2 + w / 100})
+        for group in ("egg_net", "egg_net_no_egg_wake"):
+            for w in (0.0, 78.5):
+                rows.append({"group": group, "current.speed_m_s": u,
+                             "egg_net.sinker_weight_N": w, "converged": True,
+                             "volume_ratio": eq21(u) / 100 - 0.003,
+                             "egg_net_bottom_depth_upstream_m": 1.6 - u,
+                             "egg_net_bottom_depth_downstream_m": 0.2 + w / 100})
     path = tmp_path / "results.csv"
     keys = sorted({k for r in rows for k in r})
     with open(path, "w", newline="") as fh:
@@ -35,7 +36,9 @@ def test_plots_from_small_results_table(tmp_path):
     write_results(path, table)
     files = plot_results(path, tmp_path / "plots")
     names = sorted(p.name for p in files)
+    # one pair of depth figures per egg-net group (the study's own without a suffix)
     for stem in ("volume_ratio", "volume_ratio_loss", "egg_net_depth_vs_speed",
-                 "egg_net_depth_vs_sinker"):
+                 "egg_net_depth_vs_sinker", "egg_net_depth_vs_speed_egg_net_no_egg_wake",
+                 "egg_net_depth_vs_sinker_egg_net_no_egg_wake"):
         assert f"{stem}.png" in names and f"{stem}.svg" in names
     assert all(p.stat().st_size > 1000 for p in files)

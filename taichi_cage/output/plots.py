@@ -27,6 +27,8 @@ SINKER = "egg_net.sinker_weight_N"
 #: 002 eq. 21: volume ratio (%) vs speed x (m/s), fitted to 002's simulations
 EQ21 = (-147.921407, 38.843447, 88.269740)
 #: egg-net lower-edge depths reported in 002 §3 (speed m/s, sinker N, depth m)
+#: the sweep group whose egg-net figures carry no suffix (002's study as written)
+MAIN_GROUP = "egg_net"
 PAPER_DEPTHS = {
     "downstream": [(0.2, 0.0, 0.26), (0.6, 78.5, 1.18), (0.6, 19.6, 0.533), (0.6, 0.0, 0.0)],
     "upstream": [(0.2, 0.0, 1.61)],
@@ -80,10 +82,13 @@ def _series(rows, key_of, x_key, y_key):
 
 
 def _label(r) -> str:
-    if r.get("group") == "cage_only":
+    group = r.get("group")
+    if group == "cage_only":
         return "cage only"
     w = r.get(SINKER)
-    return f"sinker {w:g} N" if isinstance(w, float) else str(r.get("group", "runs"))
+    if not isinstance(w, float):
+        return str(group or "runs")
+    return f"sinker {w:g} N" if group in (None, "", MAIN_GROUP) else f"{group}: {w:g} N"
 
 
 def plot_results(results_csv: str | Path, out_dir: str | Path | None = None) -> list[Path]:
@@ -121,10 +126,13 @@ def plot_results(results_csv: str | Path, out_dir: str | Path | None = None) -> 
         written += _save(fig, out, "volume_ratio_loss")
 
     # egg-net lower-edge depth (Figs. 7, 9, 10)
-    egg = [r for r in rows if isinstance(r.get("egg_net_bottom_depth_upstream_m"), float)]
-    if egg:
-        for x_key, other, name in ((SPEED, SINKER, "egg_net_depth_vs_speed"),
-                                   (SINKER, SPEED, "egg_net_depth_vs_sinker")):
+    egg_all = [r for r in rows if isinstance(r.get("egg_net_bottom_depth_upstream_m"), float)]
+    groups = sorted({r.get("group") or "" for r in egg_all}, key=lambda g: g != MAIN_GROUP)
+    for group in groups:
+        egg = [r for r in egg_all if (r.get("group") or "") == group]
+        suffix = "" if group in ("", MAIN_GROUP) else f"_{group}"
+        for x_key, other, name in ((SPEED, SINKER, "egg_net_depth_vs_speed" + suffix),
+                                   (SINKER, SPEED, "egg_net_depth_vs_sinker" + suffix)):
             fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharey=True)
             for ax, side in zip(axes, ("upstream", "downstream"), strict=True):
                 series = _series(egg, lambda r, o=other: r.get(o), x_key,
