@@ -522,3 +522,45 @@ def test_mooring_line_with_seabed_touchdown_matches_the_catenary(make_scene):
     touchdown = grounded * (1 + h / ea)
     assert abs(touchdown - ref.touchdown_x_m) / ref.touchdown_x_m < 0.01
     assert -depth - x[:, 2].min() < 2 * w / (3e6 * dia)  # sinks into it by ~ w / (k d) only
+
+
+def test_floating_tube_rests_at_its_hydrostatic_draft(make_scene):
+    """A free HDPE ring (Ø 315 mm, 28.6 mm wall, 950 kg/m³: 24.7 kg/m against 79.9 kg/m of
+    displaced water), 24 nodes on a 10 m circle, released with its centre line on the still
+    surface: the steady solver brings it to the height where the submerged circular segment
+    carries its weight (001 eqs. 19-26), draft within 1 % of the analytic one."""
+    import math as m
+
+    from taichi_cage.build.model import ModelBuilder
+    from taichi_cage.components import Component
+
+    d, wall, rho_pipe, radius, n = 0.315, 0.0286, 950.0, 5.0, 24
+    a_wall = m.pi / 4 * (d**2 - (d - 2 * wall) ** 2)
+    mu, vol = rho_pipe * a_wall, m.pi * d**2 / 4
+    b = ModelBuilder(RHO, 1.0)
+    th = 2 * m.pi * np.arange(n) / n
+    ring = b.add_nodes(np.stack([radius * np.cos(th), radius * np.sin(th), np.zeros(n)], -1),
+                       Component.UPPER_RIM)
+    b.add_springs(ring, np.roll(ring, -1), component=Component.UPPER_RIM,
+                  axial_stiffness_N=0.9e9 * a_wall, tension_only=False, linear_mass_kg_m=mu,
+                  linear_volume_m3_m=vol, drag_width_m=d, twine_diameter_m=d)
+    b.set_wetting_radius(ring, d / 2)
+    model = b.finish()
+    s = make_system(model)
+    scene = make_scene(solver={"kind": "steady", "residual_tol_N": 1e-6,
+                               "max_iterations": 200_000, "check_interval": 200},
+                       hydrodynamics={"shielding": "none"})
+    res = solve(SteadySolver(), s, scene)
+    assert res.converged, res.message
+    z = s.positions()[:, 2]
+    # analytic: submerged fraction f(h) = μ / (ρ A) with f(h) = (acos q − q sqrt(1 − q²)) / π
+    target = mu / (RHO * vol)
+    lo, hi = -d / 2, d / 2
+    for _ in range(100):
+        h = 0.5 * (lo + hi)
+        q = 2 * h / d
+        f = (m.acos(q) - q * m.sqrt(1 - q * q)) / m.pi
+        lo, hi = (h, hi) if f > target else (lo, h)
+    draft = d / 2 - h
+    assert 0.2 * d < draft < 0.5 * d  # floats high, as a hollow HDPE pipe does
+    assert np.allclose(d / 2 - z, draft, rtol=0.01)

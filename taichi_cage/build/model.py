@@ -49,6 +49,9 @@ class Model:
     #: (N,) +1/−1: side of the other net's panels (outward normal positive) a node must keep in
     #: net-to-net contact; 0 = takes no part in contact
     contact_side: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: (N,) radius of the floating tube a node stands for (its wetted fraction is that of the
+    #: circle's submerged segment, 001 eqs. 19-26); 0 = a small body (a 5 cm surface band)
+    wetting_radius_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
     node_sets: dict[str, np.ndarray] = field(default_factory=dict)
     info: dict = field(default_factory=dict)
 
@@ -108,6 +111,7 @@ class ModelBuilder:
         self._lumped: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
         self._extra_cda: list[tuple[np.ndarray, np.ndarray]] = []
         self._contact: list[tuple[np.ndarray, float]] = []
+        self._wet_radius: list[tuple[np.ndarray, float]] = []
 
     # ---------------------------------------------------------------- nodes
     def add_nodes(self, positions, component: Component, fixed=False) -> np.ndarray:
@@ -199,6 +203,11 @@ class ModelBuilder:
         """Tag nodes for net-to-net contact with the side of the other net they keep."""
         self._contact.append((np.asarray(nodes, np.int64), float(side)))
 
+    def set_wetting_radius(self, nodes, radius_m: float) -> None:
+        """Nodes that stand for a floating tube of this radius (their wetted fraction is the
+        tube's submerged circular segment)."""
+        self._wet_radius.append((np.asarray(nodes, np.int64), float(radius_m)))
+
     def positions(self) -> np.ndarray:
         return np.concatenate(self._pos) if self._pos else np.zeros((0, 3))
 
@@ -230,6 +239,9 @@ class ModelBuilder:
         contact_side = np.zeros(n)
         for nodes, side in self._contact:
             contact_side[nodes] = side
+        wet_radius = np.zeros(n)
+        for nodes, r in self._wet_radius:
+            wet_radius[nodes] = r
         return Model(
             position_m=np.concatenate(self._pos),
             mass_kg=mass,
@@ -255,6 +267,7 @@ class ModelBuilder:
             volume_rings=(self.volume_rings if self.volume_rings is not None
                           else np.zeros((0, 0), np.int64)),
             contact_side=contact_side,
+            wetting_radius_m=wet_radius,
             node_sets=dict(self.node_sets),
             info=dict(self.info, n_nodes=n),
         )

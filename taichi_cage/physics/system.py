@@ -218,6 +218,9 @@ class CageSystem:
             share = 0.5 * model.drag_width_m * model.rest_length_m
             np.add.at(area, model.springs[:, 0], share)
             np.add.at(area, model.springs[:, 1], share)
+        self.wet_radius = ti.field(f64, n)  # floating tubes: circular-segment wetting
+        wr = getattr(model, "wetting_radius_m", np.zeros(0))
+        self.wet_radius.from_numpy(wr if len(wr) == n else np.zeros(n))
         self.seabed_area = ti.field(f64, n)
         self.seabed_area.from_numpy(area)
         if self.has_seabed:
@@ -295,7 +298,7 @@ class CageSystem:
         if ti.static(self.has_waves):
             u_i = self.flow_u[i]
             eta_i = self.eta[i]
-        wet = wetted(xi.z - eta_i)
+        wet = self._wet(i, xi.z - eta_i)
         if wet > 0.0:
             f.z += wet * self.rho * self.volume[i] * self.g
             if ti.static(self.has_waves):
@@ -319,7 +322,7 @@ class CageSystem:
             eta_bar = 0.0
             if ti.static(self.has_waves):
                 eta_bar = 0.5 * (eta_i + self.eta[j])
-            wet_bar = wetted(0.5 * (xi.z + xj.z) - eta_bar)
+            wet_bar = self._wet_bar(i, j, 0.5 * (xi.z + xj.z) - eta_bar)
             if self.width[s] > 0.0 and wet_bar > 0.0:
                 um = u_cur * (0.5 * (self.shield[i] + self.shield[j]))
                 if ti.static(self.has_waves):
@@ -339,6 +342,30 @@ class CageSystem:
         if ti.static(self.has_seabed):
             f.z += self._seabed_force(i, xi.z, vi.z)
         return f + fh, fh
+
+    @ti.func
+    def _wet(self, i, h):
+        """Wetted fraction of node i at height h above the local surface: a floating tube's
+        submerged circular segment (001 eqs. 19-26), otherwise the 5 cm band."""
+        r = self.wet_radius[i]
+        w = 0.0
+        if r > 0.0:
+            w = segment_fraction(h, r)
+        else:
+            w = wetted(h)
+        return w
+
+    @ti.func
+    def _wet_bar(self, i, j, h):
+        """Wetted fraction of the bar i-j at its midpoint height h: a tube bar (both ends on
+        a tube) by its circular segment, otherwise the 5 cm band."""
+        r = 0.5 * (self.wet_radius[i] + self.wet_radius[j])
+        w = 0.0
+        if self.wet_radius[i] > 0.0 and self.wet_radius[j] > 0.0:
+            w = segment_fraction(h, r)
+        else:
+            w = wetted(h)
+        return w
 
     @ti.func
     def _seabed_force(self, i, z, vz):
@@ -579,7 +606,7 @@ class CageSystem:
         eta = 0.0
         if ti.static(self.has_waves):
             eta = self.eta[i]
-        return self.mass[i] + wetted(X[i].z - eta) * self.added[i]
+        return self.mass[i] + self._wet(i, X[i].z - eta) * self.added[i]
 
     # ---------------------------------------------------- symplectic Euler
     @ti.func
@@ -731,6 +758,14 @@ SURFACE_BAND_M = 0.05
 def wetted(z):
     """Wetted fraction: 1 at or below the surface, falling linearly to 0 at SURFACE_BAND_M."""
     return ti.min(1.0, ti.max(0.0, 1.0 - z / SURFACE_BAND_M))
+
+
+@ti.func
+def segment_fraction(h, r):
+    """Submerged fraction of a circle of radius r whose centre is h above the surface:
+    (r² acos(h/r) − h sqrt(r² − h²)) / (π r²), 1 when h ≤ −r, 0 when h ≥ r."""
+    q = ti.min(1.0, ti.max(-1.0, h / r))
+    return (ti.acos(q) - q * ti.sqrt(1.0 - q * q)) / math.pi
 
 
 @ti.func
