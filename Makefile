@@ -1,6 +1,6 @@
 # The two commands of the README. Both set up what is missing first (Debian libraries for the
 # off-screen renderer, the .venv, the package), then run.
-.PHONY: demo test lint renders bootstrap
+.PHONY: demo test lint renders egg-renders bootstrap
 
 bootstrap:
 	@bash scripts/bootstrap.sh
@@ -28,6 +28,25 @@ renders: bootstrap
 	.venv/bin/taichi-cage sweep scenes/sweeps/cage_002_speeds.yaml --out runs/sweep_cage
 	.venv/bin/taichi-cage plot runs/sweep_cage
 	cp runs/sweep_cage/plots/volume_ratio.png renders/cage_002_volume_ratio.png
+	$(MAKE) egg-renders
+
+# The egg collection net: 002's whole study (45 steady runs, ~40 min on 2 cores, resumable:
+# finished runs are kept), then its figures, the Fig. 8 grid and the single-run views.
+EGG = runs/sweep_2025/egg_net
+egg-renders: bootstrap
+	.venv/bin/taichi-cage sweep scenes/sweeps/egg_net_2025.yaml --out runs/sweep_2025
+	.venv/bin/taichi-cage plot runs/sweep_2025
+	.venv/bin/taichi-cage render runs/sweep_2025 --grid --view side
+	.venv/bin/taichi-cage render "$(EGG)/speed_m_s=0.2,sinker_weight_N=0" "$(EGG)/speed_m_s=0.6,sinker_weight_N=0" --view side --view iso
+	.venv/bin/taichi-cage render "$(EGG)/speed_m_s=0.6,sinker_weight_N=19.6" runs/sweep_2025/cage_only/speed_m_s=0.6 --overlay --view side
+	mkdir -p renders
+	cp "$(EGG)/speed_m_s=0.2,sinker_weight_N=0/renders/final_side.png" renders/egg_net_0.2_side.png
+	cp "$(EGG)/speed_m_s=0.2,sinker_weight_N=0/renders/final_iso.png" renders/egg_net_0.2_iso.png
+	cp "$(EGG)/speed_m_s=0.6,sinker_weight_N=0/renders/final_side.png" renders/egg_net_0.6_side.png
+	cp "$(EGG)/speed_m_s=0.6,sinker_weight_N=0/renders/final_iso.png" renders/egg_net_0.6_iso.png
+	cp "$(EGG)/speed_m_s=0.6,sinker_weight_N=19.6/renders/overlay_side.png" renders/egg_net_0.6_vs_cage_only_side.png
+	cp runs/sweep_2025/renders/grid_egg_net_side.png renders/egg_net_grid_side.png
+	for f in volume_ratio volume_ratio_loss egg_net_depth_vs_speed egg_net_depth_vs_sinker; do cp runs/sweep_2025/plots/$$f.png renders/egg_net_$$f.png; done
 
 lint: bootstrap
 	.venv/bin/ruff check .
