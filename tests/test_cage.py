@@ -132,8 +132,9 @@ def test_shielding_counts_layers_from_geometry():
     m = build_structure(scene)
     side = m.node_sets["cage_net.all"]
     x = m.position_m
-    nodes, tris = crossed_layers(x, m.triangles, np.array([1.0, 0, 0]))
+    nodes, tris, cover = crossed_layers(x, m.triangles, np.array([1.0, 0, 0]))
     crossings = np.bincount(nodes, minlength=len(x))
+    assert np.all(cover[np.isin(nodes, side)] == 1.0)  # the rear net is fully behind the front
     ring = side[(np.abs(x[side, 2]) > 1e-9) & (np.abs(x[side, 1]) < 0.9 * scene.cage.diameter_m
                                                / 2)]
     front = ring[x[ring, 0] < 0]

@@ -199,3 +199,36 @@ def test_shielding_through_all_layers_of_both_nets():
         assert cage_up.sum() >= 2 and egg_down.sum() >= 2
         assert np.allclose(f[cage_up], want_cage, rtol=1e-9), (shields, f[cage_up])
         assert np.allclose(f[egg_down], want_egg, rtol=1e-9), (shields, f[egg_down])
+
+
+def test_shadow_is_mirror_symmetric_and_fades_at_a_free_edge():
+    """Shielding factors of the coarse egg-net cage are identical for mirror-image nodes
+    (y → −y), and a probe moved down past the upstream egg net's lower edge, behind it, sees
+    the egg net's reduction fade out continuously over a fringe (no jump), from Kim's factor
+    for the egg net to none."""
+    from taichi_cage.physics.shielding import kim2009_factor, shielding_factors
+    from taichi_cage.solvers.base import shielding_for
+
+    scene = load_scene(EGG_SCENE, COARSE_EGG)
+    m = build_structure(scene)
+    x = m.position_m
+    f = shielding_for(m, scene, x)
+    flip = x * np.array([1.0, -1.0, 1.0])
+    twin = np.argmin(np.linalg.norm(flip[:, None, :] - x[None, :, :], axis=2), axis=1)
+    assert np.allclose(np.linalg.norm(flip - x[twin], axis=1), 0.0, atol=1e-9)
+    assert np.allclose(f, f[twin], rtol=0, atol=1e-12)
+    # probe: the egg net's panels only, a point 0.5 m behind its upstream side on the axis
+    egg = m.triangle_component == Component.EGG_NET
+    tris, sn = m.triangles[egg], m.triangle_solidity[egg]
+    r_egg = kim2009_factor(sn[0])
+    h = scene.egg_net.height_m
+    depths = np.linspace(h - 0.5, h + 0.5, 201)
+    probes = np.array([[-scene.egg_net.diameter_m / 2 + 0.5, 0.0, -d] for d in depths])
+    pts = np.concatenate([x, probes])
+    fp = shielding_factors(pts, tris, sn, np.array([1.0, 0.0, 0.0]))[len(x):]
+    assert np.isclose(fp[0], r_egg) and np.isclose(fp[-1], 1.0)
+    assert np.all(np.diff(fp) >= -1e-12)  # the shadow only lightens going down
+    jump = np.abs(np.diff(fp)).max()
+    assert jump < 0.15 * (1 - r_egg), jump  # continuous: 201 probes over 1 m, no step
+    fading = (fp > r_egg + 1e-9) & (fp < 1 - 1e-9)
+    assert 0.05 < np.ptp(depths[fading]) < 0.5  # over a fringe of part of a panel

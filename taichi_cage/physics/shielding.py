@@ -5,10 +5,13 @@ it crosses, using the present deformed geometry. Each crossed layer multiplies t
 its reduction factor (002 eq. 10 after Kim 2009: ``r = 1 - 1.54 Sn^1.47`` with the crossed
 net's solidity; or a constant factor per layer, 000: 0.85 model scale / 0.93 full scale). In
 002's egg-net band the current so crosses egg → cage → cage → egg, each layer seeing what the
-layers upstream of it left. Numpy only; recomputed every ``solver.shielding_interval`` steps.
+layers upstream of it left. A ray at the free edge of a net is partly covered: the shadow
+fades over a fringe of a quarter of a panel (``SHADOW_EDGE_BLEND``), so the load of a node
+moving across a shadow's edge changes continuously. Numpy only; recomputed every
+``solver.shielding_interval`` steps.
 
 Broad phase: triangles are binned on a 2-D grid in the plane normal to the current (by their
-bounding boxes); each node tests only the triangles in its own cell.
+bounding boxes grown by the fringe); each node tests only the triangles in its own cell.
 """
 
 from __future__ import annotations
@@ -31,30 +34,48 @@ def _basis(direction: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return u, e1, e2
 
 
-def crossed_layers(positions, triangles, direction, query_nodes=None, min_gap=0.0,
-                   node_net=None, triangle_net=None):
-    """Pairs (node, triangle) where the ray from the node against the current crosses the
-    triangle upstream of the node (triangles having the node as a vertex are skipped).
-    Crossings of one net at one point (a ray through a shared edge) count once.
+#: shadow edges: a ray that passes a panel within this barycentric distance outside it still
+#: counts with a weight falling linearly to zero (as the contact blend does, see
+#: physics/contact.py). A net's wake has no sharp edge, and a hard one makes the load of a
+#: node at the edge of a shadow (the downstream egg net's lower edge) jump as it moves, which
+#: a relaxation cannot settle and which amplifies round-off into asymmetric shapes.
+SHADOW_EDGE_BLEND = 0.25
 
-    ``min_gap`` (a virtual mesh length in the solvers) keeps a fold of the node's own netting
-    from counting as a separate screen: Kim's reduction is for the wake of a distinct layer,
-    and a fold's panels flip in and out of a node's ray as the fold moves. With ``node_net``
-    and ``triangle_net`` (net ids) the gap applies only to panels of the node's own net: a
-    different net is a layer however close (the egg net 0.4 m outside the cage net)."""
+
+def crossed_layers(positions, triangles, direction, query_nodes=None, min_gap=0.0,
+                   node_net=None, triangle_net=None, edge_blend=SHADOW_EDGE_BLEND):
+    """Net layers the ray from each node against the current crosses upstream of the node:
+    returns (node, triangle, coverage) per layer, coverage in (0, 1].
+
+    Panels are tested in the plane normal to the flow; a ray inside a panel counts fully, one
+    within ``edge_blend`` (barycentric units) outside it with a weight falling to zero. The
+    crossings of one net along one ray within ``min_gap`` of each other (a ray through shared
+    edges, the blend fringes of neighbouring panels, a fold) are one layer whose coverage is
+    the sum of its weights capped at 1: inside a net 1, fading to 0 across its free edges.
+    Triangles having the node as a vertex are skipped.
+
+    ``min_gap`` (a virtual mesh length in the solvers) also keeps a fold of the node's own
+    netting from counting as a separate screen: Kim's reduction is for the wake of a distinct
+    layer. With ``node_net`` and ``triangle_net`` (net ids) that exclusion applies only to
+    panels of the node's own net: a different net is a layer however close (the egg net 0.4 m
+    outside the cage net)."""
     x = np.asarray(positions, float)
     tris = np.asarray(triangles, np.int64)
+    empty = np.zeros(0, np.int64)
     if len(tris) == 0:
-        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+        return empty, empty, np.zeros(0)
     nodes = np.arange(len(x)) if query_nodes is None else np.asarray(query_nodes, np.int64)
     u, e1, e2 = _basis(direction)
     p = np.stack([x @ e1, x @ e2], axis=1)  # projection on the plane normal to the flow
     s = x @ u  # coordinate along the flow
     tp = p[tris]  # (T, 3, 2)
-    lo, hi = tp.min(axis=1), tp.max(axis=1)
-    size = np.median(np.max(hi - lo, axis=1))
+    # the blend fringe: the triangle scaled about its centroid by 1 + 3 edge_blend
+    centre = tp.mean(axis=1, keepdims=True)
+    grown = centre + (1 + 3 * edge_blend) * (tp - centre)
+    lo, hi = grown.min(axis=1), grown.max(axis=1)
+    size = np.median(np.max(tp.max(axis=1) - tp.min(axis=1), axis=1))
     h = max(float(size), 1e-9)
-    origin = p.min(axis=0) - h
+    origin = p.min(axis=0) - (2 + 3 * edge_blend) * h
     c_lo = np.floor((lo - origin) / h).astype(np.int64)
     c_hi = np.floor((hi - origin) / h).astype(np.int64)
     ncol = int(np.max(c_hi[:, 1])) + 2
@@ -77,7 +98,7 @@ def crossed_layers(positions, triangles, direction, query_nodes=None, min_gap=0.
     pair_node = np.repeat(nodes, n_cand)
     offs = np.arange(n_cand.sum()) - np.repeat(np.cumsum(n_cand) - n_cand, n_cand)
     pair_tri = tri_sorted[np.repeat(start, n_cand) + offs]
-    # narrow phase: point in projected triangle, and the crossing lies upstream
+    # narrow phase: barycentric coordinates in the projected triangle
     t = tris[pair_tri]
     not_vertex = np.all(t != pair_node[:, None], axis=1)
     a, b, c = p[t[:, 0]], p[t[:, 1]], p[t[:, 2]]
@@ -89,19 +110,30 @@ def crossed_layers(positions, triangles, direction, query_nodes=None, min_gap=0.
     l1 = (v2[:, 0] * v1[:, 1] - v1[:, 0] * v2[:, 1]) / den
     l2 = (v0[:, 0] * v2[:, 1] - v2[:, 0] * v0[:, 1]) / den
     l0 = 1.0 - l1 - l2
-    inside = ok & not_vertex & (l0 >= 0) & (l1 >= 0) & (l2 >= 0)
+    low = np.minimum(l0, np.minimum(l1, l2))
+    weight = np.clip(1.0 + low / edge_blend, 0.0, 1.0) if edge_blend > 0 else \
+        (low >= 0).astype(float)
     s_hit = l0 * s[t[:, 0]] + l1 * s[t[:, 1]] + l2 * s[t[:, 2]]
-    gap = np.full(len(pair_node), max(min_gap, 1e-6 * h))
+    same_net = np.ones(len(pair_node), bool)
     if node_net is not None and triangle_net is not None:
-        other = np.asarray(node_net)[pair_node] != np.asarray(triangle_net)[pair_tri]
-        gap[other] = 1e-6 * h
-    upstream = s_hit < s[pair_node] - gap
-    keep = inside & upstream
-    pn, pt, sh = pair_node[keep], pair_tri[keep], s_hit[keep]
-    # one crossing per (node, point along the ray): rays through shared edges hit twice
-    key = np.stack([pn, np.round(sh / (1e-3 * h)).astype(np.int64)], axis=1)
-    _, first = np.unique(key, axis=0, return_index=True)
-    return pn[first], pt[first]
+        same_net = np.asarray(node_net)[pair_node] == np.asarray(triangle_net)[pair_tri]
+    gap = np.where(same_net, max(min_gap, 1e-6 * h), 1e-6 * h)
+    keep = ok & not_vertex & (weight > 0) & (s_hit < s[pair_node] - gap)
+    pn, pt, w, sh = pair_node[keep], pair_tri[keep], weight[keep], s_hit[keep]
+    net = (np.asarray(triangle_net)[pt] if triangle_net is not None
+           else np.zeros(len(pt), np.int64))
+    # layers: hits of one net along one ray closer than the gap belong together
+    order = np.lexsort((sh, net, pn))
+    pn, pt, w, sh, net = pn[order], pt[order], w[order], sh[order], net[order]
+    tol = max(min_gap, 1e-3 * h)
+    new_layer = np.ones(len(pn), bool)
+    new_layer[1:] = (pn[1:] != pn[:-1]) | (net[1:] != net[:-1]) | (sh[1:] - sh[:-1] > tol)
+    layer = np.cumsum(new_layer) - 1
+    coverage = np.minimum(1.0, np.bincount(layer, weights=w)) if len(pn) else np.zeros(0)
+    # a layer's representative panel: its most covered one (first of equals)
+    best = np.lexsort((-w, layer))
+    first = best[np.r_[True, layer[best][1:] != layer[best][:-1]]] if len(pn) else best
+    return pn[first], pt[first], coverage
 
 
 def shielding_factors(positions, triangles, triangle_solidity, direction, mode="kim2009",
@@ -111,14 +143,15 @@ def shielding_factors(positions, triangles, triangle_solidity, direction, mode="
     n = len(positions)
     if mode == "none" or len(triangles) == 0 or not np.any(direction):
         return np.ones(n)
-    pn, pt = crossed_layers(positions, triangles, direction, min_gap=min_gap,
-                            node_net=node_net, triangle_net=triangle_net)
+    pn, pt, cover = crossed_layers(positions, triangles, direction, min_gap=min_gap,
+                                   node_net=node_net, triangle_net=triangle_net)
     if mode == "kim2009":
         r = kim2009_factor(np.asarray(triangle_solidity)[pt])
     elif mode == "constant":
         r = np.full(len(pt), float(constant_factor))
     else:
         raise ValueError(f"unknown shielding mode {mode!r}")
+    # a partly covered layer (a ray at the edge of a net) reduces by r^coverage
     log_f = np.zeros(n)
-    np.add.at(log_f, pn, np.log(np.maximum(r, 1e-12)))
+    np.add.at(log_f, pn, cover * np.log(np.maximum(r, 1e-12)))
     return np.exp(log_f)
