@@ -7,8 +7,9 @@ base: ../tuna_cage_egg_net.yaml
 groups:
   - name: egg_net
     set:
-      # the egg net slides slowly along the cage net at high speed: FIRE needs up to ~3e5
-      solver.max_iterations: 400000
+      # converged egg-net runs take 3e4-2e5 iterations; one still out of balance at 2.5e5
+      # is stuck (see the README, egg collection net)
+      solver.max_iterations: 250000
     vary:
       current.speed_m_s: [0.2, 0.3, 0.4, 0.5, 0.6]
       egg_net.sinker_weight_N: [0.0, 19.6, 39.2, 58.9, 78.5]
@@ -19,7 +20,7 @@ groups:
       current.speed_m_s: [0.2, 0.3, 0.4, 0.5, 0.6]
   - name: egg_net_no_egg_wake
     set:
-      solver.max_iterations: 400000
+      solver.max_iterations: 250000
       hydrodynamics.egg_net_shields: false
     vary:
       current.speed_m_s: [0.2, 0.3, 0.4, 0.5, 0.6]

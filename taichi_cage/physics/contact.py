@@ -239,7 +239,13 @@ class ContactSet:
                     # reactions go to the panel's nodes by the weights clipped into the panel
                     w = ti.max(vec3(wa, wb, wc), 0.0)
                     w = w / w.sum()
-                    f = self.k[q] * (self.thickness - dq) * self.side[q] * n_out
+                    # the pair's stiffness: the softest of the node and the panel's vertices,
+                    # so that neither side gets a spring stiffer than its relaxation mass
+                    # (Σ k + 2 k_contact, see CageSystem) allows
+                    t3 = self.tri[t]
+                    k = ti.min(self.k[q], ti.min(self.k[t3[0]], ti.min(self.k[t3[1]],
+                                                                        self.k[t3[2]])))
+                    f = k * (self.thickness - dq) * self.side[q] * n_out
                     d = dq
         return f, w, s, d
 

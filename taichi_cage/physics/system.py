@@ -38,6 +38,8 @@ vec3 = ti.types.vector(3, ti.f64)
 FIRE_DT_START, FIRE_DT_MAX, FIRE_DT_MIN = 0.1, 1.0, 0.02
 FIRE_N_MIN, FIRE_F_INC, FIRE_F_DEC = 5, 1.1, 0.5
 FIRE_ALPHA_START, FIRE_F_ALPHA = 0.1, 0.99
+#: normal drag coefficient used to linearise the drag for the relaxation's water damping
+CN_LINEARISE = 1.2
 
 
 #: relative half-width of the Reynolds-number bands over which Choo & Casarella's branches are
@@ -118,7 +120,7 @@ class CageSystem:
         self.acc_v = ti.Vector.field(3, f64, n)
         self.force = ti.Vector.field(3, f64, n)
         self.hydro = ti.Vector.field(3, f64, n)
-        self.relax_drag_scale = ti.field(f64, ())  # see relax_reset
+        self.relax_damping = ti.field(f64, n)  # per-node damping rate γ (see relax_reset)
         # node properties
         self.mass = ti.field(f64, n)
         self.volume = ti.field(f64, n)
@@ -461,8 +463,7 @@ class CageSystem:
     # fields so a batch of iterations can run inside one serial launch.
     @ti.func
     def _relax_force_node(self, i):
-        # the fluid sees the pseudo velocity scaled by relax_drag_scale (see relax_reset)
-        f, fh = self.node_force(i, self.x, self.v, 1.0, self.relax_drag_scale[None])
+        f, fh = self.node_force(i, self.x, self.v, 1.0, 0)
         if self.fixed[i] != 0:
             f = vec3(0.0, 0.0, 0.0)
         self.force[i] = f
@@ -511,6 +512,7 @@ class CageSystem:
             else:
                 vi = (1.0 - alpha) * vi + mix * self.force[i] / m
             vi += dt * self.force[i] / m
+            vi /= 1.0 + dt * self.relax_damping[i]  # implicit: stable for any γ
             self.v[i] = vi
             self.x[i] += dt * vi
 
@@ -554,14 +556,28 @@ class CageSystem:
                 self._relax_update_node(i, mix)
 
     def relax_reset(self, drag_velocity_scale: float = 0.0) -> None:
-        """Start a relaxation from rest. ``drag_velocity_scale`` λ: the fluid load uses the
-        relative velocity u − λ v of the pseudo velocity v, so water resists the fictitious
-        motion as it resists real motion. That damps what FIRE (made for potential forces)
-        cannot: drag is a follower load, and a light net streaming in the flow (an egg net's
-        flanks) flutters under it. At rest the load is the steady one: the balance found does
-        not depend on λ, only how fast it is found."""
+        """Start a relaxation from rest, with water damping of the pseudo motion.
+
+        ``drag_velocity_scale`` λ: each node's pseudo velocity is damped at the rate
+        γ_i = λ c_i / m_i, c_i = ρ |U| (Σ ¼ C_n w L over its bars + C_d A of its spheres)
+        the drag's sensitivity to the node's velocity at the current speed (drag linearised
+        about the current, C_n 1.2), m_i the fictitious mass: water resists the fictitious
+        motion as it resists real motion, most where drag dominates. That damps what FIRE
+        (made for potential forces) cannot: drag is a follower load, and a light net streaming
+        in the flow (an egg net's flanks) flutters under it. The damping is applied implicitly
+        (v ← v / (1 + dt γ)), so it is stable for any λ and does not enter FIRE's power F·v;
+        the balance found does not depend on λ, only how fast it is found."""
         self.v.fill(0)
-        self.relax_drag_scale[None] = float(drag_velocity_scale)
+        u = float(np.linalg.norm(self.current[None].to_numpy()))
+        m = self.model
+        c = 0.5 * CN_LINEARISE * m.drag_width_m * m.rest_length_m
+        damp = np.zeros(self.n)
+        if self.s:
+            np.add.at(damp, m.springs[:, 0], 0.5 * c)
+            np.add.at(damp, m.springs[:, 1], 0.5 * c)
+        damp = (damp + m.sphere_cda_m2) * self.rho * u
+        self.relax_damping.from_numpy(float(drag_velocity_scale) * damp
+                                      / self.dr_mass.to_numpy())
         self.fire_dt[None] = FIRE_DT_START
         self.fire_alpha[None] = FIRE_ALPHA_START
         self.fire_positive[None] = 0
