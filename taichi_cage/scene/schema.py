@@ -274,10 +274,10 @@ class Solver(Strict):
     #: how often the shielding factors are recomputed from the deformed geometry (iterations or
     #: steps)
     shielding_interval: int = Field(2000, ge=1, le=10_000_000)
-    #: steady solver: the fluid resists the relaxation's pseudo velocity scaled by this factor
-    #: (a numerical damping of drag-driven flutter; the converged balance does not depend on
-    #: it). 100 converged the coarse egg-net case at 0.3 m/s in 4e4 iterations where 0
-    #: (no damping) fluttered and 1000 crept (overdamped)
+    #: steady solver: water damping of the relaxation's pseudo motion, as this multiple of the
+    #: drag's sensitivity to velocity (see CageSystem.relax_reset; numerical, the balance does
+    #: not depend on it). With 100 the coarse egg-net case at 0.3 m/s converges, with 0 its
+    #: streaming egg net flutters; 1000 overdamps (creeps)
     relax_drag_velocity_scale: float = Field(100.0, ge=0, le=1e5)
     #: slack-spring regularisation: compressed netting/rope keeps this fraction of its axial
     #: stiffness (0 = pure tension-only); 1e-5 moves the 002 volume ratios by < 0.1 pp
