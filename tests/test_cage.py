@@ -112,11 +112,17 @@ def test_volume_ratio_converges_with_refinement(tmp_path):
     assert d2 < 0.02, ratios
 
 
-def test_slack_regularisation_moves_volume_less_than_half_a_point(tmp_path, steady_coarse):
-    s_reg, _, _ = steady_coarse
-    s_none, _, _ = _run(tmp_path, "noreg", COARSE + ["solver.slack_stiffness_fraction=0"])
-    assert s_none["converged"]
-    assert abs(s_none["volume_ratio"] - s_reg["volume_ratio"]) < 0.005
+def test_slack_regularisation_moves_volume_less_than_half_a_point(tmp_path):
+    """Compressed netting keeping 1e-5 of its EA (the default) against none: the coarse model
+    cage's volume moves by less than 0.5 pp (0.35 pp measured). Without shielding, so that
+    only the regularisation differs: with it, the two relaxations freeze their shielding
+    factors on different geometries, which alone moves this cage by a few tenths of a point."""
+    runs = {}
+    for reg in ("1e-5", "0"):
+        runs[reg], _, _ = _run(tmp_path, f"reg{reg}", COARSE + [
+            f"solver.slack_stiffness_fraction={reg}", "hydrodynamics.shielding=none"])
+        assert runs[reg]["converged"], runs[reg]["message"]
+    assert abs(runs["0"]["volume_ratio"] - runs["1e-5"]["volume_ratio"]) < 0.005
 
 
 def test_same_scene_same_numbers(tmp_path, steady_coarse):
