@@ -34,19 +34,20 @@ renders: bootstrap
 # finished runs are kept), then its figures, the Fig. 8 grid and the single-run views.
 EGG = runs/sweep_2025/egg_net
 egg-renders: bootstrap
-	.venv/bin/taichi-cage sweep scenes/sweeps/egg_net_2025.yaml --out runs/sweep_2025
+	# a run that does not converge is a row with converged = False: carry on to the figures
+	-.venv/bin/taichi-cage sweep scenes/sweeps/egg_net_2025.yaml --out runs/sweep_2025
 	.venv/bin/taichi-cage plot runs/sweep_2025
 	.venv/bin/taichi-cage render runs/sweep_2025 --grid --view side
 	.venv/bin/taichi-cage render "$(EGG)/speed_m_s=0.2,sinker_weight_N=0" "$(EGG)/speed_m_s=0.6,sinker_weight_N=0" --view side --view iso
-	.venv/bin/taichi-cage render "$(EGG)/speed_m_s=0.6,sinker_weight_N=19.6" runs/sweep_2025/cage_only/speed_m_s=0.6 --overlay --view side
+	.venv/bin/taichi-cage render "$(EGG)/speed_m_s=0.6,sinker_weight_N=78.5" runs/sweep_2025/cage_only/speed_m_s=0.6 --overlay --view side
 	mkdir -p renders
 	cp "$(EGG)/speed_m_s=0.2,sinker_weight_N=0/renders/final_side.png" renders/egg_net_0.2_side.png
 	cp "$(EGG)/speed_m_s=0.2,sinker_weight_N=0/renders/final_iso.png" renders/egg_net_0.2_iso.png
 	cp "$(EGG)/speed_m_s=0.6,sinker_weight_N=0/renders/final_side.png" renders/egg_net_0.6_side.png
 	cp "$(EGG)/speed_m_s=0.6,sinker_weight_N=0/renders/final_iso.png" renders/egg_net_0.6_iso.png
-	cp "$(EGG)/speed_m_s=0.6,sinker_weight_N=19.6/renders/overlay_side.png" renders/egg_net_0.6_vs_cage_only_side.png
+	cp "$(EGG)/speed_m_s=0.6,sinker_weight_N=78.5/renders/overlay_side.png" renders/egg_net_0.6_vs_cage_only_side.png
 	cp runs/sweep_2025/renders/grid_egg_net_side.png renders/egg_net_grid_side.png
-	for f in volume_ratio volume_ratio_loss egg_net_depth_vs_speed egg_net_depth_vs_sinker; do cp runs/sweep_2025/plots/$$f.png renders/egg_net_$$f.png; done
+	for f in volume_ratio volume_ratio_loss egg_net_depth_vs_speed egg_net_depth_vs_sinker egg_net_depth_vs_speed_egg_net_no_egg_wake egg_net_depth_vs_sinker_egg_net_no_egg_wake; do cp runs/sweep_2025/plots/$$f.png renders/egg_net_$$f.png; done
 
 lint: bootstrap
 	.venv/bin/ruff check .

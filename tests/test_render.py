@@ -401,18 +401,18 @@ def test_bootstrap_installs_render_packages():
 
 def test_sweep_grid_rows_and_columns_share_one_camera(render, tmp_path):
     """002 Fig. 8 layout: rows by speed, columns by sinker; every cell framed by the same
-    camera, so the faster row's cage sits further downstream in its cell; a run not
-    finished leaves its cell blank."""
+    camera, so the faster row's cage sits further downstream in its cell; a run that did not
+    converge leaves its cell blank."""
     sweep = tmp_path / "sweep"
     drift = {"0.2": 1.0, "0.6": 6.0}
     for speed, d in drift.items():
         for sinker in ("0", "78.5"):
-            if (speed, sinker) == ("0.6", "78.5"):
-                continue  # not finished
             run = sweep / "egg_net" / f"speed_m_s={speed},sinker_weight_N={sinker}"
             save(synthetic_cage(), run / "snapshots" / "initial.vtu")
             save(synthetic_cage(drift=d), run / "snapshots" / "final.vtu")
-            (run / "summary.json").write_text(json.dumps({"current_velocity_m_s": [0.5, 0, 0]}))
+            converged = (speed, sinker) != ("0.6", "78.5")  # this one did not converge
+            (run / "summary.json").write_text(json.dumps({"current_velocity_m_s": [0.5, 0, 0],
+                                                          "converged": converged}))
     cw, ch = 240, 160
     out = render.render_sweep_grid(sweep, tmp_path / "grid.png", cell_width=cw, cell_height=ch,
                                    supersample=1)
@@ -425,7 +425,7 @@ def test_sweep_grid_rows_and_columns_share_one_camera(render, tmp_path):
         return img[top + i * ch: top + (i + 1) * ch, left + j * cw: left + (j + 1) * cw]
 
     assert np.array_equal(cell(0, 0), cell(0, 1))  # same shape, same camera
-    assert blue_mask(cell(1, 1)).sum() == 0  # the missing run
+    assert blue_mask(cell(1, 1)).sum() == 0  # the unconverged run
     x_slow = centroid(blue_mask(cell(0, 0)))[0]
     x_fast = centroid(blue_mask(cell(1, 0)))[0]
     assert x_fast > x_slow + 5  # pixels downstream (+x to the right in the side view)

@@ -1016,6 +1016,11 @@ def _grid_runs(group_dir: Path, row_key: str, col_key: str):
     for run in sorted(p for p in group_dir.iterdir() if p.is_dir()):
         tag = _parse_tag(run.name)
         if row_key in tag and col_key in tag and (run / SNAPSHOT_DIR / "final.vtu").is_file():
+            try:  # a run that did not converge is left out (its cell stays blank)
+                if json.loads((run / "summary.json").read_text()).get("converged") is False:
+                    continue
+            except (OSError, json.JSONDecodeError):
+                pass
             runs[(tag[row_key], tag[col_key])] = run
     if not runs:
         raise FileNotFoundError(f"no finished runs with {row_key} and {col_key} under "
@@ -1040,7 +1045,7 @@ def render_sweep_grid(
     """One image of a sweep's final shapes on a grid, rows by ``row_key`` and columns by
     ``col_key`` (the last part of the swept dotted keys, as in the run folder names), every
     cell with the same camera (the union of the runs' initial boxes) — 002 Fig. 8 for the
-    egg-net study. A missing run leaves its cell blank."""
+    egg-net study. A missing or unconverged run leaves its cell blank."""
     from PIL import Image, ImageDraw, ImageFont
 
     runs, rows, cols = _grid_runs(Path(sweep_dir) / group, row_key, col_key)
