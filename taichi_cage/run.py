@@ -109,7 +109,8 @@ def contact_settings(scene: Scene, model) -> dict | None:
                                 egg.diameter_m / 2, egg.youngs_modulus_Pa, c.poisson_ratio)
     mesh = scene.egg_net.height_m / scene.egg_net.meshes_deep
     return {"thickness_m": c.thickness_m, "depth_m": c.search_depth_meshes * mesh,
-            "stiffness": stiffness, "rebuild_interval": c.rebuild_interval}
+            "stiffness": stiffness, "rebuild_interval": c.rebuild_interval,
+            "two_way": c.two_way}
 
 
 def sea_for(scene: Scene):

@@ -232,3 +232,15 @@ def test_shadow_is_mirror_symmetric_and_fades_at_a_free_edge():
     assert jump < 0.15 * (1 - r_egg), jump  # continuous: 201 probes over 1 m, no step
     fading = (fp > r_egg + 1e-9) & (fp < 1 - 1e-9)
     assert 0.05 < np.ptp(depths[fading]) < 0.5  # over a fringe of part of a panel
+
+
+def test_one_way_contact_leaves_cage_nodes_out():
+    """``contact.two_way: false``: only the egg net's nodes look for the other net's panels
+    (the cage net still takes their reactions)."""
+    scene = load_scene(EGG_SCENE, COARSE_EGG + ["contact.two_way=false"])
+    model = build_structure(scene)
+    sysm = CageSystem(model, 1025.0, 1.19e-6, 9.81, 0.0, contact=contact_settings(scene, model))
+    group = sysm.contact.group.to_numpy()
+    cage = (model.node_component == Component.CAGE_NET) & (model.contact_side != 0)
+    egg = (model.node_component == Component.EGG_NET) & ~model.fixed
+    assert np.all(group[cage] == 0) and np.all(group[egg] == 2)

@@ -47,11 +47,13 @@ def _hash_table_size(n_items: int) -> int:
 
 @ti.data_oriented
 class ContactSet:
-    def __init__(self, model, thickness: float, depth: float, stiffness_per_node: np.ndarray):
+    def __init__(self, model, thickness: float, depth: float, stiffness_per_node: np.ndarray,
+                 two_way: bool = True):
         n = model.n_nodes
         side = np.asarray(model.contact_side, float)
         group = np.zeros(n, np.int32)
-        group[(side != 0) & (model.node_component == Component.CAGE_NET)] = 1
+        if two_way:  # else the cage net's nodes do not look for the egg net's panels
+            group[(side != 0) & (model.node_component == Component.CAGE_NET)] = 1
         group[(side != 0) & (model.node_component == Component.EGG_NET)] = 2
         # nodes held fixed (both nets' top rings, laced to the rim 0.4 m apart) cannot answer a
         # contact: against the other net's tilted top panels they only lock those panels

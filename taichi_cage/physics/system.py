@@ -203,7 +203,7 @@ class CageSystem:
             k_nodes = (CONTACT_AUTO_FRACTION * stiff if k == "auto"
                        else np.full(n, float(k)))
             self.contact = ContactSet(model, contact["thickness_m"], contact["depth_m"],
-                                      k_nodes)
+                                      k_nodes, two_way=contact.get("two_way", True))
             self.rebuild_interval = int(contact["rebuild_interval"])
             # a contact adds up to its stiffness on the node and on the panel's vertices
             tagged = model.contact_side != 0

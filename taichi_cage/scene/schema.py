@@ -223,8 +223,9 @@ class Contact(Strict):
 
     #: gap the penalty keeps between a node and the other net's panels
     thickness_m: float = Field(0.02, gt=0, lt=10)
-    #: penalty stiffness: ``auto`` = the contacting node's own spring stiffness Σ EA/l (keeps
-    #: the explicit step and the relaxation masses as they are), ``hertz002`` = 002 eqs. 12-13
+    #: penalty stiffness: ``auto`` = ¼ of the contacting node's own spring stiffness Σ EA/l
+    #: (a pair takes the softer of the node and the panel's vertices, so the explicit step and
+    #: the relaxation masses stay valid), ``hertz002`` = 002 eqs. 12-13
     #: α = (4/3)(1/σ) sqrt(R_i R_j/(R_i+R_j)) applied linearly as 002 does (N/m per virtual
     #: contact; units of α are N/m^1.5 in Hertz's law), or a number in N/m
     stiffness: Literal["auto", "hertz002"] | float = "auto"
@@ -235,6 +236,9 @@ class Contact(Strict):
     #: iterations (or steps) between rebuilds of the hash's candidate lists (the narrow phase
     #: runs at every force evaluation on those candidates, found with a skin of one search depth)
     rebuild_interval: int = Field(10, ge=1, le=100000)
+    #: true: each net's nodes against the other's panels (002); false: only the egg net's
+    #: nodes against the cage net's panels (the cage net's nodes pass the egg net's panels)
+    two_way: bool = True
 
 
 class Hydrodynamics(Strict):
