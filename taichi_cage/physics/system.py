@@ -347,27 +347,16 @@ class CageSystem:
 
     @ti.func
     def _wet(self, i, h):
-        """Wetted fraction of node i at height h above the local surface: a floating tube's
-        submerged circular segment (001 eqs. 19-26), otherwise the 5 cm band."""
-        r = self.wet_radius[i]
-        w = 0.0
-        if r > 0.0:
-            w = segment_fraction(h, r)
-        else:
-            w = wetted(h)
-        return w
+        """Wetted fraction of node i at height h above the local surface (see
+        ``wet_fraction``)."""
+        return wet_fraction(h, self.wet_radius[i])
 
     @ti.func
     def _wet_bar(self, i, j, h):
-        """Wetted fraction of the bar i-j at its midpoint height h: a tube bar (both ends on
-        a tube) by its circular segment, otherwise the 5 cm band."""
-        r = 0.5 * (self.wet_radius[i] + self.wet_radius[j])
-        w = 0.0
-        if self.wet_radius[i] > 0.0 and self.wet_radius[j] > 0.0:
-            w = segment_fraction(h, r)
-        else:
-            w = wetted(h)
-        return w
+        """Wetted fraction of the bar i-j at its midpoint height h: a tube bar (both ends on a
+        tube) by its circular segment, any other bar by the 5 cm band."""
+        ri, rj = self.wet_radius[i], self.wet_radius[j]
+        return wet_fraction(h, 0.5 * (ri + rj) * ti.cast(ri > 0.0 and rj > 0.0, ti.f64))
 
     @ti.func
     def _seabed_force(self, i, z, vz):
@@ -774,6 +763,18 @@ SURFACE_BAND_M = 0.05
 def wetted(z):
     """Wetted fraction: 1 at or below the surface, falling linearly to 0 at SURFACE_BAND_M."""
     return ti.min(1.0, ti.max(0.0, 1.0 - z / SURFACE_BAND_M))
+
+
+@ti.func
+def wet_fraction(h, r):
+    """Wetted fraction at height h above the surface: a floating tube of radius r > 0 by its
+    submerged circular segment (001 eqs. 19-26), a small body (r = 0) by the 5 cm band."""
+    w = 0.0
+    if r > 0.0:
+        w = segment_fraction(h, r)
+    else:
+        w = wetted(h)
+    return w
 
 
 @ti.func
