@@ -53,9 +53,18 @@ def pool_sweep(tmp_path_factory):
 
 
 def _ray_tasks() -> list[int]:
-    """PIDs of Ray workers now executing a run (Ray titles them ray::<function>)."""
-    out = subprocess.run(["pgrep", "-f", r"^ray::_task"], capture_output=True, text=True)
-    return [int(p) for p in out.stdout.split()]
+    """PIDs of Ray workers now executing a run (Ray titles them ray::<function>), from
+    /proc (no procps needed)."""
+    pids = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                cmd = (d / "cmdline").read_bytes()
+            except OSError:
+                continue
+            if cmd.startswith(b"ray::_task"):
+                pids.append(int(d.name))
+    return sorted(pids)
 
 
 def _sweep_cli(sweep: Path, out: Path, *extra: str) -> subprocess.Popen:
