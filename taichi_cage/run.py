@@ -86,8 +86,12 @@ def metrics(model, x: np.ndarray, scene: Scene) -> dict:
         edge = sets["egg_net.lower_edge"]
         d = scene.current.direction_deg * np.pi / 180
         along = model.position_m[edge] @ np.array([np.cos(d), np.sin(d), 0.0])
-        out["egg_net_bottom_depth_upstream_m"] = float(-x[edge[np.argmin(along)], 2])
-        out["egg_net_bottom_depth_downstream_m"] = float(-x[edge[np.argmax(along)], 2])
+        # the end node(s): with the columns turned by half a column, two nodes share the end
+        tol = 1e-6 * max(float(np.ptp(along)), 1.0)
+        up = edge[along <= along.min() + tol]
+        down = edge[along >= along.max() - tol]
+        out["egg_net_bottom_depth_upstream_m"] = float(-x[up, 2].mean())
+        out["egg_net_bottom_depth_downstream_m"] = float(-x[down, 2].mean())
         out["egg_net_bottom_depth_min_m"] = float(-x[edge, 2].max())
     if "cage_net.lower_edge" in sets:
         edge = x[sets["cage_net.lower_edge"]]

@@ -244,3 +244,19 @@ def test_one_way_contact_leaves_cage_nodes_out():
     cage = (model.node_component == Component.CAGE_NET) & (model.contact_side != 0)
     egg = (model.node_component == Component.EGG_NET) & ~model.fixed
     assert np.all(group[cage] == 0) and np.all(group[egg] == 2)
+
+
+def test_egg_net_columns_can_face_the_cage_panels():
+    """``egg_net.column_offset: 0.5`` turns the egg net by half a column: its nodes sit
+    between the cage's columns, at the same height and radius as without the offset."""
+    base = build_structure(load_scene(EGG_SCENE, COARSE_EGG))
+    turned = build_structure(load_scene(EGG_SCENE, COARSE_EGG + ["egg_net.column_offset=0.5"]))
+    na = 24
+    for m, offset in ((base, 0.0), (turned, 0.5)):
+        x = m.position_m[m.node_sets["egg_net.all"]]
+        theta = np.arctan2(x[:, 1], x[:, 0]) / (2 * np.pi / na) - offset
+        assert np.allclose(theta, np.round(theta), atol=1e-9)
+    xb = base.position_m[base.node_sets["egg_net.all"]]
+    xt = turned.position_m[turned.node_sets["egg_net.all"]]
+    assert np.allclose(np.hypot(xb[:, 0], xb[:, 1]), np.hypot(xt[:, 0], xt[:, 1]))
+    assert np.array_equal(xb[:, 2], xt[:, 2])

@@ -73,11 +73,12 @@ def knots_per_virtual_knot(twine: Twine, area_m2) -> np.ndarray:
 
 
 def cylinder_net(b: ModelBuilder, radius: float, height: float, na: int, nd: int, twine: Twine,
-                 component: Component, hyd) -> np.ndarray:
+                 component: Component, hyd, angle_offset: float = 0.0) -> np.ndarray:
     """Square-hung cylindrical net from z = 0 down to −height, top ring fixed (laced to the
-    upper rim), grouped into ``na`` × ``nd`` virtual meshes; returns node ids (nd+1, na).
+    upper rim), grouped into ``na`` × ``nd`` virtual meshes, its columns turned by
+    ``angle_offset`` of a column; returns node ids (nd+1, na).
     Adds the bars, knots (if any) and the panels (for shielding, contact and drawing)."""
-    theta = 2 * math.pi * np.arange(na) / na
+    theta = 2 * math.pi * (np.arange(na) + angle_offset) / na
     z = -height * np.arange(nd + 1) / nd
     tt, zz = np.meshgrid(theta, z)  # (nd+1, na)
     pos = np.stack([radius * np.cos(tt), radius * np.sin(tt), zz], axis=-1).reshape(-1, 3)

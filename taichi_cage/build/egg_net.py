@@ -2,7 +2,8 @@
 outside the cage net, hung from the upper rim, with sinkers along its lower edge.
 
 Built with the cage net's own mesh-grouping rules (:func:`cylinder_net`), on the cage's columns
-(so egg-net and cage-net columns face each other across the gap), and tagged for contact: egg
+(so egg-net and cage-net columns face each other across the gap; ``egg_net.column_offset``
+turns them by a fraction of a column), and tagged for contact: egg
 net nodes must stay *outside* the cage net's panels, cage net nodes *inside* the egg net's.
 """
 
@@ -25,7 +26,7 @@ def build_egg_net(scene: Scene, b: ModelBuilder) -> None:
     hyd = scene.hydrodynamics
     na = c.meshes_around
     ids = cylinder_net(b, e.diameter_m / 2, e.height_m, na, e.meshes_deep, e.net,
-                       Component.EGG_NET, hyd)
+                       Component.EGG_NET, hyd, angle_offset=e.column_offset)
     b.node_sets["egg_net.all"] = ids.ravel().copy()
     b.node_sets["egg_net.lower_edge"] = ids[-1].copy()
     # sinkers every sinker_spacing_m along the lower edge, shared equally by its knots

@@ -209,6 +209,11 @@ class EggNet(Strict):
     height_m: float = Field(2.6, gt=0, lt=1000)
     #: virtual meshes down the net (columns follow the cage: ``cage.meshes_around``)
     meshes_deep: int = Field(4, ge=3, le=5000)
+    #: fraction of a column by which the egg net's columns are turned from the cage's: 0 =
+    #: its nodes face the cage's nodes (panels mirror-symmetric about the current); 0.5 =
+    #: they face the cage's panel centres, where node-against-panel contact is firmest (the
+    #: panels on the symmetry plane then have one diagonal: a lateral force of a few newtons)
+    column_offset: float = Field(0.0, ge=0, lt=1)
     net: EggNetTwine = Field(default_factory=EggNetTwine)
     #: weight in water of each sinker on the lower edge (002: 0, 19.6, 39.2, 58.9, 78.5 N)
     sinker_weight_N: float = Field(0.0, ge=0, lt=1e6)
