@@ -142,7 +142,8 @@ def coarse_egg_runs(tmp_path_factory):
     for name, extra in {"still": ["current.speed_m_s=0"],
                         "still_sinkers": ["current.speed_m_s=0",
                                           "egg_net.sinker_weight_N=78.5"],
-                        "current": ["current.speed_m_s=0.2"]}.items():
+                        # mirror-symmetric panels (no column offset) for the symmetry check
+                        "current": ["current.speed_m_s=0.2", "egg_net.column_offset=0"]}.items():
         scene = load_scene(EGG_SCENE, COARSE_EGG + extra)
         runs[name] = (scene, run_scene(scene, out / name, quiet=True, threads=1), out / name)
     return runs
@@ -249,7 +250,7 @@ def test_one_way_contact_leaves_cage_nodes_out():
 def test_egg_net_columns_can_face_the_cage_panels():
     """``egg_net.column_offset: 0.5`` turns the egg net by half a column: its nodes sit
     between the cage's columns, at the same height and radius as without the offset."""
-    base = build_structure(load_scene(EGG_SCENE, COARSE_EGG))
+    base = build_structure(load_scene(EGG_SCENE, COARSE_EGG + ["egg_net.column_offset=0"]))
     turned = build_structure(load_scene(EGG_SCENE, COARSE_EGG + ["egg_net.column_offset=0.5"]))
     na = 24
     for m, offset in ((base, 0.0), (turned, 0.5)):
