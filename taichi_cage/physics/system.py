@@ -241,6 +241,7 @@ class CageSystem:
         self.wave_wr = ti.field(f64, nw)
         self.wave_k = ti.field(f64, nw)
         self.wave_phase = ti.field(f64, nw)
+        self.wave_den = ti.field(f64, nw)  # 1 − exp(−2kd): the profiles' denominator
         self.wave_dir = ti.Vector.field(3, f64, ())
         self.wave_depth = float(waves.depth_m) if waves is not None else 1.0
         self.flow_u = ti.Vector.field(3, f64, n)  # water velocity (current, shielded, + waves)
@@ -252,6 +253,8 @@ class CageSystem:
             self.wave_wr.from_numpy(np.asarray(waves.omega_r, float))
             self.wave_k.from_numpy(np.asarray(waves.k, float))
             self.wave_phase.from_numpy(np.asarray(waves.phase_rad, float))
+            self.wave_den.from_numpy(1.0 - np.exp(-2.0 * np.asarray(waves.k, float)
+                                                  * float(waves.depth_m)))
             self.wave_dir[None] = [float(c) for c in waves.unit]
             self.waves_on[None] = 1
 
@@ -401,7 +404,7 @@ class CageSystem:
                 cs, sn = ti.cos(th), ti.sin(th)
                 a = g * self.wave_a[c]
                 eta += a * cs
-                den = 1.0 - ti.exp(-2.0 * k * d)
+                den = self.wave_den[c]
                 up = ti.exp(k * xi.z)
                 dn = ti.exp(-k * (xi.z + 2.0 * d))
                 ch = (up + dn) / den  # cosh k(z+d) / sinh kd
