@@ -34,6 +34,17 @@ def solve(solver, system, scene):
     return result
 
 
+def relax(system, make_scene, residual_tol_N, max_iterations, check_interval):
+    """Steady solve without shielding; asserts it converged."""
+    scene = make_scene(solver={"kind": "steady", "residual_tol_N": residual_tol_N,
+                               "max_iterations": max_iterations,
+                               "check_interval": check_interval},
+                       hydrodynamics={"shielding": "none"})
+    res = solve(SteadySolver(), system, scene)
+    assert res.converged, res.message
+    return res
+
+
 def transient_scene(make_scene, kind, dt, t_end):
     return make_scene(solver={"kind": kind, "dt_s": dt, "t_end_s": t_end, "ramp_s": 0.0,
                               "check_interval": 100_000, "shielding_interval": 10_000_000},
@@ -187,11 +198,7 @@ def test_elastic_catenary(make_scene):
 
     model = chain([-span / 2, 0.0, -3.0], [span / 2, 0.0, -3.0], n, length, ea, mu, area)
     s = make_system(model)
-    scene = make_scene(solver={"kind": "steady", "residual_tol_N": 1e-8,
-                               "max_iterations": 200_000, "check_interval": 200},
-                       hydrodynamics={"shielding": "none"})
-    res = solve(SteadySolver(), s, scene)
-    assert res.converged, res.message
+    relax(s, make_scene, 1e-8, 200_000, 200)
     x = s.positions()
     sag = -3.0 - x[model.node_sets["chain.middle"][0], 2]
     s.compute_forces(1.0, 0)
@@ -502,11 +509,7 @@ def test_mooring_line_with_seabed_touchdown_matches_the_catenary(make_scene):
     x0 = model.position_m.copy()
     x0[:, 2] = np.maximum(x0[:, 2], -depth)  # start on the seabed, not below it
     s.set_state(x0)
-    scene = make_scene(solver={"kind": "steady", "residual_tol_N": 1e-6,
-                               "max_iterations": 400_000, "check_interval": 500},
-                       hydrodynamics={"shielding": "none"})
-    res = solve(SteadySolver(), s, scene)
-    assert res.converged, res.message
+    relax(s, make_scene, 1e-6, 400_000, 500)
     x = s.positions()
     # tension in the segment at the fairlead, and its horizontal part
     d = x[-1] - x[-2]
@@ -547,11 +550,7 @@ def test_floating_tube_rests_at_its_hydrostatic_draft(make_scene):
     b.set_wetting_radius(ring, d / 2)
     model = b.finish()
     s = make_system(model)
-    scene = make_scene(solver={"kind": "steady", "residual_tol_N": 1e-6,
-                               "max_iterations": 200_000, "check_interval": 200},
-                       hydrodynamics={"shielding": "none"})
-    res = solve(SteadySolver(), s, scene)
-    assert res.converged, res.message
+    relax(s, make_scene, 1e-6, 200_000, 200)
     z = s.positions()[:, 2]
     # analytic: submerged fraction f(h) = μ / (ρ A) with f(h) = (acos q − q sqrt(1 − q²)) / π
     target = mu / (RHO * vol)
