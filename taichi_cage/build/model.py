@@ -52,8 +52,15 @@ class Model:
     #: (N,) radius of the floating tube a node stands for (its wetted fraction is that of the
     #: circle's submerged segment, 001 eqs. 19-26); 0 = a small body (a 5 cm surface band)
     wetting_radius_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: (S,) quadratic term of a nonlinear line law, T = EA ε + EA₂ ε² for ε > 0 (001's model
+    #: mooring line: T = 343.83 ε² + 79.14 ε N); 0 = linear
+    quadratic_stiffness_N: np.ndarray = field(default_factory=lambda: np.zeros(0))
     node_sets: dict[str, np.ndarray] = field(default_factory=dict)
     info: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        if len(self.quadratic_stiffness_N) != len(self.springs):  # built without the term
+            object.__setattr__(self, "quadratic_stiffness_N", np.zeros(len(self.springs)))
 
     @property
     def n_nodes(self) -> int:
@@ -99,7 +106,8 @@ class ModelBuilder:
         self._ncomp: list[np.ndarray] = []
         self._n = 0
         self._spr: dict[str, list[np.ndarray]] = {
-            k: [] for k in ("ij", "l0", "ea", "tonly", "width", "dtw", "cn", "ct", "re", "comp")
+            k: [] for k in ("ij", "l0", "ea", "ea2", "tonly", "width", "dtw", "cn", "ct", "re",
+                            "comp")
         }
         self._tri: list[np.ndarray] = []
         self._tri_sn: list[np.ndarray] = []
@@ -160,6 +168,7 @@ class ModelBuilder:
         tangential_cd=0.1,
         reynolds_cd=False,
         rest_length_m=None,
+        quadratic_stiffness_N=0.0,
     ) -> np.ndarray:
         """Add springs i–j; their mass (linear density × rest length) and displaced volume are
         lumped half to each end, with cylinder added mass C_a × ρ × volume."""
@@ -180,6 +189,7 @@ class ModelBuilder:
         self._spr["ij"].append(np.stack([i, j], axis=1))
         self._spr["l0"].append(rest)
         self._spr["ea"].append(b(axial_stiffness_N))
+        self._spr["ea2"].append(b(quadratic_stiffness_N))
         self._spr["tonly"].append(b(tension_only, bool))
         self._spr["width"].append(b(drag_width_m))
         self._spr["dtw"].append(b(twine_diameter_m))
@@ -227,8 +237,8 @@ class ModelBuilder:
         s = {k: (np.concatenate(v) if v else None) for k, v in self._spr.items()}
         if s["ij"] is None:
             s = {
-                "ij": np.zeros((0, 2), np.int64), **{k: np.zeros(0) for k in
-                                                      ("l0", "ea", "width", "dtw", "cn", "ct")},
+                "ij": np.zeros((0, 2), np.int64),
+                **{k: np.zeros(0) for k in ("l0", "ea", "ea2", "width", "dtw", "cn", "ct")},
                 "tonly": np.zeros(0, bool), "re": np.zeros(0, bool), "comp": np.zeros(0, int),
             }
         free = ~np.concatenate(self._fixed)
@@ -268,6 +278,7 @@ class ModelBuilder:
                           else np.zeros((0, 0), np.int64)),
             contact_side=contact_side,
             wetting_radius_m=wet_radius,
+            quadratic_stiffness_N=s["ea2"],
             node_sets=dict(self.node_sets),
             info=dict(self.info, n_nodes=n),
         )

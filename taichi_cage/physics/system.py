@@ -132,6 +132,8 @@ class CageSystem:
         # springs and adjacency
         self.l0 = ti.field(f64, max(s, 1))
         self.ea = ti.field(f64, max(s, 1))
+        self.ea2 = ti.field(f64, max(s, 1))  # nonlinear line law's quadratic term
+        self.has_quadratic = bool(np.any(model.quadratic_stiffness_N != 0))
         self.tonly = ti.field(i32, max(s, 1))
         self.width = ti.field(f64, max(s, 1))
         self.dtw = ti.field(f64, max(s, 1))
@@ -176,6 +178,7 @@ class CageSystem:
         if s:
             self.l0.from_numpy(model.rest_length_m)
             self.ea.from_numpy(model.axial_stiffness_N)
+            self.ea2.from_numpy(model.quadratic_stiffness_N)
             self.tonly.from_numpy(model.tension_only.astype(np.int32))
             self.width.from_numpy(model.drag_width_m)
             self.dtw.from_numpy(model.twine_diameter_m)
@@ -321,6 +324,8 @@ class CageSystem:
             e = d / ti.max(length, 1e-12)
             strain = length / self.l0[s] - 1.0
             tension = self.ea[s] * strain
+            if ti.static(self.has_quadratic):
+                tension += self.ea2[s] * strain * ti.max(strain, 0.0)
             if strain < 0.0 and self.tonly[s] != 0:
                 tension *= self.slack
             f += tension * e

@@ -37,7 +37,8 @@ def spring_tensions(model, x: np.ndarray, slack_fraction: float = 0.0) -> np.nda
     """Axial force of every spring at positions x (tension positive)."""
     d = x[model.springs[:, 1]] - x[model.springs[:, 0]]
     strain = np.linalg.norm(d, axis=1) / model.rest_length_m - 1.0
-    t = model.axial_stiffness_N * strain
+    t = model.axial_stiffness_N * strain + model.quadratic_stiffness_N * strain * np.maximum(
+        strain, 0.0)
     slack = model.tension_only & (strain < 0)
     t[slack] *= slack_fraction
     return t
