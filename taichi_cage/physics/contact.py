@@ -23,8 +23,13 @@ import numpy as np
 import taichi as ti
 
 from ..components import Component
+from . import runtime
 
-vec3 = ti.types.vector(3, ti.f64)
+
+@ti.func
+def vec3(a, b, c):
+    """A 3-vector in the runtime's float type (see ``runtime.real``)."""
+    return ti.Vector([a, b, c])
 
 MAX_CANDIDATES = 24  # panels a node may be near at once
 EDGE_BLEND = 0.25  # barycentric distance over which a panel's contact fades at its edges
@@ -84,10 +89,10 @@ class ContactSet:
         off = np.zeros(n + 1, np.int32)
         np.cumsum(counts, out=off[1:])
 
-        f64, i32 = ti.f64, ti.i32
-        self.side = ti.field(f64, n)
+        real, i32 = runtime.real(), ti.i32
+        self.side = ti.field(real, n)
         self.group = ti.field(i32, n)
-        self.k = ti.field(f64, n)
+        self.k = ti.field(real, n)
         self.tri = ti.Vector.field(3, i32, nt)
         self.tri_group = ti.field(i32, nt)
         self.nt_off = ti.field(i32, n + 1)
@@ -105,19 +110,19 @@ class ContactSet:
         self.rt_q = ti.field(i32, max(n * MAX_CANDIDATES, 1))
         self.overflow = ti.field(i32, ())
         self.n_active = ti.field(i32, ())
-        self.max_pen = ti.field(f64, ())
-        self.blend = ti.field(f64, n)  # per-node normaliser of the edge-blend weights
+        self.max_pen = ti.field(real, ())
+        self.blend = ti.field(real, n)  # per-node normaliser of the edge-blend weights
 
-        self.side.from_numpy(side)
-        self.group.from_numpy(group)
-        self.k.from_numpy(np.asarray(stiffness_per_node, float))
+        runtime.upload(self.side, side)
+        runtime.upload(self.group, group)
+        runtime.upload(self.k, np.asarray(stiffness_per_node, float))
         if len(tris):
-            self.tri.from_numpy(tris)
-            self.tri_group.from_numpy(tgroup)
-        self.nt_off.from_numpy(off)
+            runtime.upload(self.tri, tris)
+            runtime.upload(self.tri_group, tgroup)
+        runtime.upload(self.nt_off, off)
         if len(ends):
-            self.nt_tri.from_numpy(tid[order].astype(np.int32))
-            self.nt_slot.from_numpy(slots[order].astype(np.int32))
+            runtime.upload(self.nt_tri, tid[order].astype(np.int32))
+            runtime.upload(self.nt_slot, slots[order].astype(np.int32))
         self.contact_nodes = np.flatnonzero(group > 0)
 
     # ------------------------------------------------------------- hashing

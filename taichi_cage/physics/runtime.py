@@ -1,13 +1,16 @@
 """The one place where Taichi is initialised.
 
 Kernels are compiled per runtime; fields never outlive the runtime that made them. f64 by
-default: cage coordinates are tens of metres while twine strains are ~1e-4.
+default: cage coordinates are tens of metres while twine strains are ~1e-4 (in f32 a 25 m
+coordinate carries ~2e-6 m of round-off, a few per cent of a 0.5 m bar's strain; f32 is there
+for the throughput benchmark).
 """
 
 from __future__ import annotations
 
 import os
 
+import numpy as np
 import taichi as ti
 
 _state: dict = {"arch": None, "threads": None, "precision": None}
@@ -45,3 +48,17 @@ def init(arch: str = "cpu", threads: int | None = None, precision: str = "f64",
 
 def current() -> dict:
     return dict(_state)
+
+
+def real():
+    """The float type of fields and kernels: ``precision`` of :func:`init` (f64 unless a
+    benchmark asks for f32; kernels write ``float``, Taichi's default float type)."""
+    return ti.f32 if _state["precision"] == "f32" else ti.f64
+
+
+def upload(field, values) -> None:
+    """``field.from_numpy`` in the field's own dtype (host arrays are f64; an f32 field would
+    otherwise compile a converting kernel with a precision warning per upload)."""
+    from taichi.lang.util import to_numpy_type
+
+    field.from_numpy(np.ascontiguousarray(values, dtype=to_numpy_type(field.dtype)))

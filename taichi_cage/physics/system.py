@@ -1,13 +1,16 @@
 """One data-oriented object that holds every field of a structure and its kernels.
 
-Forces are *gathered*: each node walks its own springs in the model's CSR adjacency and writes
-only its own force, so sums are bit-reproducible run to run (no atomic scatter). Each
-integrator step is one parallel kernel that reads the neighbours' state from one buffer and
-writes the node's new state into another (ping-pong), so a whole step costs one loop launch.
+Forces are *gathered*: a parallel loop over springs evaluates each spring once (tension and
+bar drag into per-spring fields), then each node walks its own springs in the model's CSR
+adjacency and sums their loads in a fixed order, writing only its own force, so sums are
+bit-reproducible run to run (no atomic scatter). Each integrator step is one kernel launch
+whose loops read the state from one buffer and write the new state into another (ping-pong).
+Fields use the runtime's float type (f64; f32 for benchmarks, see ``runtime.real``).
 
 Forces on node i (002 eqs. 1-7, 000 eqs. 7-12, 001 eqs. 9-16):
-* springs: ``T = EA (|r|/l0 - 1)`` along the bar; netting and ropes are tension-only (a slack
-  bar keeps ``slack_stiffness_fraction`` of EA, a documented regularisation);
+* springs: ``T = EA (|r|/l0 - 1)`` along the bar (plus ``EA₂ ε²`` for a nonlinear line
+  law); netting and ropes are tension-only (a slack bar keeps ``slack_stiffness_fraction`` of
+  EA, a documented regularisation);
 * weight in air, and buoyancy ``ρ V g`` while the node is below the still-water surface
   (fluid loads fade out over ``SURFACE_BAND_M`` above it);
 * spheres (knots, sinkers): ``½ ρ C_d A |V| V``;
@@ -26,12 +29,18 @@ import numpy as np
 import taichi as ti
 
 from ..build.model import Model
+from . import runtime
 from .contact import ContactSet
 
 #: ``stiffness: auto``: penalty stiffness as a fraction of the contacting node's Σ EA/l
 CONTACT_AUTO_FRACTION = 0.25
 
-vec3 = ti.types.vector(3, ti.f64)
+
+
+@ti.func
+def vec3(a, b, c):
+    """A 3-vector in the runtime's float type (see ``runtime.real``)."""
+    return ti.Vector([a, b, c])
 
 # FIRE parameters (Bitzek et al. 2006; Guénolé et al. 2020 defaults). Steps are in units of the
 # Gershgorin-stable step of the fictitious masses (stability limit √2).
@@ -108,89 +117,103 @@ class CageSystem:
         offsets, adj_s, adj_o = model.adjacency()
         na = max(len(adj_s), 1)
 
-        f64, i32 = ti.f64, ti.i32
+        real, i32 = runtime.real(), ti.i32
         # node state and ping-pong buffers
-        self.x = ti.Vector.field(3, f64, n)
-        self.v = ti.Vector.field(3, f64, n)
-        self.xa = ti.Vector.field(3, f64, n)
-        self.va = ti.Vector.field(3, f64, n)
-        self.xb = ti.Vector.field(3, f64, n)
-        self.vb = ti.Vector.field(3, f64, n)
-        self.acc_x = ti.Vector.field(3, f64, n)
-        self.acc_v = ti.Vector.field(3, f64, n)
-        self.force = ti.Vector.field(3, f64, n)
-        self.hydro = ti.Vector.field(3, f64, n)
-        self.relax_damping = ti.field(f64, n)  # per-node damping rate γ (see relax_reset)
+        self.x = ti.Vector.field(3, real, n)
+        self.v = ti.Vector.field(3, real, n)
+        self.xa = ti.Vector.field(3, real, n)
+        self.va = ti.Vector.field(3, real, n)
+        self.xb = ti.Vector.field(3, real, n)
+        self.vb = ti.Vector.field(3, real, n)
+        self.acc_x = ti.Vector.field(3, real, n)
+        self.acc_v = ti.Vector.field(3, real, n)
+        self.force = ti.Vector.field(3, real, n)
+        self.hydro = ti.Vector.field(3, real, n)
+        self.relax_damping = ti.field(real, n)  # per-node damping rate γ (see relax_reset)
         # node properties
-        self.mass = ti.field(f64, n)
-        self.volume = ti.field(f64, n)
-        self.added = ti.field(f64, n)
-        self.cda = ti.field(f64, n)
+        self.mass = ti.field(real, n)
+        self.volume = ti.field(real, n)
+        self.added = ti.field(real, n)
+        self.cda = ti.field(real, n)
         self.fixed = ti.field(i32, n)
-        self.shield = ti.field(f64, n)
-        self.dr_mass = ti.field(f64, n)
+        self.shield = ti.field(real, n)
+        self.dr_mass = ti.field(real, n)
         # springs and adjacency
-        self.l0 = ti.field(f64, max(s, 1))
-        self.ea = ti.field(f64, max(s, 1))
-        self.ea2 = ti.field(f64, max(s, 1))  # nonlinear line law's quadratic term
+        self.l0 = ti.field(real, max(s, 1))
+        self.ea = ti.field(real, max(s, 1))
+        self.ea2 = ti.field(real, max(s, 1))  # nonlinear line law's quadratic term
         self.has_quadratic = bool(np.any(model.quadratic_stiffness_N != 0))
         self.tonly = ti.field(i32, max(s, 1))
-        self.width = ti.field(f64, max(s, 1))
-        self.dtw = ti.field(f64, max(s, 1))
-        self.cn = ti.field(f64, max(s, 1))
-        self.ct = ti.field(f64, max(s, 1))
+        self.width = ti.field(real, max(s, 1))
+        self.dtw = ti.field(real, max(s, 1))
+        self.cn = ti.field(real, max(s, 1))
+        self.ct = ti.field(real, max(s, 1))
         self.use_re = ti.field(i32, max(s, 1))
         self.adj_off = ti.field(i32, n + 1)
         self.adj_s = ti.field(i32, na)
         self.adj_o = ti.field(i32, na)
+        self.adj_sign = ti.field(real, na)  # +1 where the node is its spring's first end
+        # each spring is evaluated once a step (``_spring_pass``): its tension vector on its
+        # first end and the half bar load each end carries; nodes then gather these
+        self.spring_i = ti.field(i32, max(s, 1))
+        self.spring_j = ti.field(i32, max(s, 1))
+        self.spring_t = ti.Vector.field(3, real, max(s, 1))
+        self.spring_h = ti.Vector.field(3, real, max(s, 1))
+        # compile-time switches: kernels skip what no spring or node of this model uses
+        self.has_re = bool(np.any(model.reynolds_cd))
+        self.has_tubes = bool(np.any(model.wetting_radius_m > 0))
         # volume rings
         m_r, k_r = model.volume_rings.shape if model.volume_rings.size else (1, 1)
         self.n_rings, self.n_slices = m_r, k_r
         self.rings = ti.field(i32, (m_r, k_r))
-        self.ring_centre = ti.Vector.field(3, f64, m_r)
-        self.ring_volume = ti.field(f64, m_r)
-        self.ke_node = ti.field(f64, n)  # per-node kinetic energy, summed serially (bitwise
+        self.ring_centre = ti.Vector.field(3, real, m_r)
+        self.ring_volume = ti.field(real, m_r)
+        self.ke_node = ti.field(real, n)  # per-node kinetic energy, summed serially (bitwise
         # reproducible whatever the thread count)
         # reductions and globals
-        self.current = ti.Vector.field(3, f64, ())
-        self.ke = ti.field(f64, ())
-        self.fire_dt = ti.field(f64, ())
-        self.fire_alpha = ti.field(f64, ())
+        self.current = ti.Vector.field(3, real, ())
+        self.ke = ti.field(real, ())
+        self.fire_dt = ti.field(real, ())
+        self.fire_alpha = ti.field(real, ())
         self.fire_positive = ti.field(i32, ())
         self.fire_restart = ti.field(i32, ())
         self.fire_restarts = ti.field(i32, ())
-        self.a_norm2 = ti.field(f64, ())
-        self.red_power = ti.field(f64, n)
-        self.red_v2 = ti.field(f64, n)
-        self.red_a2 = ti.field(f64, n)
-        self.resid = ti.field(f64, ())
-        self.vol = ti.field(f64, ())
+        self.a_norm2 = ti.field(real, ())
+        self.red_power = ti.field(real, n)
+        self.red_v2 = ti.field(real, n)
+        self.red_a2 = ti.field(real, n)
+        self.resid = ti.field(real, ())
+        self.vol = ti.field(real, ())
 
         # upload
-        self.x.from_numpy(model.position_m)
+        runtime.upload(self.x, model.position_m)
         self.v.fill(0)
-        self.mass.from_numpy(model.mass_kg)
-        self.volume.from_numpy(model.volume_m3)
-        self.added.from_numpy(model.added_mass_kg)
-        self.cda.from_numpy(model.sphere_cda_m2)
-        self.fixed.from_numpy(model.fixed.astype(np.int32))
+        runtime.upload(self.mass, model.mass_kg)
+        runtime.upload(self.volume, model.volume_m3)
+        runtime.upload(self.added, model.added_mass_kg)
+        runtime.upload(self.cda, model.sphere_cda_m2)
+        runtime.upload(self.fixed, model.fixed.astype(np.int32))
         self.shield.fill(1.0)
         if s:
-            self.l0.from_numpy(model.rest_length_m)
-            self.ea.from_numpy(model.axial_stiffness_N)
-            self.ea2.from_numpy(model.quadratic_stiffness_N)
-            self.tonly.from_numpy(model.tension_only.astype(np.int32))
-            self.width.from_numpy(model.drag_width_m)
-            self.dtw.from_numpy(model.twine_diameter_m)
-            self.cn.from_numpy(model.normal_cd)
-            self.ct.from_numpy(model.tangential_cd)
-            self.use_re.from_numpy(model.reynolds_cd.astype(np.int32))
-        self.adj_off.from_numpy(offsets.astype(np.int32))
+            runtime.upload(self.l0, model.rest_length_m)
+            runtime.upload(self.ea, model.axial_stiffness_N)
+            runtime.upload(self.ea2, model.quadratic_stiffness_N)
+            runtime.upload(self.tonly, model.tension_only.astype(np.int32))
+            runtime.upload(self.width, model.drag_width_m)
+            runtime.upload(self.dtw, model.twine_diameter_m)
+            runtime.upload(self.cn, model.normal_cd)
+            runtime.upload(self.ct, model.tangential_cd)
+            runtime.upload(self.use_re, model.reynolds_cd.astype(np.int32))
+        runtime.upload(self.adj_off, offsets.astype(np.int32))
         if len(adj_s):
-            self.adj_s.from_numpy(adj_s.astype(np.int32))
-            self.adj_o.from_numpy(adj_o.astype(np.int32))
+            runtime.upload(self.adj_s, adj_s.astype(np.int32))
+            runtime.upload(self.adj_o, adj_o.astype(np.int32))
+            first = model.springs[adj_s, 1] == adj_o  # the other end is the spring's second
+            runtime.upload(self.adj_sign, np.where(first, 1.0, -1.0))
+            runtime.upload(self.spring_i, model.springs[:, 0].astype(np.int32))
+            runtime.upload(self.spring_j, model.springs[:, 1].astype(np.int32))
         if model.volume_rings.size:
-            self.rings.from_numpy(model.volume_rings.astype(np.int32))
+            runtime.upload(self.rings, model.volume_rings.astype(np.int32))
         self.has_volume = bool(model.volume_rings.size)
         # dynamic-relaxation masses m_i = Σ k: by Gershgorin's bound every mode then has
         # ω² ≤ 2 Σk / m_i = 2, so pseudo time steps up to √2 are stable (limit 2/ω)
@@ -198,7 +221,7 @@ class CageSystem:
         stiff = np.zeros(n)
         np.add.at(stiff, model.springs[:, 0], k)
         np.add.at(stiff, model.springs[:, 1], k)
-        self.dr_mass.from_numpy(np.maximum(stiff, 1e-12))
+        runtime.upload(self.dr_mass, np.maximum(stiff, 1e-12))
         self.contact = None
         self.rebuild_interval = 1
         if contact is not None and np.any(model.contact_side != 0):
@@ -211,7 +234,7 @@ class CageSystem:
             # a contact adds up to its stiffness on the node and on the panel's vertices
             tagged = model.contact_side != 0
             stiff = stiff + 2.0 * k_nodes * tagged
-            self.dr_mass.from_numpy(np.maximum(stiff, 1e-12))
+            runtime.upload(self.dr_mass, np.maximum(stiff, 1e-12))
         # seabed (MoorDyn's model, Hall 2015): a node below it is pushed up by
         # (k δ − c v_z) × its contact area, the diameter × length of line it stands for
         self.has_seabed = seabed is not None
@@ -223,40 +246,40 @@ class CageSystem:
             share = 0.5 * model.drag_width_m * model.rest_length_m
             np.add.at(area, model.springs[:, 0], share)
             np.add.at(area, model.springs[:, 1], share)
-        self.wet_radius = ti.field(f64, n)  # floating tubes: circular-segment wetting
+        self.wet_radius = ti.field(real, n)  # floating tubes: circular-segment wetting
         wr = getattr(model, "wetting_radius_m", np.zeros(0))
-        self.wet_radius.from_numpy(wr if len(wr) == n else np.zeros(n))
-        self.seabed_area = ti.field(f64, n)
-        self.seabed_area.from_numpy(area)
+        runtime.upload(self.wet_radius, wr if len(wr) == n else np.zeros(n))
+        self.seabed_area = ti.field(real, n)
+        runtime.upload(self.seabed_area, area)
         if self.has_seabed:
             stiff = stiff + self.seabed_k * area
-            self.dr_mass.from_numpy(np.maximum(stiff, 1e-12))
+            runtime.upload(self.dr_mass, np.maximum(stiff, 1e-12))
         self.node_stiffness = stiff
         self.has_contact = self.contact is not None
         # waves: components in fields, flow at the nodes refreshed before each evaluation
         self.has_waves = waves is not None
-        self.flow_time = ti.field(f64, ())  # time of the state being evaluated [s]
+        self.flow_time = ti.field(real, ())  # time of the state being evaluated [s]
         self.waves_on = ti.field(i32, ())  # 0 in the steady solver (current only)
         nw = len(waves.amplitude_m) if waves is not None else 1
         self.n_waves = nw if waves is not None else 0
-        self.wave_a = ti.field(f64, nw)
-        self.wave_w = ti.field(f64, nw)
-        self.wave_wr = ti.field(f64, nw)
-        self.wave_k = ti.field(f64, nw)
-        self.wave_phase = ti.field(f64, nw)
-        self.wave_den = ti.field(f64, nw)  # 1 − exp(−2kd): the profiles' denominator
-        self.wave_dir = ti.Vector.field(3, f64, ())
+        self.wave_a = ti.field(real, nw)
+        self.wave_w = ti.field(real, nw)
+        self.wave_wr = ti.field(real, nw)
+        self.wave_k = ti.field(real, nw)
+        self.wave_phase = ti.field(real, nw)
+        self.wave_den = ti.field(real, nw)  # 1 − exp(−2kd): the profiles' denominator
+        self.wave_dir = ti.Vector.field(3, real, ())
         self.wave_depth = float(waves.depth_m) if waves is not None else 1.0
-        self.flow_u = ti.Vector.field(3, f64, n)  # water velocity (current, shielded, + waves)
-        self.flow_a = ti.Vector.field(3, f64, n)  # local acceleration of the water
-        self.eta = ti.field(f64, n)  # surface elevation above the node
+        self.flow_u = ti.Vector.field(3, real, n)  # water velocity (current, shielded, + waves)
+        self.flow_a = ti.Vector.field(3, real, n)  # local acceleration of the water
+        self.eta = ti.field(real, n)  # surface elevation above the node
         if waves is not None:
-            self.wave_a.from_numpy(np.asarray(waves.amplitude_m, float))
-            self.wave_w.from_numpy(np.asarray(waves.omega_rad_s, float))
-            self.wave_wr.from_numpy(np.asarray(waves.omega_r, float))
-            self.wave_k.from_numpy(np.asarray(waves.k, float))
-            self.wave_phase.from_numpy(np.asarray(waves.phase_rad, float))
-            self.wave_den.from_numpy(1.0 - np.exp(-2.0 * np.asarray(waves.k, float)
+            runtime.upload(self.wave_a, np.asarray(waves.amplitude_m, float))
+            runtime.upload(self.wave_w, np.asarray(waves.omega_rad_s, float))
+            runtime.upload(self.wave_wr, np.asarray(waves.omega_r, float))
+            runtime.upload(self.wave_k, np.asarray(waves.k, float))
+            runtime.upload(self.wave_phase, np.asarray(waves.phase_rad, float))
+            runtime.upload(self.wave_den, 1.0 - np.exp(-2.0 * np.asarray(waves.k, float)
                                                   * float(waves.depth_m)))
             self.wave_dir[None] = [float(c) for c in waves.unit]
             self.waves_on[None] = 1
@@ -266,7 +289,7 @@ class CageSystem:
         self.current[None] = [float(c) for c in u]
 
     def set_shielding(self, factors: np.ndarray) -> None:
-        self.shield.from_numpy(np.asarray(factors, dtype=np.float64))
+        runtime.upload(self.shield, np.asarray(factors, dtype=np.float64))
 
     def positions(self) -> np.ndarray:
         return self.x.to_numpy()
@@ -275,11 +298,11 @@ class CageSystem:
         return self.v.to_numpy()
 
     def set_state(self, x: np.ndarray, v: np.ndarray | None = None) -> None:
-        self.x.from_numpy(np.asarray(x, np.float64))
+        runtime.upload(self.x, np.asarray(x, np.float64))
         if v is None:
             self.v.fill(0)
         else:
-            self.v.from_numpy(np.asarray(v, np.float64))
+            runtime.upload(self.v, np.asarray(v, np.float64))
 
     def stable_dt(self) -> float:
         """Largest explicit step (symplectic Euler) by Gershgorin: ω² ≤ 2 K_i / m_i, so
@@ -295,13 +318,14 @@ class CageSystem:
     @ti.func
     def node_force(self, i, X, V, ramp, use_vel):
         """Total force and its hydrodynamic part on node i for state (X, V); the fluid sees
-        the structure's velocity times ``use_vel`` (1 in transients, 0 for a load at rest)."""
+        the structure's velocity times ``use_vel`` (1 in transients, 0 for a load at rest).
+        The springs' share is gathered from ``_spring_pass``, which must have run on the same
+        state (every kernel does so in ``_prepass``)."""
         xi = X[i]
         vi = V[i] * use_vel
         f = vec3(0.0, 0.0, -self.mass[i] * self.g)
         fh = vec3(0.0, 0.0, 0.0)
-        u_cur = self.current[None] * ramp
-        u_i = u_cur * self.shield[i]
+        u_i = self.current[None] * ramp * self.shield[i]
         eta_i = 0.0
         if ti.static(self.has_waves):
             u_i = self.flow_u[i]
@@ -316,8 +340,26 @@ class CageSystem:
                 vr = u_i - vi
                 fh += (0.5 * wet * self.rho * self.cda[i] * vr.norm()) * vr
         for p in range(self.adj_off[i], self.adj_off[i + 1]):
-            s = self.adj_s[p]
-            j = self.adj_o[p]
+            sp = self.adj_s[p]
+            f += self.adj_sign[p] * self.spring_t[sp]  # equal and opposite on the two ends
+            fh += self.spring_h[sp]  # half of the bar's load goes to each end
+        if ti.static(self.has_contact):
+            f += self.contact.node_force(i, X)
+        if ti.static(self.has_seabed):
+            f.z += self._seabed_force(i, xi.z, vi.z)
+        return f + fh, fh
+
+    @ti.func
+    def _spring_pass(self, X, V, ramp, use_vel):
+        """Evaluate every spring once for state (X, V): its tension along the bar and its
+        cross-flow drag, the fluid seeing the bars' midpoint velocity (see the module notes).
+        Written from the first end; the gather negates the tension for the second end, which
+        is exact in floating point, so the sums match a per-end evaluation bit for bit."""
+        u_cur = self.current[None] * ramp
+        for s in range(self.s):
+            i = self.spring_i[s]
+            j = self.spring_j[s]
+            xi = X[i]
             xj = X[j]
             d = xj - xi
             length = d.norm()
@@ -328,43 +370,50 @@ class CageSystem:
                 tension += self.ea2[s] * strain * ti.max(strain, 0.0)
             if strain < 0.0 and self.tonly[s] != 0:
                 tension *= self.slack
-            f += tension * e
+            self.spring_t[s] = tension * e
             eta_bar = 0.0
             if ti.static(self.has_waves):
-                eta_bar = 0.5 * (eta_i + self.eta[j])
+                eta_bar = 0.5 * (self.eta[i] + self.eta[j])
             wet_bar = self._wet_bar(i, j, 0.5 * (xi.z + xj.z) - eta_bar)
+            fb = vec3(0.0, 0.0, 0.0)
             if self.width[s] > 0.0 and wet_bar > 0.0:
                 um = u_cur * (0.5 * (self.shield[i] + self.shield[j]))
                 if ti.static(self.has_waves):
-                    um = 0.5 * (u_i + self.flow_u[j])
-                vr = um - 0.5 * (vi + V[j] * use_vel)
+                    um = 0.5 * (self.flow_u[i] + self.flow_u[j])
+                vr = um - 0.5 * (V[i] * use_vel + V[j] * use_vel)
                 vt = vr.dot(e) * e
                 vn = vr - vt
                 vn_mag = vn.norm()
                 cn = self.cn[s]
-                if self.use_re[s] != 0:
-                    cn = choo_casarella_cn(vn_mag * self.dtw[s] / self.nu)
+                if ti.static(self.has_re):
+                    if self.use_re[s] != 0:
+                        cn = choo_casarella_cn(vn_mag * self.dtw[s] / self.nu)
                 fb = (0.25 * wet_bar * self.rho * self.width[s] * length) * (
                     cn * vn_mag * vn + self.ct[s] * vt.norm() * vt)
-                fh += fb  # half of the bar's load goes to each end
-        if ti.static(self.has_contact):
-            f += self.contact.node_force(i, X)
-        if ti.static(self.has_seabed):
-            f.z += self._seabed_force(i, xi.z, vi.z)
-        return f + fh, fh
+            self.spring_h[s] = fb
 
     @ti.func
     def _wet(self, i, h):
         """Wetted fraction of node i at height h above the local surface (see
         ``wet_fraction``)."""
-        return wet_fraction(h, self.wet_radius[i])
+        w = 0.0
+        if ti.static(self.has_tubes):
+            w = wet_fraction(h, self.wet_radius[i])
+        else:
+            w = wetted(h)
+        return w
 
     @ti.func
     def _wet_bar(self, i, j, h):
         """Wetted fraction of the bar i-j at its midpoint height h: a tube bar (both ends on a
         tube) by its circular segment, any other bar by the 5 cm band."""
-        ri, rj = self.wet_radius[i], self.wet_radius[j]
-        return wet_fraction(h, 0.5 * (ri + rj) * ti.cast(ri > 0.0 and rj > 0.0, ti.f64))
+        w = 0.0
+        if ti.static(self.has_tubes):
+            ri, rj = self.wet_radius[i], self.wet_radius[j]
+            w = wet_fraction(h, 0.5 * (ri + rj) * ti.cast(ri > 0.0 and rj > 0.0, float))
+        else:
+            w = wetted(h)
+        return w
 
     @ti.func
     def _seabed_force(self, i, z, vz):
@@ -376,13 +425,15 @@ class CageSystem:
         return r
 
     @ti.func
-    def _prepass(self, X, ramp):
-        """Per-node quantities the gather reads from neighbours, for state X: the contact
-        blend normalisers and, with waves, the flow at every node (at ``flow_time``)."""
+    def _prepass(self, X, V, ramp, use_vel):
+        """What the node gather reads from elsewhere, for state (X, V): the contact blend
+        normalisers, with waves the flow at every node (at ``flow_time``), then every
+        spring's load."""
         if ti.static(self.has_contact):
             self.contact.prepass(X)
         if ti.static(self.has_waves):
             self._flow_prepass(X, ramp)
+        self._spring_pass(X, V, ramp, use_vel)
 
     @ti.func
     def _flow_prepass(self, X, ramp):
@@ -393,7 +444,7 @@ class CageSystem:
         deep water do not overflow. Shielding reduces the current only (002 eq. 10 is a wake
         of the mean flow)."""
         t = self.flow_time[None]
-        g = ti.cast(self.waves_on[None], ti.f64) * ramp  # wave amplitudes ramp up
+        g = ti.cast(self.waves_on[None], float) * ramp  # wave amplitudes ramp up
         d = self.wave_depth
         e = self.wave_dir[None]
         u_cur = self.current[None] * ramp
@@ -431,10 +482,10 @@ class CageSystem:
             self.eta[i] = eta
 
     @ti.kernel
-    def compute_forces(self, ramp: ti.f64, use_vel: ti.i32):
+    def compute_forces(self, ramp: float, use_vel: ti.i32):
         """Forces at the current state into ``force`` (total) and ``hydro`` (fluid part);
         on fixed nodes ``force`` is minus the load the structure puts on its support."""
-        self._prepass(self.x, ramp)
+        self._prepass(self.x, self.v, ramp, use_vel)
         for i in range(self.n):
             f, fh = self.node_force(i, self.x, self.v, ramp, use_vel)
             self.force[i] = f
@@ -523,7 +574,7 @@ class CageSystem:
 
     @ti.kernel
     def relax_forces(self):
-        self._prepass(self.x, 1.0)
+        self._prepass(self.x, self.v, 1.0, 0)
         for i in range(self.n):
             self._relax_force_node(i)
 
@@ -544,7 +595,7 @@ class CageSystem:
         """``n_steps`` FIRE iterations in one serial launch (one thread, cage sizes)."""
         ti.loop_config(serialize=True)
         for _ in range(n_steps):
-            self._prepass(self.x, 1.0)
+            self._prepass(self.x, self.v, 1.0, 0)
             for i in range(self.n):
                 self._relax_force_node(i)
             self._relax_reduce()
@@ -573,7 +624,7 @@ class CageSystem:
             np.add.at(damp, m.springs[:, 0], 0.5 * c)
             np.add.at(damp, m.springs[:, 1], 0.5 * c)
         damp = (damp + m.sphere_cda_m2) * self.rho * u
-        self.relax_damping.from_numpy(float(drag_velocity_scale) * damp
+        runtime.upload(self.relax_damping, float(drag_velocity_scale) * damp
                                       / self.dr_mass.to_numpy())
         self.fire_dt[None] = FIRE_DT_START
         self.fire_alpha[None] = FIRE_ALPHA_START
@@ -637,20 +688,20 @@ class CageSystem:
 
     @ti.kernel
     def se_step(self, xin: ti.template(), vin: ti.template(), xout: ti.template(),
-                vout: ti.template(), dt: ti.f64, ramp: ti.f64):
-        self._prepass(xin, ramp)
+                vout: ti.template(), dt: float, ramp: float):
+        self._prepass(xin, vin, ramp, 1)
         for i in range(self.n):
             self._se_node(i, xin, vin, xout, vout, dt, ramp)
 
     @ti.kernel
-    def se_steps_serial(self, n_steps: ti.i32, dt: ti.f64, t0: ti.f64, ramp_s: ti.f64):
+    def se_steps_serial(self, n_steps: ti.i32, dt: float, t0: float, ramp_s: float):
         """``n_steps`` symplectic-Euler steps in one launch, run serially (cage-size models on
         one thread: launch overhead, not arithmetic, dominates there). State ends in x, v."""
         ti.loop_config(serialize=True)
         for step in range(n_steps):
             ramp = ramp_factor(t0 + step * dt, ramp_s)
             self.flow_time[None] = t0 + step * dt
-            self._prepass(self.x, ramp)
+            self._prepass(self.x, self.v, ramp, 1)
             for i in range(self.n):
                 self._se_node(i, self.x, self.v, self.xa, self.va, dt, ramp)
             for i in range(self.n):
@@ -685,16 +736,16 @@ class CageSystem:
 
     @ti.kernel
     def rk4_stage(self, xin: ti.template(), vin: ti.template(), xout: ti.template(),
-                  vout: ti.template(), dt: ti.f64, ramp: ti.f64, c_next: ti.f64,
-                  weight: ti.f64, first: ti.i32, last: ti.i32):
+                  vout: ti.template(), dt: float, ramp: float, c_next: float,
+                  weight: float, first: ti.i32, last: ti.i32):
         """Evaluate one RK4 stage at (xin, vin); accumulate its slope; write the next stage's
         state (x + c_next dt k) or, on the last stage, the new state into x, v."""
-        self._prepass(xin, ramp)
+        self._prepass(xin, vin, ramp, 1)
         for i in range(self.n):
             self._rk4_node(i, xin, vin, xout, vout, dt, ramp, c_next, weight, first, last)
 
     @ti.kernel
-    def rk4_steps_serial(self, n_steps: ti.i32, dt: ti.f64, t0: ti.f64, ramp_s: ti.f64):
+    def rk4_steps_serial(self, n_steps: ti.i32, dt: float, t0: float, ramp_s: float):
         """``n_steps`` RK4 steps in one launch, run serially (see ``se_steps_serial``)."""
         ti.loop_config(serialize=True)
         for step in range(n_steps):
@@ -703,24 +754,24 @@ class CageSystem:
             rh = ramp_factor(t + 0.5 * dt, ramp_s)
             r1 = ramp_factor(t + dt, ramp_s)
             self.flow_time[None] = t
-            self._prepass(self.x, r0)
+            self._prepass(self.x, self.v, r0, 1)
             for i in range(self.n):
                 self._rk4_node(i, self.x, self.v, self.xa, self.va, dt, r0, 0.5, 1.0, 1, 0)
             self.flow_time[None] = t + 0.5 * dt
-            self._prepass(self.xa, rh)
+            self._prepass(self.xa, self.va, rh, 1)
             for i in range(self.n):
                 self._rk4_node(i, self.xa, self.va, self.xb, self.vb, dt, rh, 0.5, 2.0, 0, 0)
-            self._prepass(self.xb, rh)
+            self._prepass(self.xb, self.vb, rh, 1)
             for i in range(self.n):
                 self._rk4_node(i, self.xb, self.vb, self.xa, self.va, dt, rh, 1.0, 2.0, 0, 0)
             self.flow_time[None] = t + dt
-            self._prepass(self.xa, r1)
+            self._prepass(self.xa, self.va, r1, 1)
             for i in range(self.n):
                 self._rk4_node(i, self.xa, self.va, self.xb, self.vb, dt, r1, 0.0, 1.0, 0, 1)
 
     # -------------------------------------------------------------- volume
     @ti.kernel
-    def _volume_kernel(self, X: ti.template()) -> ti.f64:
+    def _volume_kernel(self, X: ti.template()) -> float:
         """Enclosed volume by rings × slices prisms from the cage axis, three tetrahedra each
         (002 §2.3, after Huang et al. 2006). Signed volumes make the sum exact for the
         polyhedron closed by the top ring's fan: inner faces of neighbouring prisms cancel."""
@@ -748,7 +799,7 @@ class CageSystem:
         return total
 
     @ti.kernel
-    def sum_kinetic_energy(self) -> ti.f64:
+    def sum_kinetic_energy(self) -> float:
         ke = 0.0
         ti.loop_config(serialize=True)
         for i in range(self.n):
