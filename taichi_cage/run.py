@@ -68,9 +68,46 @@ def _snapshot(model, x, path: Path, time_s: float) -> None:
                    point_data={"displacement": x - model.position_m})
 
 
+def motion_direction(scene: Scene) -> np.ndarray:
+    """Horizontal unit vector the collar's pitch is measured along: the waves' direction of
+    travel, or the current's without waves."""
+    w = scene.waves
+    deg = scene.current.direction_deg if w.kind == "none" or w.direction_deg is None \
+        else w.direction_deg
+    d = math.radians(deg)
+    return np.array([math.cos(d), math.sin(d)])
+
+
+def _plane_slopes(p: np.ndarray) -> np.ndarray:
+    """Slopes (∂z/∂x, ∂z/∂y) of the least-squares plane z = c + a x + b y through points p."""
+    a = np.column_stack([np.ones(len(p)), p[:, 0], p[:, 1]])
+    coef, *_ = np.linalg.lstsq(a, p[:, 2], rcond=None)
+    return coef[1:]
+
+
+def collar_motions(model, x: np.ndarray, scene: Scene) -> dict:
+    """Rigid-body motions of a free collar from its pipes' centre-line nodes
+    (``collar.centreline``): heave, surge and sway, the mean displacement in z, x and y; pitch,
+    the rotation of the least-squares plane through the nodes about the horizontal axis normal
+    to the waves' (else the current's) direction, in degrees, positive when the side the water
+    flows towards rises. Empty without a free collar."""
+    nodes = model.node_sets.get("collar.centreline")
+    if nodes is None or len(nodes) < 3:
+        return {}
+    x0 = model.position_m[nodes]
+    xn = x[nodes]
+    mean = (xn - x0).mean(axis=0)
+    d = motion_direction(scene)
+    slope = float(_plane_slopes(xn) @ d)
+    slope0 = float(_plane_slopes(x0) @ d)
+    return {"collar_heave_m": float(mean[2]), "collar_surge_m": float(mean[0]),
+            "collar_sway_m": float(mean[1]),
+            "collar_pitch_deg": math.degrees(math.atan(slope) - math.atan(slope0))}
+
+
 def metrics(model, x: np.ndarray, scene: Scene) -> dict:
     """Geometry metrics of a deformed state (numpy only)."""
-    out: dict = {}
+    out: dict = collar_motions(model, x, scene)
     disp = np.linalg.norm(x - model.position_m, axis=1)
     out["max_displacement_m"] = float(disp.max()) if len(disp) else 0.0
     sets = model.node_sets
@@ -169,7 +206,7 @@ def run_scene(scene: Scene, out_dir: str | Path, *, render: bool | None = None,
     runtime.init(arch=arch, threads=n_threads)
 
     from .physics.system import CageSystem
-    from .solvers import Diverged, Monitor, UnstableTimeStep, make_solver
+    from .solvers import Diverged, UnstableTimeStep, make_solver
 
     system = CageSystem(model, scene.water.density_kg_m3, scene.water.kinematic_viscosity_m2_s,
                         scene.water.gravity_m_s2, scene.solver.slack_stiffness_fraction,
@@ -189,7 +226,7 @@ def run_scene(scene: Scene, out_dir: str | Path, *, render: bool | None = None,
             _snapshot(model, x, path, time_s)
             written.append(path)
 
-    monitor = Monitor(system, scene, snapshot_hook=hook if n_snap else None, quiet=quiet)
+    monitor = make_monitor(system, scene, snapshot_hook=hook if n_snap else None, quiet=quiet)
     monitor.snapshot_every = _snapshot_spacing(scene, n_snap)
     if not quiet:
         print(f"{scene.name}: {model.n_nodes} nodes, {model.n_springs} springs, "
@@ -223,6 +260,21 @@ def run_scene(scene: Scene, out_dir: str | Path, *, render: bool | None = None,
               f"max tension {summary['max_tension_N']:.1f} N, wall {wall:.1f} s -> {out}",
               flush=True)
     return summary
+
+
+def make_monitor(system, scene, **kwargs):
+    """The solvers' :class:`~taichi_cage.solvers.base.Monitor`, with the collar's motions
+    (:func:`collar_motions`) in every time-series row when the scene has a free collar."""
+    from .solvers import Monitor
+
+    class _CollarMonitor(Monitor):
+        def sample(self, step, time_s, residual, ke):
+            row = super().sample(step, time_s, residual, ke)
+            row.update(collar_motions(self.system.model, self.system.positions(), self.scene))
+            return row
+
+    cls = _CollarMonitor if "collar.centreline" in system.model.node_sets else Monitor
+    return cls(system, scene, **kwargs)
 
 
 def _snapshot_spacing(scene: Scene, n_snap: int) -> float:
@@ -288,7 +340,8 @@ def _summary(scene, model, system, monitor, result, x, volume_initial, wall, thr
 
 
 #: time-series columns summarised by :func:`time_statistics`
-STATISTIC_COLUMNS = ("volume_m3", "drag_x_N", "drag_z_N", "max_tension_N")
+STATISTIC_COLUMNS = ("volume_m3", "drag_x_N", "drag_z_N", "max_tension_N", "collar_heave_m",
+                     "collar_surge_m", "collar_sway_m", "collar_pitch_deg")
 
 
 def time_statistics(rows: list[dict], discard_s: float, volume_initial: float) -> dict:

@@ -10,7 +10,9 @@ Layout (z up, z = 0 the water surface, cage axis on z):
 * lacing from every knot of the net's lower edge to the lower rim below it;
 * the lower rim: a steel tube on its own circle, as a lattice of cuboids with edge and diagonal
   springs (000 §2.1.1, 002 Fig. 4), carrying its weight in water;
-* the upper rim's tubes as fixed drawing-only rings (002 holds the rim fixed).
+* the upper rim's tubes as fixed drawing-only rings (002 holds the rim fixed), or, with
+  ``cage.upper_rim.free``, a floating collar: HDPE pipes as lattice beams on the surface,
+  joined by brackets, the net's top ring laced to the inner pipe (:func:`_build_collar`).
 
 Mesh grouping (000 §2.1.1): the side net is hung square, real bar ``l``. A virtual horizontal bar
 of length ``Lh`` in a band of height ``Lv`` stands for ``n_p = Lv / l`` real twines in parallel:
@@ -73,17 +75,19 @@ def knots_per_virtual_knot(twine: Twine, area_m2) -> np.ndarray:
 
 
 def cylinder_net(b: ModelBuilder, radius: float, height: float, na: int, nd: int, twine: Twine,
-                 component: Component, hyd, angle_offset: float = 0.0) -> np.ndarray:
+                 component: Component, hyd, angle_offset: float = 0.0,
+                 top_fixed: bool = True) -> np.ndarray:
     """Square-hung cylindrical net from z = 0 down to −height, top ring fixed (laced to the
-    upper rim), grouped into ``na`` × ``nd`` virtual meshes, its columns turned by
-    ``angle_offset`` of a column; returns node ids (nd+1, na).
+    upper rim; free with ``top_fixed=False``, for a floating collar), grouped into ``na`` ×
+    ``nd`` virtual meshes, its columns turned by ``angle_offset`` of a column; returns node ids
+    (nd+1, na).
     Adds the bars, knots (if any) and the panels (for shielding, contact and drawing)."""
     theta = 2 * math.pi * (np.arange(na) + angle_offset) / na
     z = -height * np.arange(nd + 1) / nd
     tt, zz = np.meshgrid(theta, z)  # (nd+1, na)
     pos = np.stack([radius * np.cos(tt), radius * np.sin(tt), zz], axis=-1).reshape(-1, 3)
     fixed = np.zeros((nd + 1, na), bool)
-    fixed[0] = True  # laced to the upper rim, held fixed as in 002
+    fixed[0] = top_fixed  # laced to the upper rim, held fixed as in 002
     ids = b.add_nodes(pos, component, fixed=fixed.ravel()).reshape(nd + 1, na)
     Lh = 2 * radius * math.sin(math.pi / na)  # chord between columns
     Lv = height / nd
@@ -148,7 +152,8 @@ def build_cage(scene: Scene, b: ModelBuilder | None = None) -> Model | ModelBuil
 
     # ---------------------------------------------------------- side net
     theta = 2 * math.pi * np.arange(na) / na
-    side = cylinder_net(b, R, H, na, nd, net, Component.CAGE_NET, hyd)
+    free_collar = c.upper_rim.free
+    side = cylinder_net(b, R, H, na, nd, net, Component.CAGE_NET, hyd, top_fixed=not free_collar)
     Lh = 2 * R * math.sin(math.pi / na)  # chord between columns
     Lv = H / nd
     rings = [side[k] for k in range(nd + 1)]
@@ -229,7 +234,12 @@ def build_cage(scene: Scene, b: ModelBuilder | None = None) -> Model | ModelBuil
         b.node_sets["lower_rim.all"] = rim["all"]
 
     # --------------------------------------------------------- upper rim
-    for t, tube in enumerate(c.upper_rim.tubes):
+    if free_collar:
+        r = c.lacing_ropes
+        lacing = _rope_props(r.diameter_m, r.density_kg_m3, r.youngs_modulus_Pa)
+        lacing.update(normal_cd=cn, tangential_cd=ct, reynolds_cd=use_re)
+        _build_collar(b, scene, theta, side[0], lacing)
+    for t, tube in enumerate([] if free_collar else c.upper_rim.tubes):
         rr = tube.circle_diameter_m / 2
         ring = b.add_nodes(np.stack([rr * np.cos(theta), rr * np.sin(theta), np.zeros(na)], -1),
                            Component.UPPER_RIM, fixed=True)
@@ -256,19 +266,62 @@ def _add_sinker_load(b: ModelBuilder, nodes, total_weight_in_water_N, s, scene):
     b.add_point_mass(nodes, mass, vol, cda_m2=cda)
 
 
-def _build_lower_rim(b: ModelBuilder, scene: Scene, net_radius: float) -> dict:
-    """Steel tube as cuboids (000 §2.1.1, 002 Fig. 4): four corner nodes per station on a square
-    of side ``a`` (``lattice_size_m``); four longitudinal edge springs per segment, the station's
-    square and its diagonals, and both diagonals of each long face.
+def _lattice_ring(b: ModelBuilder, radius: float, zc: float, theta: np.ndarray, a: float,
+                  ea_edge: float, component: Component, edge_drag: dict | None = None,
+                  cd: tuple[float, float] = (1.2, 0.1)) -> tuple[np.ndarray, float]:
+    """A tube along the circle of ``radius`` at height ``zc`` as cuboids (000 §2.1.1, 002
+    Fig. 4): four corner nodes per station (angles ``theta``) on a square of side ``a`` in the
+    station's radial-vertical plane; four longitudinal edge springs of stiffness ``ea_edge``
+    per segment (carrying ``edge_drag``, if given), the station's square and its diagonals, and
+    both diagonals of each long face.
 
     Edge springs carry the tube's bending stiffness: four edges at (±a/2, ±a/2) give
-    I = EA_e a² / E, so EA_e = f E π D⁴ / (64 a²) (solid round bar of diameter D; f = bending
-    factor). The lattice's axial stiffness 4 EA_e is below the tube's E A, which only matters
-    for hoop strains far below any that change the cage's shape.
-    Station and diagonal springs only keep the section's shape: they get the same stiffness k
-    as an edge spring of the segment (not the same EA), so the 5 cm section does not dictate the
-    time step. All rim springs take compression. The rim's weight in water is shared equally by
-    its nodes; its mass follows from the steel density.
+    I = EA_e a² / E about either axis of the section, so EA_e = E I / a². Station and diagonal
+    springs only keep the section's shape: they get the same stiffness k as an edge spring of
+    the segment (not the same EA), so a small section does not dictate the time step. All
+    lattice springs take compression. Returns the corners (4, na): upper-inner, upper-outer,
+    lower-outer, lower-inner; and k.
+    """
+    na = len(theta)
+    seg_len = 2 * radius * math.sin(math.pi / na)
+    offsets = [(-a / 2, a / 2), (a / 2, a / 2), (a / 2, -a / 2), (-a / 2, -a / 2)]  # (dr, dz)
+    corners = []
+    for dr, dz in offsets:
+        rr = radius + dr
+        corners.append(b.add_nodes(np.stack([rr * np.cos(theta), rr * np.sin(theta),
+                                             np.full(na, zc + dz)], -1), component))
+    cor = np.stack(corners)
+    k_edge = ea_edge / seg_len
+    nxt = np.roll(cor, -1, axis=1)
+    common = dict(component=component, tension_only=False, reynolds_cd=False,
+                  normal_cd=cd[0], tangential_cd=cd[1])
+    b.add_springs(cor.ravel(), nxt.ravel(), axial_stiffness_N=ea_edge, **(edge_drag or {}),
+                  **common)
+    pos = b.positions()
+    # station squares and their diagonals
+    pairs = [(0, 1), (1, 2), (2, 3), (3, 0), (0, 2), (1, 3)]
+    si = np.concatenate([cor[p] for p, _ in pairs])
+    sj = np.concatenate([cor[q] for _, q in pairs])
+    length = np.linalg.norm(pos[sj] - pos[si], axis=1)
+    b.add_springs(si, sj, axial_stiffness_N=k_edge * length, **common)
+    # both diagonals of each long face
+    faces = [(0, 1), (1, 2), (2, 3), (3, 0)]
+    di = np.concatenate([cor[p] for p, q in faces] + [cor[q] for p, q in faces])
+    dj = np.concatenate([nxt[q] for p, q in faces] + [nxt[p] for p, q in faces])
+    length = np.linalg.norm(pos[dj] - pos[di], axis=1)
+    b.add_springs(di, dj, axial_stiffness_N=k_edge * length, **common)
+    return cor, k_edge
+
+
+def _build_lower_rim(b: ModelBuilder, scene: Scene, net_radius: float) -> dict:
+    """Steel tube as cuboids (:func:`_lattice_ring`) of side ``a`` (``lattice_size_m``).
+
+    The edge springs give the tube's EI as a solid round bar of diameter D (times the bending
+    factor f): EA_e = f E π D⁴ / (64 a²). The lattice's axial stiffness 4 EA_e is below the
+    tube's E A, which only matters for hoop strains far below any that change the cage's
+    shape. The rim's weight in water is shared equally by its nodes; its mass follows from the
+    steel density. The longitudinal edges carry the drag of the tube (projected width D shared
+    by four edges).
     """
     c = scene.cage
     lr = c.lower_rim
@@ -279,34 +332,10 @@ def _build_lower_rim(b: ModelBuilder, scene: Scene, net_radius: float) -> dict:
     a = lr.lattice_size_m or seg_len / 2
     zc = -c.depth_m - 0.5 * a - D  # upper face one tube diameter below the net's lower edge
     th = 2 * math.pi * np.arange(na) / na
-    offsets = [(-a / 2, a / 2), (a / 2, a / 2), (a / 2, -a / 2), (-a / 2, -a / 2)]  # (dr, dz)
-    corners = []
-    for dr, dz in offsets:
-        rr = Rr + dr
-        corners.append(b.add_nodes(np.stack([rr * np.cos(th), rr * np.sin(th),
-                                             np.full(na, zc + dz)], -1), Component.LOWER_RIM))
-    cor = np.stack(corners)  # (4, na): upper-inner, upper-outer, lower-outer, lower-inner
     ea_edge = lr.bending_stiffness_factor * lr.youngs_modulus_Pa * math.pi * D**4 / (64 * a * a)
-    k_edge = ea_edge / seg_len
-    nxt = np.roll(cor, -1, axis=1)
-    rim_common = dict(component=Component.LOWER_RIM, tension_only=False, reynolds_cd=False,
-                      normal_cd=lr.drag_coefficient, tangential_cd=0.0)
-    # longitudinal edges carry the drag of the tube: projected width D shared by four edges
-    b.add_springs(cor.ravel(), nxt.ravel(), axial_stiffness_N=ea_edge, drag_width_m=D / 4,
-                  twine_diameter_m=D, **rim_common)
-    pos = b.positions()
-    # station squares and their diagonals
-    pairs = [(0, 1), (1, 2), (2, 3), (3, 0), (0, 2), (1, 3)]
-    si = np.concatenate([cor[p] for p, _ in pairs])
-    sj = np.concatenate([cor[q] for _, q in pairs])
-    length = np.linalg.norm(pos[sj] - pos[si], axis=1)
-    b.add_springs(si, sj, axial_stiffness_N=k_edge * length, **rim_common)
-    # both diagonals of each long face
-    faces = [(0, 1), (1, 2), (2, 3), (3, 0)]
-    di = np.concatenate([cor[p] for p, q in faces] + [cor[q] for p, q in faces])
-    dj = np.concatenate([nxt[q] for p, q in faces] + [nxt[p] for p, q in faces])
-    length = np.linalg.norm(pos[dj] - pos[di], axis=1)
-    b.add_springs(di, dj, axial_stiffness_N=k_edge * length, **rim_common)
+    cor, _ = _lattice_ring(b, Rr, zc, th, a, ea_edge, Component.LOWER_RIM,
+                           edge_drag=dict(drag_width_m=D / 4, twine_diameter_m=D),
+                           cd=(lr.drag_coefficient, 0.0))
     # weight in water and mass
     rho_w, g = scene.water.density_kg_m3, scene.water.gravity_m_s2
     mass_total = lr.weight_in_water_N / (g * (1 - rho_w / lr.density_kg_m3))
@@ -314,3 +343,108 @@ def _build_lower_rim(b: ModelBuilder, scene: Scene, net_radius: float) -> dict:
     n = cor.size
     b.add_point_mass(cor.ravel(), mass_total / n, vol_total / n, added_mass_coefficient=1.0)
     return {"all": cor.ravel().copy(), "upper_inner": cor[0].copy(), "upper_outer": cor[1].copy()}
+
+
+def _build_collar(b: ModelBuilder, scene: Scene, theta: np.ndarray, net_top: np.ndarray,
+                  lacing: dict) -> None:
+    """Free floating collar: each tube of ``cage.upper_rim`` an HDPE pipe beam on the stations
+    ``theta`` (the net's columns), the tubes joined by brackets, the net's top ring laced to the
+    inner tube.
+
+    Per tube (outer diameter D, wall t, inner diameter d = D − 2t, lattice side a ≥ D):
+    * a :func:`_lattice_ring` centred on the still-water surface whose edges give the pipe's
+      EI, EA_e = E π (D⁴ − d⁴) / (64 a²);
+    * a centre-line node per station, tied to its station's corners by shape-keeping springs,
+      and centre-line springs of the rest of the pipe's axial stiffness, E A_wall − 4 EA_e, so
+      the beam's EA and EI are both the pipe's. The centre-line springs carry the pipe's drag
+      (width D, 001 §2.3.1: C_Dn = 0.6, C_Dt = 0.1) and the centre nodes its displaced volume
+      π D² / 4 per metre with added mass C_m ρ V (C_mn = C_mv = 0.2), all scaled by the
+      submerged circular segment of the pipe (wetting radius D / 2, 001 eqs. 19-26): 000's
+      corner points would each see their own height, but a pipe is buoyant by the segment
+      below its axis, whatever lattice carries its stiffness;
+    * the pipe's mass ρ_p π (D² − d²) / 4 per metre split between the corners (fraction
+      φ = (R² + r²) / a², R, r its outer and inner radii) and the centre node (1 − φ), so the
+      section's mass moment of inertia about the pipe axis is the pipe's, (m / 2)(R² + r²).
+    Brackets (stanchions) join consecutive tubes, inner to outer, at every
+    ``bracket_spacing_m`` of the inner tube (every station by default): centre to centre,
+    corner to matching corner, and the two diagonals of the radial-vertical plane, as
+    shape-keeping springs (the stiffness of the softer tube's station springs). The net's top
+    ring is laced to the inner tube's centre nodes by lacing ropes (``cage.lacing_ropes``), or
+    shares them when the inner tube's circle is the net's.
+    """
+    c = scene.cage
+    rim = c.upper_rim
+    na = len(theta)
+    R = c.diameter_m / 2
+    E, rho_p = rim.youngs_modulus_Pa, rim.density_kg_m3
+    order = sorted(range(len(rim.tubes)), key=lambda t: rim.tubes[t].circle_diameter_m)
+    tubes = []
+    all_nodes = []
+    mass_total = vol_total = 0.0
+    for rank, t in enumerate(order):
+        tube = rim.tubes[t]
+        Rr = tube.circle_diameter_m / 2
+        D = tube.tube_diameter_m
+        d = D - 2 * tube.wall_m()
+        a = rim.lattice_size_m or D
+        seg_len = 2 * Rr * math.sin(math.pi / na)
+        area_wall = math.pi * (D * D - d * d) / 4
+        ea_edge = E * math.pi * (D**4 - d**4) / (64 * a * a)
+        cor, k = _lattice_ring(b, Rr, 0.0, theta, a, ea_edge, Component.UPPER_RIM)
+        if rank == 0 and abs(Rr - R) < 1e-6:
+            centre = net_top.copy()  # the net's top ring is sewn onto the pipe
+        else:
+            centre = b.add_nodes(np.stack([Rr * np.cos(theta), Rr * np.sin(theta),
+                                           np.zeros(na)], -1), Component.UPPER_RIM)
+        pos = b.positions()
+        si = np.concatenate([centre] * 4)
+        sj = cor.ravel()
+        spoke = np.linalg.norm(pos[sj] - pos[si], axis=1)
+        b.add_springs(si, sj, component=Component.UPPER_RIM, tension_only=False,
+                      axial_stiffness_N=k * spoke)
+        b.add_springs(centre, np.roll(centre, -1), component=Component.UPPER_RIM,
+                      tension_only=False, axial_stiffness_N=max(E * area_wall - 4 * ea_edge, 0.0),
+                      drag_width_m=D, twine_diameter_m=D, normal_cd=rim.normal_drag_coefficient,
+                      tangential_cd=rim.tangential_drag_coefficient, reynolds_cd=False)
+        m_station = rho_p * area_wall * seg_len
+        phi = ((D / 2) ** 2 + (d / 2) ** 2) / (a * a)
+        v_station = math.pi * D * D / 4 * seg_len
+        b.add_point_mass(cor.ravel(), phi * m_station / 4, 0.0, added_mass_coefficient=0.0)
+        b.add_point_mass(centre, (1 - phi) * m_station, v_station,
+                         added_mass_coefficient=rim.added_mass_coefficient)
+        b.set_wetting_radius(centre, D / 2)
+        mass_total += m_station * na
+        vol_total += v_station * na
+        nodes = np.concatenate([centre, cor.ravel()])
+        all_nodes.append(nodes)
+        b.node_sets[f"collar.tube{t}"] = centre.copy()
+        b.node_sets[f"upper_rim.tube{t}"] = centre.copy()
+        tubes.append(dict(centre=centre, cor=cor, k=k, radius=Rr))
+    # brackets between consecutive tubes
+    inner = tubes[0]
+    if rim.bracket_spacing_m is None:
+        stations = np.arange(na)
+    else:
+        n_br = max(3, round(2 * math.pi * inner["radius"] / rim.bracket_spacing_m))
+        stations = np.unique(np.round(np.arange(n_br) * na / n_br).astype(np.int64) % na)
+    for ti_, to in zip(tubes[:-1], tubes[1:], strict=True):
+        k = min(ti_["k"], to["k"])
+        pi_ = [ti_["centre"]] + [ti_["cor"][q] for q in range(4)] + [ti_["cor"][1],
+                                                                   ti_["cor"][2]]
+        po = [to["centre"]] + [to["cor"][q] for q in range(4)] + [to["cor"][3], to["cor"][0]]
+        si = np.concatenate([p[stations] for p in pi_])
+        sj = np.concatenate([p[stations] for p in po])
+        pos = b.positions()
+        length = np.linalg.norm(pos[sj] - pos[si], axis=1)
+        b.add_springs(si, sj, component=Component.UPPER_RIM, tension_only=False,
+                      axial_stiffness_N=k * length)
+    # lacing: each knot of the net's top ring to the inner tube at its station
+    if not np.array_equal(inner["centre"], net_top):
+        b.add_springs(net_top, inner["centre"], component=Component.ROPE, **lacing)
+    b.node_sets["collar.all"] = np.concatenate(all_nodes)
+    b.node_sets["collar.centreline"] = np.concatenate([t["centre"] for t in tubes])
+    b.node_sets["collar.inner"] = tubes[0]["centre"].copy()
+    b.node_sets["collar.outer"] = tubes[-1]["centre"].copy()  # by angle from +x, as theta
+    b.node_sets["collar.brackets"] = tubes[0]["centre"][stations].copy()
+    b.info.update(collar_mass_kg=mass_total, collar_displaced_volume_m3=vol_total,
+                  collar_brackets=len(stations))

@@ -57,6 +57,31 @@ def scene_from_dict(data: Any, source: str = "scene") -> Scene:
 
 def _cross_check(scene: Scene) -> str | None:
     """Rules that join several keys (one line, naming the keys), or None."""
+    return _collar_check(scene) or _wave_check(scene)
+
+
+def _collar_check(scene: Scene) -> str | None:
+    rim = scene.cage.upper_rim
+    if not rim.free:
+        return None
+    if not rim.tubes:
+        return "cage.upper_rim.tubes: a free collar (cage.upper_rim.free) needs at least one tube"
+    circles = sorted(t.circle_diameter_m for t in rim.tubes)
+    for a, b in zip(circles[:-1], circles[1:], strict=True):
+        if b - a < 1e-3:
+            return (f"cage.upper_rim.tubes: two tubes on the same circle ({a:g} m); a free "
+                    "collar's tubes need distinct circle_diameter_m")
+    d_max = max(t.tube_diameter_m for t in rim.tubes)
+    if rim.lattice_size_m is not None and rim.lattice_size_m < d_max:
+        return (f"cage.upper_rim.lattice_size_m: must be at least the largest pipe diameter "
+                f"{d_max:g} m (the cuboids circumscribe the pipe, 000 §2.1.1)")
+    if scene.egg_net.enabled:
+        return ("egg_net.enabled: the egg net hangs from a fixed upper rim; a free collar "
+                "(cage.upper_rim.free) does not carry it")
+    return None
+
+
+def _wave_check(scene: Scene) -> str | None:
     w = scene.waves
     if w.kind == "none":
         return None

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 
 class Strict(BaseModel):
@@ -100,16 +100,40 @@ class LacingRopes(Rope):
     diameter_m: float = Field(0.024, gt=0, lt=1.0)
 
 
+#: standard dimension ratio D / wall of the default collar pipe (000 §3.5: 508 mm / 46.2 mm)
+SDR_DEFAULT = 11.0
+
+
 class RimTube(Strict):
-    tube_diameter_m: float = Field(gt=0, lt=5.0)
-    circle_diameter_m: float = Field(gt=0, lt=1000)
+    tube_diameter_m: float = Field(gt=0, lt=5.0)  # pipe outer diameter
+    circle_diameter_m: float = Field(gt=0, lt=1000)  # diameter of the pipe's centre line
+    #: pipe wall (free collar only); None = SDR 11, the ISO 4427 / EN 12201 series of 000
+    #: §3.5's collar pipe (Ø508 mm, 46.2 mm wall: 508 / 46.2 = 11.0)
+    wall_thickness_m: float | None = Field(None, gt=0, lt=1.0)
+
+    @field_validator("wall_thickness_m")
+    @classmethod
+    def _wall_inside_pipe(cls, v, info):
+        d = info.data.get("tube_diameter_m")
+        if v is not None and d is not None and v >= d / 2:
+            raise ValueError(f"must be less than the pipe's outer radius {d / 2:g} m")
+        return v
+
+    def wall_m(self) -> float:
+        return self.wall_thickness_m if self.wall_thickness_m is not None \
+            else self.tube_diameter_m / SDR_DEFAULT
 
 
 class UpperRim(Strict):
-    """Upper rim, held fixed in its initial position as in 002; its tubes are drawn, and the
-    net's top edge is laced to it."""
+    """Upper rim / floating collar. By default held fixed in its initial position as in 002
+    (its tubes are drawn, and the net's top edge is laced to it). ``free: true`` makes it a
+    floating collar: each tube a lattice beam of HDPE pipe (000 §2.1.1: cuboids with edge and
+    diagonal springs) whose buoyancy, drag and added mass follow the submerged circular segment
+    (001 eqs. 17-26), the tubes joined by brackets, the net's top ring laced to the inner tube.
+    """
 
-    fixed: Literal[True] = True
+    fixed: Literal[True] = True  # the 002 rim; ``free: true`` replaces it with a collar
+    free: bool = False
     tubes: list[RimTube] = Field(
         default_factory=lambda: [  # 002 Table 1: three HDPE tubes
             RimTube(tube_diameter_m=0.400, circle_diameter_m=25.4),
@@ -117,6 +141,23 @@ class UpperRim(Strict):
             RimTube(tube_diameter_m=0.315, circle_diameter_m=27.6),
         ]
     )
+    #: HDPE (PE 100) pipe: raw-material density ≥ 950 kg/m³ at 23 °C (ISO 1183, the PE 100
+    #: row of EN 12201 raw-material data) and short-term modulus 1000 MPa (ISO 527; PE100+
+    #: Association technical guidance: flexural modulus 1000 MPa)
+    density_kg_m3: float = Field(950.0, gt=0, lt=20000)
+    youngs_modulus_Pa: float = Field(1.0e9, gt=0, lt=1e13)
+    #: arc length between brackets (stanchions) joining the tubes, measured on the inner tube;
+    #: None = a bracket at every collar station (the tubes then move as one section)
+    bracket_spacing_m: float | None = Field(None, gt=0, lt=10000)
+    #: Morison coefficients of a collar pipe segment (001 §2.3.1: C_Dn = C_Dv = 0.6,
+    #: C_Dt = 0.1, C_mn = C_mv = 0.2; the nodes' added mass is isotropic, so 001's C_mt = 0
+    #: is not represented)
+    normal_drag_coefficient: float = Field(0.6, gt=0, lt=5)
+    tangential_drag_coefficient: float = Field(0.1, ge=0, lt=2)
+    added_mass_coefficient: float = Field(0.2, ge=0, lt=5)
+    #: side of each tube's lattice square; None = the pipe's outer diameter (the cuboid
+    #: circumscribes the pipe, "similar to the original 3D structure", 000 §2.1.1)
+    lattice_size_m: float | None = Field(None, gt=0, lt=100)
 
 
 class LowerRim(Strict):
