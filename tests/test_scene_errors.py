@@ -177,3 +177,37 @@ WAVE_ERRORS = [
 def test_bad_wave_input_names_key(capsys, tmp_path, no_taichi, text, key, why):
     path = write(tmp_path, text)
     assert_bad_input(*run_cli(capsys, tmp_path, path), key, why)
+
+
+COLLAR_ERRORS = [
+    ("wall as thick as the pipe's radius",
+     "cage:\n  upper_rim:\n    free: true\n    tubes:\n"
+     "      - {tube_diameter_m: 0.4, circle_diameter_m: 25.4, wall_thickness_m: 0.2}\n",
+     "cage.upper_rim.tubes.0.wall_thickness_m", "outer radius"),
+    ("free collar without tubes", "cage:\n  upper_rim:\n    free: true\n    tubes: []\n",
+     "cage.upper_rim.tubes", "at least one tube"),
+    ("two tubes on one circle",
+     "cage:\n  upper_rim:\n    free: true\n    tubes:\n"
+     "      - {tube_diameter_m: 0.4, circle_diameter_m: 25.4}\n"
+     "      - {tube_diameter_m: 0.3, circle_diameter_m: 25.4}\n",
+     "cage.upper_rim.tubes", "same circle"),
+    ("lattice smaller than the pipe", "cage:\n  upper_rim:\n    free: true\n"
+     "    lattice_size_m: 0.1\n", "cage.upper_rim.lattice_size_m", "pipe diameter"),
+    ("egg net on a free collar", "cage:\n  upper_rim:\n    free: true\negg_net:\n"
+     "  enabled: true\n", "egg_net.enabled", "free collar"),
+    ("zero bracket spacing", "cage:\n  upper_rim:\n    free: true\n    bracket_spacing_m: 0\n",
+     "cage.upper_rim.bracket_spacing_m", "greater than 0"),
+    ("negative pipe density", "cage:\n  upper_rim:\n    free: true\n    density_kg_m3: -950\n",
+     "cage.upper_rim.density_kg_m3", "greater than 0"),
+    ("free not a boolean", "cage:\n  upper_rim:\n    free: maybe\n", "cage.upper_rim.free",
+     "boolean"),
+    ("misspelt collar key", "cage:\n  upper_rim:\n    free: true\n    youngs_modulus: 1e9\n",
+     "cage.upper_rim.youngs_modulus", "unknown key"),
+]
+
+
+@pytest.mark.parametrize("text,key,why", [c[1:] for c in COLLAR_ERRORS],
+                         ids=[c[0] for c in COLLAR_ERRORS])
+def test_bad_collar_input_names_key(capsys, tmp_path, no_taichi, text, key, why):
+    path = write(tmp_path, text)
+    assert_bad_input(*run_cli(capsys, tmp_path, path), key, why)
