@@ -179,3 +179,44 @@ def test_pitch_of_a_tilted_plane():
     assert mo["collar_surge_m"] == pytest.approx((x[c, 0] - m.position_m[c, 0]).mean())
     side = scene_from_dict({"current": {"direction_deg": 90.0}, "cage": COARSE_FREE})
     assert abs(collar_motions(m, x, side)["collar_pitch_deg"]) < 1e-9
+
+
+def test_free_collar_heaves_and_pitches_with_a_long_wave(tmp_path, floating):
+    """The same cage in a regular wave (H 1 m, T 8 s, 50 m depth: λ ≈ 100 m, four times the
+    collar's diameter), no current, no moorings. Far below the collar's heave period (under
+    1 s) a flexible collar follows the surface: its heave is the mean of η over its nodes
+    (a J0(kr) for a ring, 0.83 a here) and its pitch the slope of the plane fitted to η at
+    them (2 a J1(kr) / r). Amplitudes after the ramp within 3 % of those, the mean heave at
+    the still-water equilibrium, the horizontal motion bounded (orbital, plus a slow drift)."""
+    from taichi_cage.run import _plane_slopes, sea_for
+
+    _, _, still, _, _ = floating
+    scene = scene_from_dict({
+        "water": {"depth_m": 50.0},
+        "waves": {"kind": "regular", "height_m": 1.0, "period_s": 8.0},
+        "cage": COARSE_FREE, "hydrodynamics": {"shielding": "none"},
+        "solver": {"kind": "symplectic_euler", "dt_s": 1e-3, "t_end_s": 32.0, "ramp_s": 8.0,
+                   "check_interval": 100, "shielding_interval": 10_000_000},
+        "output": {"snapshots": 0}})
+    summary = run_scene(scene, tmp_path / "waves", quiet=True, threads=1)
+    assert summary["converged"], summary["message"]
+    with open(tmp_path / "waves" / "timeseries.csv") as fh:
+        rows = [r for r in csv.DictReader(fh) if float(r["time_s"]) >= 16.0]  # two periods
+    heave = np.array([float(r["collar_heave_m"]) for r in rows])
+    pitch = np.array([float(r["collar_pitch_deg"]) for r in rows])
+    surge = np.array([float(r["collar_surge_m"]) for r in rows])
+    # the surface-following reference at the collar's nodes, over one period
+    sea = sea_for(scene)
+    m = build_structure(scene)
+    x0 = m.position_m[m.node_sets["collar.centreline"]]
+    t = np.linspace(0.0, 8.0, 801)
+    eta = sea.elevation(x0[None, :, :2], t[:, None])  # (times, nodes)
+    heave_ref = 0.5 * np.ptp(eta.mean(axis=1))
+    pitch_ref = 0.5 * np.ptp([math.degrees(math.atan(_plane_slopes(
+        np.column_stack([x0[:, :2], e]))[0])) for e in eta])
+    assert 0.8 * 0.5 < heave_ref < 0.85 * 0.5 and 1.5 < pitch_ref < 1.8
+    assert abs(0.5 * np.ptp(heave) - heave_ref) / heave_ref < 0.03
+    assert abs(0.5 * np.ptp(pitch) - pitch_ref) / pitch_ref < 0.03
+    assert abs(0.5 * (heave.max() + heave.min()) - still["collar_heave_m"]) < 0.005
+    assert np.abs(surge).max() < 1.0
+    assert "collar_pitch_deg" in summary["statistics"]
