@@ -220,3 +220,18 @@ def test_free_collar_heaves_and_pitches_with_a_long_wave(tmp_path, floating):
     assert abs(0.5 * (heave.max() + heave.min()) - still["collar_heave_m"]) < 0.005
     assert np.abs(surge).max() < 1.0
     assert "collar_pitch_deg" in summary["statistics"]
+
+
+def test_tube_on_the_nets_circle_shares_the_top_ring():
+    """A tube on the net's own circle (000 §3.5: one Ø508 mm pipe on the 50 m circle) takes
+    the net's top-ring knots as its centre-line nodes: no lacing ropes, the knots float as the
+    pipe, and ``collar.outer`` is that one tube."""
+    tube = {"tube_diameter_m": 0.508, "circle_diameter_m": 25.0, "wall_thickness_m": 0.0462}
+    m = build_structure(free_scene(upper_rim={"free": True, "tubes": [tube]}))
+    top = m.node_sets["cage_net.top_ring"]
+    assert np.array_equal(m.node_sets["collar.inner"], top)
+    assert np.array_equal(m.node_sets["collar.outer"], top)
+    assert np.all(m.wetting_radius_m[top] == 0.254)
+    # ropes: the side ropes (24 × 4 segments) and the lower rim's lacing (2 × 24), no more
+    assert (m.spring_component == int(Component.ROPE)).sum() == 24 * 4 + 2 * 24
+    assert m.info["collar_brackets"] == 24 and not m.fixed.any()
