@@ -189,7 +189,9 @@ def run_scene(scene: Scene, out_dir: str | Path, *, render: bool | None = None,
             _snapshot(model, x, path, time_s)
             written.append(path)
 
-    monitor = Monitor(system, scene, snapshot_hook=hook if n_snap else None, quiet=quiet)
+    monitor_cls = (_mooring_monitor_class() if model.info.get("moorings") is not None
+                   else Monitor)
+    monitor = monitor_cls(system, scene, snapshot_hook=hook if n_snap else None, quiet=quiet)
     monitor.snapshot_every = _snapshot_spacing(scene, n_snap)
     if not quiet:
         print(f"{scene.name}: {model.n_nodes} nodes, {model.n_springs} springs, "
@@ -223,6 +225,45 @@ def run_scene(scene: Scene, out_dir: str | Path, *, render: bool | None = None,
               f"max tension {summary['max_tension_N']:.1f} N, wall {wall:.1f} s -> {out}",
               flush=True)
     return summary
+
+
+def _mooring_monitor_class():
+    from .build.mooring import body_columns, end_tensions
+    from .solvers import Monitor
+
+    class _MooringMonitor(Monitor):
+        """The solvers' monitor, with the fairlead, anchor and bridle-leg tension of every
+        mooring line and the floating body's position in each time-series row."""
+
+        def sample(self, step, time_s, residual, ke):
+            row = super().sample(step, time_s, residual, ke)
+            x = self.system.positions()
+            row.update(end_tensions(self.system.model, x, self.system.slack))
+            row.update(body_columns(self.system.model, x))
+            return row
+
+    return _MooringMonitor
+
+
+def mooring_summary(model, x: np.ndarray, rows: list[dict], slack: float,
+                    discard_s: float | None) -> dict:
+    """Per line: the final fairlead/anchor tension and, over the sampled rows (transients:
+    after ``discard_s``, the ramp-up), their max and mean; the body's final position."""
+    from .build.mooring import body_columns, end_tensions
+
+    final = end_tensions(model, x, slack)
+    kept = rows if discard_s is None else [r for r in rows if r.get("time_s", 0.0) > discard_s]
+    lines: dict = {}
+    for key, value in final.items():
+        kind, _, rest = key.partition("_tension_")
+        name = rest[:-2]  # strip "_N"
+        series = np.array([r[key] for r in kept if key in r], float)
+        entry = lines.setdefault(name, {})
+        entry[f"{kind}_tension_N"] = value
+        if len(series):
+            entry[f"{kind}_tension_max_N"] = float(series.max())
+            entry[f"{kind}_tension_mean_N"] = float(series.mean())
+    return {"lines": lines, **body_columns(model, x)}
 
 
 def _snapshot_spacing(scene: Scene, n_snap: int) -> float:
@@ -284,11 +325,16 @@ def _summary(scene, model, system, monitor, result, x, volume_initial, wall, thr
     if transient:
         summary["statistics"] = time_statistics(monitor.rows, scene.solver.ramp_s,
                                                 volume_initial)
+    if model.info.get("moorings") is not None:
+        summary["moorings"] = mooring_summary(model, x, monitor.rows, system.slack,
+                                              scene.solver.ramp_s if transient else None)
     return summary
 
 
-#: time-series columns summarised by :func:`time_statistics`
+#: time-series columns summarised by :func:`time_statistics`, and the prefixes of the columns
+#: that some scenes add (mooring tensions, the floating body's position)
 STATISTIC_COLUMNS = ("volume_m3", "drag_x_N", "drag_z_N", "max_tension_N")
+STATISTIC_PREFIXES = ("fairlead_tension_", "anchor_tension_", "leg_tension_", "body_")
 
 
 def time_statistics(rows: list[dict], discard_s: float, volume_initial: float) -> dict:
@@ -298,7 +344,8 @@ def time_statistics(rows: list[dict], discard_s: float, volume_initial: float) -
     out: dict = {"from_s": discard_s, "samples": len(kept)}
     if not kept:
         return out
-    for key in STATISTIC_COLUMNS:
+    extra = [k for k in kept[0] if k.startswith(STATISTIC_PREFIXES)]
+    for key in (*STATISTIC_COLUMNS, *extra):
         v = np.array([r[key] for r in kept if key in r], float)
         if len(v):
             out[key] = {"mean": float(v.mean()), "min": float(v.min()),

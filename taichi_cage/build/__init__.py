@@ -4,15 +4,20 @@ from ..scene import Scene
 from .cage import build_cage
 from .egg_net import build_egg_net
 from .model import Model, ModelBuilder
+from .mooring import build_moorings
 
 
 def build_structure(scene: Scene) -> Model:
     """Every component of the scene in one model (one set of fields, one compile)."""
     b = ModelBuilder(scene.water.density_kg_m3, scene.hydrodynamics.added_mass_coefficient)
-    build_cage(scene, b)
+    if scene.cage.enabled:
+        build_cage(scene, b)
     if scene.egg_net.enabled:
         build_egg_net(scene, b)
+    if scene.moorings.lines or scene.moorings.body is not None:
+        build_moorings(scene, b)
     return b.finish()
 
 
-__all__ = ["Model", "ModelBuilder", "build_cage", "build_egg_net", "build_structure"]
+__all__ = ["Model", "ModelBuilder", "build_cage", "build_egg_net", "build_moorings",
+           "build_structure"]

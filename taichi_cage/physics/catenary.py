@@ -76,3 +76,25 @@ def line_with_touchdown(length_m: float, weight_N_m: float, ea_N: float, span_m:
     ls = min(v / w, L)
     td = (L - ls) * (1 + h / ea) if ls < L else 0.0
     return CatenaryResult(h, v, ls, td)
+
+
+def catenary_profile(result: CatenaryResult, length_m: float, weight_N_m: float, ea_N: float,
+                     s_m) -> tuple:
+    """Horizontal distance and height above the anchor of the points at unstretched arc
+    lengths ``s_m`` from the anchor, on the solved line ``result`` (grounded part on the
+    seabed, then the elastic catenary; the same relations as :func:`line_with_touchdown`)."""
+    import numpy as np
+
+    L, w, ea = float(length_m), float(weight_N_m), float(ea_N)
+    h, v = result.horizontal_N, result.fairlead_vertical_N
+    ls = min(v / w, L)
+    va = v - w * ls  # vertical tension at the anchor (0 while touching down)
+    s = np.asarray(s_m, dtype=float)
+    grounded = L - ls
+    sp = np.maximum(s - grounded, 0.0)  # suspended arc length past the touchdown point
+    vs = va + w * sp
+    x = (np.minimum(s, grounded) * (1 + h / ea)
+         + h / w * (np.arcsinh(vs / h) - math.asinh(va / h)) + h * sp / ea)
+    z = (h / w * (np.sqrt(1 + (vs / h) ** 2) - math.sqrt(1 + (va / h) ** 2))
+         + (vs * vs - va * va) / (2 * ea * w))
+    return x, z

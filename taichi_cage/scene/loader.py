@@ -57,6 +57,11 @@ def scene_from_dict(data: Any, source: str = "scene") -> Scene:
 
 def _cross_check(scene: Scene) -> str | None:
     """Rules that join several keys (one line, naming the keys), or None."""
+    problem = _check_moorings(scene)
+    if problem:
+        return problem
+    if scene.egg_net.enabled and not scene.cage.enabled:
+        return "egg_net.enabled: the egg net hangs from the cage; set cage.enabled: true"
     w = scene.waves
     if w.kind == "none":
         return None
@@ -75,6 +80,96 @@ def _cross_check(scene: Scene) -> str | None:
         sea_for(scene)
     except SceneError as exc:
         return str(exc)
+    return None
+
+
+def _one_of(obj, keys: list[str], where: str) -> str | None:
+    given = [k for k in keys if getattr(obj, k) not in (None, False)]
+    if len(given) != 1:
+        return (f"{where}: give exactly one of {', '.join(keys)}"
+                + (f" (got {', '.join(given)})" if given else ""))
+    return None
+
+
+def _check_attachment(att, where: str, scene: Scene) -> str | None:
+    problem = _one_of(att, ["node_set", "body", "position_m"], where)
+    if problem:
+        return problem
+    if att.body and scene.moorings.body is None:
+        return f"{where}.body: there is no moorings.body to fasten the line to"
+    return None
+
+
+def _check_moorings(scene: Scene) -> str | None:
+    m = scene.moorings
+    types = m.line_types
+    for name, lt in types.items():
+        where = f"moorings.line_types.{name}"
+        if lt.preset != "model_line_001" and lt.diameter_m is None:
+            return f"{where}.diameter_m: required for a {lt.preset} (nominal diameter, m)"
+        if lt.mass_kg_m is not None and lt.submerged_mass_kg_m is not None:
+            return (f"{where}.submerged_mass_kg_m: give mass_kg_m (in air) or "
+                    "submerged_mass_kg_m (in water), not both")
+        density = lt.density_kg_m3 or {"studless_chain": 7850.0, "model_line_001": 1140.0}.get(
+            lt.preset, 940.0)
+        if lt.submerged_mass_kg_m is not None and density <= scene.water.density_kg_m3:
+            return (f"{where}.density_kg_m3: must be above water.density_kg_m3 "
+                    f"({scene.water.density_kg_m3:g}) for a submerged_mass_kg_m (got "
+                    f"{density:g})")
+    if m.body is not None and m.body.waterplane_area_m2 is not None \
+            and m.body.position_m[2] >= 0:
+        return ("moorings.body.position_m: must lie below the surface (z < 0) with "
+                "waterplane_area_m2 (the float sits at z = 0 above it)")
+    bed = scene.water.depth_m
+    names = set()
+    for k, line in enumerate(m.lines):
+        where = f"moorings.lines.{k}"
+        name = line.name or f"line{k}"
+        if name in names:
+            return f"{where}.name: {name!r} is used by another line"
+        names.add(name)
+        if line.line_type not in types:
+            have = ", ".join(sorted(types)) or "none defined"
+            return (f"{where}.line_type: {line.line_type!r} is not a key of "
+                    f"moorings.line_types (have: {have})")
+        a = line.anchor
+        problem = _one_of(a, ["position_m", "radius_m"], f"{where}.anchor")
+        if problem:
+            return problem
+        if (a.position_m is None or len(a.position_m) == 2) and bed is None:
+            return (f"{where}.anchor: an anchor on the seabed needs water.depth_m (or give "
+                    "position_m as [x, y, z])")
+        if bed is not None and a.position_m is not None and len(a.position_m) == 3 \
+                and a.position_m[2] < -bed:
+            return (f"{where}.anchor.position_m: z = {a.position_m[2]:g} is below the seabed "
+                    f"(water.depth_m = {bed:g}); allowed range -{bed:g} <= z")
+        if (line.fairlead is None) == (line.bridle is None):
+            return f"{where}: give exactly one of fairlead, bridle"
+        if line.fairlead is not None:
+            problem = _check_attachment(line.fairlead, f"{where}.fairlead", scene)
+            if problem:
+                return problem
+        else:
+            br = line.bridle
+            if br.line_type is not None and br.line_type not in types:
+                return (f"{where}.bridle.line_type: {br.line_type!r} is not a key of "
+                        "moorings.line_types")
+            for j, leg in enumerate(br.legs):
+                problem = _check_attachment(leg, f"{where}.bridle.legs.{j}", scene)
+                if problem:
+                    return problem
+        for j, pt in enumerate(line.points):
+            pw = f"{where}.points.{j}"
+            if pt.distance_m > line.length_m:
+                return (f"{pw}.distance_m: must be within the line, 0 to {line.length_m:g} m "
+                        f"(got {pt.distance_m:g})")
+            rho = scene.water.density_kg_m3
+            if pt.kind == "buoy" and (pt.density_kg_m3 is None or pt.density_kg_m3 >= rho):
+                return (f"{pw}.density_kg_m3: a buoy needs its density, below "
+                        f"water.density_kg_m3 ({rho:g})")
+            if pt.kind == "clump" and pt.density_kg_m3 is not None and pt.density_kg_m3 <= rho:
+                return (f"{pw}.density_kg_m3: a clump weight must be denser than water "
+                        f"(> {rho:g})")
     return None
 
 

@@ -1,0 +1,233 @@
+"""Mooring lines built from the ``moorings:`` scene section: physics against closed forms
+(the elastic catenary with touchdown, 001's line law, a symmetric spread), outputs, and
+one-line errors for bad keys."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from taichi_cage.build import build_structure
+from taichi_cage.build.mooring import end_tensions
+from taichi_cage.physics.catenary import line_with_touchdown
+from taichi_cage.physics.system import CageSystem
+from taichi_cage.run import run_scene, seabed_for
+from taichi_cage.scene import SceneError, scene_from_dict
+from taichi_cage.solvers import Monitor, SteadySolver
+
+RHO, G = 1025.0, 9.81
+
+#: chain of the touchdown test in test_physics_elements (20 kg/m steel, EA 50 MN, Ø 50 mm)
+CHAIN = {"preset": "studless_chain", "diameter_m": 0.05, "mass_kg_m": 20.0,
+         "axial_stiffness_N": 5e7}
+
+
+def single_line(**solver) -> dict:
+    """An 80 m chain from an anchor on a 20 m deep seabed to a fixed fairlead 70 m away at
+    2 m depth, 80 segments."""
+    return {
+        "name": "single_line",
+        "cage": {"enabled": False},
+        "water": {"depth_m": 20.0},
+        "hydrodynamics": {"shielding": "none"},
+        "solver": {"kind": "steady", "residual_tol_N": 1e-3, "max_iterations": 400_000,
+                   "check_interval": 500, **solver},
+        "output": {"snapshots": 0},
+        "moorings": {
+            "line_types": {"chain": CHAIN},
+            "lines": [{"name": "L0", "line_type": "chain", "length_m": 80.0, "segments": 80,
+                       "anchor": {"position_m": [0.0, 0.0]},
+                       "fairlead": {"position_m": [70.0, 0.0, -2.0]}}],
+        },
+    }
+
+
+def relaxed(scene):
+    model = build_structure(scene)
+    s = CageSystem(model, scene.water.density_kg_m3, scene.water.kinematic_viscosity_m2_s,
+                   scene.water.gravity_m_s2, scene.solver.slack_stiffness_fraction,
+                   seabed=seabed_for(scene))
+    res = SteadySolver().run(s, scene, Monitor(s, scene, quiet=True))
+    assert res.converged, res.message
+    return model, s
+
+
+def test_line_from_the_seabed_matches_the_elastic_catenary():
+    """Fairlead tension, horizontal tension (= anchor tension, the anchor end lies on the
+    seabed) and touchdown point within 1 % of ``line_with_touchdown``."""
+    scene = scene_from_dict(single_line())
+    model, s = relaxed(scene)
+    x = s.positions()
+    w = (20.0 - RHO * 20.0 / 7850.0) * G
+    ref = line_with_touchdown(80.0, w, 5e7, 70.0, 18.0)
+    assert 0.2 * 80 < ref.touchdown_x_m < 0.9 * 70  # a real touchdown case
+    t = end_tensions(model, x, s.slack)
+    assert t["fairlead_tension_L0_N"] == pytest.approx(ref.fairlead_tension_N, rel=0.01)
+    assert t["anchor_tension_L0_N"] == pytest.approx(ref.horizontal_N, rel=0.01)
+    # touchdown from the seabed's reaction (the grounded weight), as in test_physics_elements
+    nodes = model.node_sets["moorings.L0.all"]
+    pen = np.maximum(-20.0 - x[nodes[1:-1], 2], 0.0)
+    reaction = float((3e6 * pen * 0.05 * 1.0).sum())
+    grounded = reaction / w + 0.5
+    touchdown = grounded * (1 + ref.horizontal_N / 5e7)
+    assert touchdown == pytest.approx(ref.touchdown_x_m, rel=0.01)
+
+
+def test_model_line_001_law_at_a_known_strain():
+    """001's model line (T = 343.83 ε² + 79.14 ε N, 3.152 m) held between two fixed points
+    3.152 × 1.1 m apart, 4 segments, relaxed: T = 343.83 × 0.01 + 79.14 × 0.1 = 11.352 N
+    (its own weight in water, 3.152 m × 1.3 g/m × 0.1 g, is four orders smaller)."""
+    data = {
+        "cage": {"enabled": False},
+        "hydrodynamics": {"shielding": "none"},
+        "solver": {"kind": "steady", "residual_tol_N": 1e-7, "check_interval": 200},
+        "moorings": {
+            "line_types": {"m001": {"preset": "model_line_001"}},
+            "lines": [{"line_type": "m001", "length_m": 3.152, "segments": 4,
+                       "anchor": {"position_m": [0.0, 0.0, -1.0]},
+                       "fairlead": {"position_m": [3.152 * 1.1, 0.0, -1.0]}}],
+        },
+    }
+    model, s = relaxed(scene_from_dict(data))
+    t = end_tensions(model, s.positions(), s.slack)
+    assert t["fairlead_tension_line0_N"] == pytest.approx(343.83 * 0.01 + 79.14 * 0.1,
+                                                          rel=1e-3)
+    assert t["anchor_tension_line0_N"] == pytest.approx(11.352, rel=1e-3)
+
+
+def spread(fixed_body: bool) -> dict:
+    """Four 120 m chains at 0/90/180/270° from anchors on a 50 m seabed 100 m from a body
+    whose fairlead point is 10 m deep."""
+    return {
+        "cage": {"enabled": False},
+        "water": {"depth_m": 50.0},
+        "hydrodynamics": {"shielding": "none"},
+        "solver": {"kind": "steady", "residual_tol_N": 1e-3, "max_iterations": 400_000,
+                   "check_interval": 500},
+        "moorings": {
+            "line_types": {"chain": CHAIN},
+            "body": {"position_m": [0.0, 0.0, -10.0], "mass_kg": 1000.0, "volume_m3": 10.0,
+                     "fixed": fixed_body},
+            "lines": [{"line_type": "chain", "length_m": 120.0, "segments": 24,
+                       "anchor": {"radius_m": 100.0, "angle_deg": 90.0 * k},
+                       "fairlead": {"body": True}} for k in range(4)],
+        },
+    }
+
+
+def test_symmetric_spread_puts_no_net_horizontal_force_on_the_body():
+    model, s = relaxed(scene_from_dict(spread(fixed_body=True)))
+    x = s.positions()
+    t = end_tensions(model, x, s.slack)
+    fair = np.array([t[f"fairlead_tension_line{k}_N"] for k in range(4)])
+    assert fair.min() > 1000.0  # the lines are loaded
+    assert np.ptp(fair) < 1e-6 * fair.mean()
+    s.evaluate_forces(1.0, 0)
+    body = int(model.node_sets["moorings.body"][0])
+    f = s.force.to_numpy()[body]  # minus the load the lines put on the (fixed) body
+    assert np.hypot(f[0], f[1]) < 1e-6 * fair.mean()
+
+
+def test_free_body_in_a_symmetric_spread_stays_centred():
+    model, s = relaxed(scene_from_dict(spread(fixed_body=False)))
+    body = int(model.node_sets["moorings.body"][0])
+    assert np.hypot(*s.positions()[body, :2]) < 1e-6
+
+
+def test_fairlead_on_a_node_set_by_angle_bridle_buoy_and_clump(make_scene):
+    """Numpy only: a fairlead picked from ``upper_rim.tube0`` by angle, a two-leg bridle on the
+    same rim, and a buoy and a clump whose net forces are what the scene asked for."""
+    scene = make_scene(
+        "cage.meshes_around=24", "cage.meshes_deep=3", "cage.bottom_meshes_radial=3",
+        water={"depth_m": 60.0},
+        moorings={
+            "line_types": {"chain": CHAIN},
+            "lines": [
+                {"name": "A", "line_type": "chain", "length_m": 100.0, "segments": 20,
+                 "anchor": {"radius_m": 90.0, "angle_deg": 95.0},
+                 "fairlead": {"node_set": "upper_rim.tube0", "angle_deg": 95.0},
+                 "points": [{"kind": "buoy", "distance_m": 50.0, "net_force_N": 1000.0,
+                             "density_kg_m3": 500.0},
+                            {"kind": "clump", "distance_m": 20.0, "net_force_N": 2000.0}]},
+                {"name": "B", "line_type": "chain", "length_m": 100.0, "segments": 20,
+                 "anchor": {"radius_m": 100.0, "angle_deg": 180.0},
+                 "bridle": {"leg_length_m": 12.0, "leg_segments": 3,
+                            "legs": [{"node_set": "upper_rim.tube0", "angle_deg": 165.0},
+                                     {"node_set": "upper_rim.tube0", "angle_deg": 195.0}]}},
+            ],
+        })
+    model = build_structure(scene)
+    rim = model.node_sets["upper_rim.tube0"]
+    top = int(model.node_sets["moorings.A.fairlead"][0])
+    assert top in rim
+    p = model.position_m[top]
+    # the rim node nearest in angle to 95° (24 nodes: every 15°, so 90°)
+    assert math.degrees(math.atan2(p[1], p[0])) == pytest.approx(90.0, abs=1e-9)
+    anchor = model.position_m[int(model.node_sets["moorings.A.anchor"][0])]
+    assert anchor[2] == -60.0 and model.fixed[int(model.node_sets["moorings.A.anchor"][0])]
+    # the chain alone would weigh w per metre; buoy and clump add their net forces
+    nodes = model.node_sets["moorings.A.all"]
+    wet = (model.mass_kg - RHO * model.volume_m3) * G
+    line_w = (20.0 - RHO * 20.0 / 7850.0) * G * 5.0  # per interior node (5 m segments)
+    assert wet[nodes[10]] == pytest.approx(line_w - 1000.0, rel=1e-9)  # buoy at 50 m
+    assert wet[nodes[4]] == pytest.approx(line_w + 2000.0, rel=1e-9)  # clump at 20 m
+    # bridle: the line's top is a free node with two legs of 3 segments to two rim nodes
+    apex = int(model.node_sets["moorings.B.fairlead"][0])
+    assert not model.fixed[apex]
+    legs = [s for s in range(model.n_springs) if apex in model.springs[s]]
+    assert len(legs) == 3  # the main line's top segment and one segment of each leg
+    info = {ln["name"]: ln for ln in model.info["moorings"]}
+    assert {leg["top"] for leg in info["B"]["legs"]} <= set(rim.tolist())
+    t = end_tensions(model, model.position_m)
+    assert {"leg_tension_B_0_N", "leg_tension_B_1_N", "fairlead_tension_A_N"} <= set(t)
+
+
+def test_run_writes_line_tensions_and_transient_statistics(tmp_path):
+    """A short transient of the single line: every time-series row and the summary carry the
+    fairlead and anchor tensions, and the statistics after the ramp-up include them."""
+    data = single_line(kind="symplectic_euler", dt_s=5e-4, t_end_s=1.0, ramp_s=0.2,
+                       check_interval=200)
+    summary = run_scene(scene_from_dict(data), tmp_path, quiet=True)
+    header = (tmp_path / "timeseries.csv").read_text().splitlines()[0].split(",")
+    assert {"fairlead_tension_L0_N", "anchor_tension_L0_N"} <= set(header)
+    line = json.loads((tmp_path / "summary.json").read_text())["moorings"]["lines"]["L0"]
+    assert line["fairlead_tension_max_N"] >= line["fairlead_tension_mean_N"] > 0
+    stats = summary["statistics"]["fairlead_tension_L0_N"]
+    assert stats["max"] >= stats["mean"] >= stats["min"] > 0
+
+
+@pytest.mark.parametrize("patch, needle", [
+    ({"segments": 0}, "moorings.lines.0.segments"),
+    ({"line_type": "wire"}, "moorings.lines.0.line_type: 'wire' is not a key of "
+                            "moorings.line_types (have: chain)"),
+    ({"bridle": {"leg_length_m": 5.0, "legs": [{"body": True}, {"body": True}]}},
+     "moorings.lines.0: give exactly one of fairlead, bridle"),
+    ({"anchor": {"position_m": [0.0, 0.0], "radius_m": 5.0}},
+     "moorings.lines.0.anchor: give exactly one of position_m, radius_m"),
+    ({"anchor": {"position_m": [0.0, 0.0, -25.0]}},
+     "moorings.lines.0.anchor.position_m: z = -25 is below the seabed"),
+    ({"fairlead": {"body": True}}, "moorings.lines.0.fairlead.body: there is no moorings.body"),
+    ({"points": [{"kind": "buoy", "distance_m": 10.0, "net_force_N": 10.0}]},
+     "moorings.lines.0.points.0.density_kg_m3: a buoy needs its density"),
+    ({"points": [{"kind": "clump", "distance_m": 90.0, "net_force_N": 10.0}]},
+     "moorings.lines.0.points.0.distance_m: must be within the line, 0 to 80 m"),
+    ({"length_m": -3.0}, "moorings.lines.0.length_m: Input should be greater than 0"),
+])
+def test_bad_mooring_keys_fail_with_one_line_naming_the_key(patch, needle):
+    data = single_line()
+    data["moorings"]["lines"][0].update(patch)
+    with pytest.raises(SceneError) as err:
+        scene_from_dict(data)
+    msg = str(err.value)
+    assert needle in msg and "\n" not in msg
+
+
+def test_unknown_node_set_fails_at_build_naming_the_key():
+    data = single_line()
+    data["moorings"]["lines"][0]["fairlead"] = {"node_set": "collar.outer", "angle_deg": 0}
+    with pytest.raises(SceneError, match=r"moorings\.lines\.0\.fairlead\.node_set: no node "
+                                         r"set 'collar\.outer'"):
+        build_structure(scene_from_dict(data))
