@@ -231,3 +231,44 @@ def test_unknown_node_set_fails_at_build_naming_the_key():
     with pytest.raises(SceneError, match=r"moorings\.lines\.0\.fairlead\.node_set: no node "
                                          r"set 'collar\.outer'"):
         build_structure(scene_from_dict(data))
+
+
+def test_floating_body_heave_stiffness_is_the_waterplane_area():
+    """A body with ``waterplane_area_m2`` A under a steady downward load F heaves by
+    F / (ρ g A) (the float's circular-segment buoyancy is linear about half-wet to second
+    order); the steady load's tendon holds its pull to 2 δ / reach."""
+    a_wp, vol, load = 100.0, 1000.0, 1.0e5
+    data = {
+        "cage": {"enabled": False},
+        "hydrodynamics": {"shielding": "none"},
+        "solver": {"kind": "steady", "residual_tol_N": 1e-2, "check_interval": 500},
+        "moorings": {"body": {"position_m": [0.0, 0.0, -10.0], "mass_kg": RHO * vol,
+                              "volume_m3": vol, "waterplane_area_m2": a_wp,
+                              "steady_load_N": [0.0, 0.0, -load]}},
+    }
+    model, s = relaxed(scene_from_dict(data))
+    x = s.positions()
+    float_heave = x[int(model.node_sets["moorings.float"][0]), 2]
+    assert float_heave == pytest.approx(-load / (RHO * G * a_wp), rel=1e-3)
+    # the rigid link: 1 cm under the whole buoyancy (1e7 N), so 0.1 mm more under the load
+    body_heave = x[int(model.node_sets["moorings.body"][0]), 2] + 10.0
+    assert body_heave - float_heave == pytest.approx(-0.01 * load / (RHO * G * vol), rel=1e-2)
+
+
+def test_chain_mooring_004_at_rest_matches_the_catenary():
+    """The 004 scene (four 880 m chains, 40 segments) relaxed without load: every fairlead
+    tension within 1 % of the elastic catenary over 829.6 m × 165 m, the body in place."""
+    from pathlib import Path
+
+    from taichi_cage.scene import load_scene
+
+    scene = load_scene(Path(__file__).resolve().parents[1] / "scenes/chain_mooring_004.yaml")
+    model, s = relaxed(scene)
+    ref = line_with_touchdown(880.0, 447.0 * G, 2.1e9, 829.6, 165.0)
+    t = end_tensions(model, s.positions(), s.slack)
+    for name in ("upwind", "downwind", "side90", "side270"):
+        assert t[f"fairlead_tension_{name}_N"] == pytest.approx(ref.fairlead_tension_N,
+                                                                rel=0.01)
+        assert t[f"anchor_tension_{name}_N"] == pytest.approx(ref.horizontal_N, rel=0.01)
+    body = s.positions()[int(model.node_sets["moorings.body"][0])]
+    assert np.abs(body - [0.0, 0.0, -35.0]).max() < 0.05

@@ -21,7 +21,9 @@ the still-water surface above the body, joined to it by a rigid link: the float 
 wetted fraction is that of a circle (the kernel's floating-tube wetting, 001 eqs. 19-26) of
 radius ``r = 4V / (π A_wp)`` and volume ``2V``, so at rest it is half wet (buoyancy ρ g V) and
 its buoyancy changes by ``ρ g A_wp`` per metre of heave, the hydrostatic heave stiffness of a
-surface-piercing hull. ``steady_load_N``: a constant mean load (wind thrust, mean drift), put on
+surface-piercing hull (the link stretches by ``RIGID_LINK_STRETCH_M`` under the whole
+buoyancy, so the body follows the float's heave within that fraction of the load's share of
+it). ``steady_load_N``: a constant mean load (wind thrust, mean drift), put on
 the body by a tendon to a fixed node ``LOAD_TENDON_REACH_M`` away along the load, stretched to
 twice its rest length with ``EA = |F|``: its pull changes by ``2 δ / reach`` of itself when
 the body moves by δ (6e-5 for 30 m). A per-node external force in the kernel would make this
@@ -208,9 +210,11 @@ def _add_body(b: ModelBuilder, scene: Scene) -> int | None:
                          added_mass_coefficient=body.added_mass_coefficient)
         b.set_wetting_radius([float_node], radius)
         link = -float(p[2])  # body below the surface (loader's cross-check)
-        b.add_springs([node], [float_node], component=Component.SINKER,
-                      axial_stiffness_N=rho * g * body.volume_m3 * link / RIGID_LINK_STRETCH_M,
-                      tension_only=False, rest_length_m=link)
+        ea = rho * g * body.volume_m3 * link / RIGID_LINK_STRETCH_M
+        # pre-stretched by the buoyancy it carries at rest, so the body starts in place
+        b.add_springs([node], [float_node], component=Component.SINKER, axial_stiffness_N=ea,
+                      tension_only=False,
+                      rest_length_m=link / (1.0 + rho * g * body.volume_m3 / ea))
         b.node_sets["moorings.float"] = np.array([float_node])
         b.info["float_radius_m"] = radius
     if body.steady_load_N is not None and np.linalg.norm(body.steady_load_N) > 0:
