@@ -236,7 +236,7 @@ def test_unknown_node_set_fails_at_build_naming_the_key():
 def test_floating_body_heave_stiffness_is_the_waterplane_area():
     """A body with ``waterplane_area_m2`` A under a steady downward load F heaves by
     F / (ρ g A) (the float's circular-segment buoyancy is linear about half-wet to second
-    order); the steady load's tendon holds its pull to 2 δ / reach."""
+    order); the steady load is a constant external force on the body node."""
     a_wp, vol, load = 100.0, 1000.0, 1.0e5
     data = {
         "cage": {"enabled": False},

@@ -55,12 +55,17 @@ class Model:
     #: (S,) quadratic term of a nonlinear line law, T = EA ε + EA₂ ε² for ε > 0 (001's model
     #: mooring line: T = 343.83 ε² + 79.14 ε N); 0 = linear
     quadratic_stiffness_N: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: (N, 3) constant external load on a node (a mean wind or drift load on a floating body),
+    #: ramped up with the current
+    external_force_N: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     node_sets: dict[str, np.ndarray] = field(default_factory=dict)
     info: dict = field(default_factory=dict)
 
     def __post_init__(self):
         if len(self.quadratic_stiffness_N) != len(self.springs):  # built without the term
             object.__setattr__(self, "quadratic_stiffness_N", np.zeros(len(self.springs)))
+        if len(self.external_force_N) != len(self.position_m):
+            object.__setattr__(self, "external_force_N", np.zeros((len(self.position_m), 3)))
 
     @property
     def n_nodes(self) -> int:
@@ -120,6 +125,7 @@ class ModelBuilder:
         self._extra_cda: list[tuple[np.ndarray, np.ndarray]] = []
         self._contact: list[tuple[np.ndarray, float]] = []
         self._wet_radius: list[tuple[np.ndarray, float]] = []
+        self._external: list[tuple[np.ndarray, np.ndarray]] = []
 
     # ---------------------------------------------------------------- nodes
     def add_nodes(self, positions, component: Component, fixed=False) -> np.ndarray:
@@ -218,6 +224,13 @@ class ModelBuilder:
         tube's submerged circular segment)."""
         self._wet_radius.append((np.asarray(nodes, np.int64), float(radius_m)))
 
+    def add_external_force(self, nodes, force_N) -> None:
+        """A constant load on nodes (N each, a 3-vector), e.g. the mean wind thrust or wave
+        drift on a moored body; the kernels ramp it up with the current."""
+        nodes = np.atleast_1d(np.asarray(nodes, np.int64))
+        self._external.append((nodes, np.broadcast_to(np.asarray(force_N, float),
+                                                      (len(nodes), 3)).copy()))
+
     def positions(self) -> np.ndarray:
         return np.concatenate(self._pos) if self._pos else np.zeros((0, 3))
 
@@ -252,6 +265,9 @@ class ModelBuilder:
         wet_radius = np.zeros(n)
         for nodes, r in self._wet_radius:
             wet_radius[nodes] = r
+        external = np.zeros((n, 3))
+        for nodes, f in self._external:
+            np.add.at(external, nodes, f)
         return Model(
             position_m=np.concatenate(self._pos),
             mass_kg=mass,
@@ -279,6 +295,7 @@ class ModelBuilder:
             contact_side=contact_side,
             wetting_radius_m=wet_radius,
             quadratic_stiffness_N=s["ea2"],
+            external_force_N=external,
             node_sets=dict(self.node_sets),
             info=dict(self.info, n_nodes=n),
         )

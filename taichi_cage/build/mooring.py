@@ -23,11 +23,8 @@ radius ``r = 4V / (π A_wp)`` and volume ``2V``, so at rest it is half wet (buoy
 its buoyancy changes by ``ρ g A_wp`` per metre of heave, the hydrostatic heave stiffness of a
 surface-piercing hull (the link stretches by ``RIGID_LINK_STRETCH_M`` under the whole
 buoyancy, so the body follows the float's heave within that fraction of the load's share of
-it). ``steady_load_N``: a constant mean load (wind thrust, mean drift), put on
-the body by a tendon to a fixed node ``LOAD_TENDON_REACH_M`` away along the load, stretched to
-twice its rest length with ``EA = |F|``: its pull changes by ``2 δ / reach`` of itself when
-the body moves by δ (6e-5 for 30 m). A per-node external force in the kernel would make this
-exact (see the README, moorings).
+it). ``steady_load_N``: a constant mean load (wind thrust, mean drift) on the body node,
+ramped up with the current (``ModelBuilder.add_external_force``).
 """
 
 from __future__ import annotations
@@ -59,8 +56,7 @@ LINE001_EA, LINE001_EA2, LINE001_DIAMETER = 79.14, 343.83, 0.0012
 NYLON_DENSITY = 1140.0  # kg/m³ (Morton & Hearle, Physical Properties of Textile Fibres)
 CLUMP_DENSITY = STEEL_DENSITY
 SPHERE_CA = 0.5  # potential flow
-#: see the module doc: the load tendon's reach and the rigid link's stretch under the buoyancy
-LOAD_TENDON_REACH_M = 1.0e6
+#: see the module doc: the rigid link's stretch under the buoyancy
 RIGID_LINK_STRETCH_M = 0.01
 
 
@@ -217,14 +213,8 @@ def _add_body(b: ModelBuilder, scene: Scene) -> int | None:
                       rest_length_m=link / (1.0 + rho * g * body.volume_m3 / ea))
         b.node_sets["moorings.float"] = np.array([float_node])
         b.info["float_radius_m"] = radius
-    if body.steady_load_N is not None and np.linalg.norm(body.steady_load_N) > 0:
-        f = np.array(body.steady_load_N, float)
-        mag = float(np.linalg.norm(f))
-        far = int(b.add_nodes([p + LOAD_TENDON_REACH_M * f / mag], Component.MOORING,
-                              fixed=True)[0])
-        b.add_springs([node], [far], component=Component.MOORING, axial_stiffness_N=mag,
-                      tension_only=True, rest_length_m=LOAD_TENDON_REACH_M / 2)
-        b.node_sets["moorings.load_anchor"] = np.array([far])
+    if body.steady_load_N is not None:
+        b.add_external_force([node], body.steady_load_N)
     return node
 
 

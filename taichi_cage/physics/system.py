@@ -162,6 +162,8 @@ class CageSystem:
         # compile-time switches: kernels skip what no spring or node of this model uses
         self.has_re = bool(np.any(model.reynolds_cd))
         self.has_tubes = bool(np.any(model.wetting_radius_m > 0))
+        self.has_external = bool(np.any(model.external_force_N != 0))
+        self.f_ext = ti.Vector.field(3, real, n)  # constant loads (Model.external_force_N)
         # volume rings
         m_r, k_r = model.volume_rings.shape if model.volume_rings.size else (1, 1)
         self.n_rings, self.n_slices = m_r, k_r
@@ -193,6 +195,7 @@ class CageSystem:
         runtime.upload(self.added, model.added_mass_kg)
         runtime.upload(self.cda, model.sphere_cda_m2)
         runtime.upload(self.fixed, model.fixed.astype(np.int32))
+        runtime.upload(self.f_ext, model.external_force_N)
         self.shield.fill(1.0)
         if s:
             runtime.upload(self.l0, model.rest_length_m)
@@ -347,6 +350,8 @@ class CageSystem:
             f += self.contact.node_force(i, X)
         if ti.static(self.has_seabed):
             f.z += self._seabed_force(i, xi.z, vi.z)
+        if ti.static(self.has_external):
+            f += self.f_ext[i] * ramp
         return f + fh, fh
 
     @ti.func
