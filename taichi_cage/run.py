@@ -184,7 +184,8 @@ def seabed_for(scene: Scene) -> dict | None:
         return None
     b = scene.water.seabed
     return {"depth_m": scene.water.depth_m, "stiffness_Pa_m": b.stiffness_Pa_m,
-            "damping_Pa_s_m": b.damping_Pa_s_m}
+            "damping_Pa_s_m": b.damping_Pa_s_m, "friction_coefficient": b.friction_coefficient,
+            "friction_velocity_m_s": b.friction_velocity_m_s}
 
 
 def run_scene(scene: Scene, out_dir: str | Path, *, render: bool | None = None,

@@ -563,3 +563,43 @@ def test_floating_tube_rests_at_its_hydrostatic_draft(make_scene):
     draft = d / 2 - h
     assert 0.2 * d < draft < 0.5 * d  # floats high, as a hollow HDPE pipe does
     assert np.allclose(d / 2 - z, draft, rtol=0.01)
+
+
+@pytest.mark.parametrize("pull", [1.5, 0.5])
+def test_chain_slides_on_the_seabed_against_coulomb_friction(pull):
+    """A 10 m chain lying on the seabed, pulled along its axis by a constant load of ``pull``
+    × μ × its weight in water (μ = 0.7, DNV-OS-E301 sliding chain). Above the friction limit it
+    accelerates at (pull − 1) μ w / (m + m_a); below it, the regularised friction
+    μ N v / sqrt(v² + v_reg²) lets it creep at v_reg · pull / sqrt(1 − pull²)."""
+    import dataclasses
+
+    depth, n, length, mu_lin, area, dia, mu = 10.0, 20, 10.0, 20.0, 20.0 / 7850.0, 0.05, 0.7
+    v_reg, k_bed = 0.01, 3e6
+    base = chain([0.0, 0.0, -depth], [length, 0.0, -depth], n, length, 5e7, mu_lin, area,
+                 drag_width_m=dia, fix_ends=(False, False), tangential_cd=0.0)
+    weight = (base.mass_kg - RHO * base.volume_m3) * G  # per node, in water
+    force = np.zeros((base.n_nodes, 3))
+    force[:, 0] = pull * mu * weight
+    model = dataclasses.replace(base, external_force_N=force)
+    seabed = {"depth_m": depth, "stiffness_Pa_m": k_bed, "damping_Pa_s_m": 3e5,
+              "friction_coefficient": mu, "friction_velocity_m_s": v_reg}
+    s = CageSystem(model, RHO, NU, G, 0.0, seabed=seabed)
+    bed_area = np.full(base.n_nodes, dia * length / n)
+    bed_area[[0, -1]] *= 0.5
+    x0 = model.position_m.copy()
+    x0[:, 2] -= weight / (k_bed * bed_area)  # resting penetration
+    s.set_state(x0)
+    dt = 2e-4
+    assert dt < s.stable_dt()
+    s.se_steps_serial(5000, dt, 0.0, 0.0)  # 1 s
+    v1 = s.velocities()[:, 0].mean()
+    s.se_steps_serial(5000, dt, 1.0, 0.0)
+    v2 = s.velocities()[:, 0].mean()
+    if pull > 1:
+        m_eff = (base.mass_kg + base.added_mass_kg)[n // 2]
+        a_ref = (pull - 1) * mu * weight[n // 2] / m_eff
+        assert (v2 - v1) / 1.0 == pytest.approx(a_ref, rel=0.01)
+    else:
+        v_ref = v_reg * pull / math.sqrt(1 - pull ** 2)
+        assert v2 == pytest.approx(v_ref, rel=0.01)
+        assert v1 == pytest.approx(v2, rel=0.01)  # already steady

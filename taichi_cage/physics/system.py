@@ -244,6 +244,9 @@ class CageSystem:
         self.seabed_z = -float(seabed["depth_m"]) if seabed else 0.0
         self.seabed_k = float(seabed["stiffness_Pa_m"]) if seabed else 0.0
         self.seabed_c = float(seabed["damping_Pa_s_m"]) if seabed else 0.0
+        self.seabed_mu = float(seabed.get("friction_coefficient", 0.0)) if seabed else 0.0
+        self.seabed_v_reg = float(seabed.get("friction_velocity_m_s", 0.01)) if seabed else 1.0
+        self.has_friction = self.seabed_mu > 0.0
         area = np.zeros(n)
         if s:
             share = 0.5 * model.drag_width_m * model.rest_length_m
@@ -315,7 +318,12 @@ class CageSystem:
         free = ~self.model.fixed & (self.node_stiffness > 0)
         if not np.any(free):
             return math.inf
-        return float(np.min(np.sqrt(2 * m[free] / self.node_stiffness[free])))
+        dt = float(np.min(np.sqrt(2 * m[free] / self.node_stiffness[free])))
+        if self.has_friction:
+            # the regularised friction is a damper μN / v_reg with N up to the node's weight:
+            # explicit steps need dt · μ g / v_reg < 2
+            dt = min(dt, 2.0 * self.seabed_v_reg / (self.seabed_mu * self.g))
+        return dt
 
     # ------------------------------------------------------------- physics
     @ti.func
@@ -349,7 +357,14 @@ class CageSystem:
         if ti.static(self.has_contact):
             f += self.contact.node_force(i, X)
         if ti.static(self.has_seabed):
-            f.z += self._seabed_force(i, xi.z, vi.z)
+            bed = self._seabed_force(i, xi.z, vi.z)
+            f.z += bed
+            if ti.static(self.has_friction):
+                # Coulomb friction μ N opposing the horizontal velocity, linear below v_reg
+                vh = vec3(vi.x, vi.y, 0.0)
+                normal = ti.max(bed, 0.0)
+                f -= (self.seabed_mu * normal
+                      / ti.sqrt(vh.norm_sqr() + self.seabed_v_reg ** 2)) * vh
         if ti.static(self.has_external):
             f += self.f_ext[i] * ramp
         return f + fh, fh

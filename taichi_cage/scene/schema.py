@@ -19,10 +19,16 @@ class Strict(BaseModel):
 
 class Seabed(Strict):
     """Flat seabed at ``water.depth_m``: a node below it is pushed up by (k δ − c v_z) × its
-    contact area (line diameter × length). Defaults: MoorDyn's (Hall 2015; kbot, cbot)."""
+    contact area (line diameter × length). Defaults: MoorDyn's (Hall 2015; kbot, cbot).
+    ``friction_coefficient`` μ: Coulomb friction μ N against the node's horizontal velocity,
+    regularised below ``friction_velocity_m_s`` (0 = frictionless; DNV-OS-E301 Ch.2 Sec.4
+    gives μ ≈ 0.7 sliding, 1.0 static for chain on sand). Transients only: the steady solver
+    finds an equilibrium without velocities."""
 
     stiffness_Pa_m: float = Field(3.0e6, gt=0, lt=1e12)
     damping_Pa_s_m: float = Field(3.0e5, ge=0, lt=1e12)
+    friction_coefficient: float = Field(0.0, ge=0, le=2)
+    friction_velocity_m_s: float = Field(0.01, gt=0, le=1)
 
 
 class Water(Strict):
