@@ -97,6 +97,22 @@ def test_symplectic_euler_matches_steady(tmp_path, steady_coarse):
     assert abs(s_se["volume_ratio"] - s_steady["volume_ratio"]) < 0.005
 
 
+def test_transient_started_from_the_steady_state_stays_there(tmp_path, steady_coarse):
+    """``solver.start_from: steady``: the steady state in the current is an equilibrium of the
+    transient equations (the structure at rest sees the same relative flow), so a symplectic-
+    Euler run from it without waves stays there: positions within 1 mm of the steady shape
+    over 2 s, and the current is on in full from the first step (no second ramp-up)."""
+    s_steady, x_steady, _ = steady_coarse
+    s_se, x_se, out = _run(tmp_path, "se_from_steady", COARSE + [
+        "solver.kind=symplectic_euler", "solver.dt_s=2e-4", "solver.t_end_s=2",
+        "solver.ramp_s=2", "solver.check_interval=1000", "solver.start_from=steady"])
+    assert s_se["solver_steady_start"]["converged"]
+    assert np.abs(x_se - x_steady).max() < 1e-3
+    rows = (out / "timeseries.csv").read_text().splitlines()
+    first_drag = float(rows[2].split(",")[3])  # drag x after the first check interval
+    assert first_drag == pytest.approx(s_steady["drag_N"][0], rel=0.01)
+
+
 def test_volume_ratio_converges_with_refinement(tmp_path):
     """Volume ratio at 0.3 m/s for three mesh resolutions (virtual meshes × 1, 1.5, 2):
     the change from medium to fine is smaller than from coarse to medium."""

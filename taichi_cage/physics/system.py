@@ -266,6 +266,7 @@ class CageSystem:
         self.has_waves = waves is not None
         self.flow_time = ti.field(real, ())  # time of the state being evaluated [s]
         self.waves_on = ti.field(i32, ())  # 0 in the steady solver (current only)
+        self.hold_current = ti.field(real, ())  # 1: the current is on in full (see _current_ramp)
         nw = len(waves.amplitude_m) if waves is not None else 1
         self.n_waves = nw if waves is not None else 0
         self.wave_a = ti.field(real, nw)
@@ -336,7 +337,7 @@ class CageSystem:
         vi = V[i] * use_vel
         f = vec3(0.0, 0.0, -self.mass[i] * self.g)
         fh = vec3(0.0, 0.0, 0.0)
-        u_i = self.current[None] * ramp * self.shield[i]
+        u_i = self.current[None] * self._current_ramp(ramp) * self.shield[i]
         eta_i = 0.0
         if ti.static(self.has_waves):
             u_i = self.flow_u[i]
@@ -366,7 +367,7 @@ class CageSystem:
                 f -= (self.seabed_mu * normal
                       / ti.sqrt(vh.norm_sqr() + self.seabed_v_reg ** 2)) * vh
         if ti.static(self.has_external):
-            f += self.f_ext[i] * ramp
+            f += self.f_ext[i] * self._current_ramp(ramp)
         return f + fh, fh
 
     @ti.func
@@ -375,7 +376,7 @@ class CageSystem:
         cross-flow drag, the fluid seeing the bars' midpoint velocity (see the module notes).
         Written from the first end; the gather negates the tension for the second end, which
         is exact in floating point, so the sums match a per-end evaluation bit for bit."""
-        u_cur = self.current[None] * ramp
+        u_cur = self.current[None] * self._current_ramp(ramp)
         for s in range(self.s):
             i = self.spring_i[s]
             j = self.spring_j[s]
@@ -411,6 +412,12 @@ class CageSystem:
                 fb = (0.25 * wet_bar * self.rho * self.width[s] * length) * (
                     cn * vn_mag * vn + self.ct[s] * vt.norm() * vt)
             self.spring_h[s] = fb
+
+    @ti.func
+    def _current_ramp(self, ramp):
+        """The current's (and the constant loads') ramp: held at 1 once a transient starts from
+        the current's steady state (``hold_current``), while the waves still ramp up."""
+        return ti.max(ramp, self.hold_current[None])
 
     @ti.func
     def _wet(self, i, h):
@@ -467,7 +474,7 @@ class CageSystem:
         g = ti.cast(self.waves_on[None], float) * ramp  # wave amplitudes ramp up
         d = self.wave_depth
         e = self.wave_dir[None]
-        u_cur = self.current[None] * ramp
+        u_cur = self.current[None] * self._current_ramp(ramp)
         u_along = u_cur.x * e.x + u_cur.y * e.y  # the current convects the wave field
         for i in range(self.n):
             xi = X[i]

@@ -439,6 +439,10 @@ class Solver(Strict):
     t_end_s: float = Field(60.0, gt=0, lt=1e6)
     #: seconds over which the current ramps up in transient runs (avoids an impulsive start)
     ramp_s: float = Field(5.0, ge=0, lt=1e5)
+    #: transients: start from the undeformed structure (``rest``: current and waves ramp up
+    #: together) or from the steady state in the current (``steady``: solved first with the
+    #: steady solver's settings; then only the waves ramp up over ramp_s)
+    start_from: Literal["rest", "steady"] = "rest"
     #: steady state (dynamic relaxation): stop when the largest out-of-balance force on a free
     #: node is below residual_tol_N and the volume changed by less than volume_tol (relative)
     #: over the last check interval

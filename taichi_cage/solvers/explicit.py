@@ -35,6 +35,9 @@ class _Explicit:
             raise UnstableTimeStep(
                 f"solver.dt_s = {dt:g} s is above the stability limit {limit:.3g} s of the "
                 f"stiffest spring for {self.name}; use solver.dt_s <= {limit:.3g}")
+        pre = None
+        if cfg.start_from == "steady":
+            pre = self._steady_start(system, scene, monitor)
         system.set_current(current_vector(scene))
         system.waves_on[None] = 1
         update_shielding(system, scene)
@@ -70,7 +73,21 @@ class _Explicit:
         return SolveResult(self.name, True, step, t,
                            f"reached t = {t:.6g} s in {step} steps of {dt:g} s",
                            kinetic_energy_J=row["kinetic_energy_J"],
-                           extra={"dt_s": dt, "stable_dt_s": limit})
+                           extra={"dt_s": dt, "stable_dt_s": limit,
+                                  **({"steady_start": pre} if pre else {})})
+
+    @staticmethod
+    def _steady_start(system, scene, monitor: Monitor) -> dict:
+        """Relax to the current's steady state (its own quiet monitor: the iterations are not
+        time), then hold the current at full strength so only the waves ramp up."""
+        from .steady import SteadySolver
+
+        pre = SteadySolver().run(system, scene, Monitor(system, scene, quiet=True))
+        if not monitor.quiet:
+            print(f"steady start: {pre.message}", flush=True)
+        system.v.fill(0)
+        system.hold_current[None] = 1.0
+        return {"converged": pre.converged, "iterations": pre.steps, "message": pre.message}
 
 
 class SymplecticEuler(_Explicit):
