@@ -5,8 +5,13 @@ benchmark times, not a speed check: nothing here asserts on timings).
 numba and MoorDyn are optional: the quick run uses them when installed and records
 ``unavailable`` otherwise; the skip path is checked in-process with ``BENCH_DISABLE``.
 
-If the force law in :meth:`CageSystem.node_force` changes, ``NumpyStep`` (and the numba kernel)
-in ``benchmarks/bench.py`` must follow, or ``test_numpy_step_matches_taichi_step`` fails.
+The library's step evaluates each spring once (``CageSystem._spring_pass``) and gathers the
+stored forces per node (``CageSystem.node_force``). If the force law there changes, ``NumpyStep``
+(and the numba kernels) in ``benchmarks/bench.py`` must follow, or
+``test_numpy_step_matches_taichi_step`` fails.
+
+The quick run times Taichi in f64 and f32; an f32 worker whose library kept f64 fields must
+record "f32 unavailable" rather than a timing (``test_f32_unavailable_is_recorded``).
 """
 
 import importlib.util
@@ -40,7 +45,7 @@ def bench():
 def quick(tmp_path_factory):
     out = tmp_path_factory.mktemp("bench") / "x.json"
     proc = subprocess.run([sys.executable, str(BENCH), "--quick", "--out", str(out)],
-                          capture_output=True, text=True, timeout=300, cwd=str(ROOT))
+                          capture_output=True, text=True, timeout=600, cwd=str(ROOT))
     assert proc.returncode == 0, (proc.stdout[-2000:], proc.stderr[-4000:])
     assert not list(out.parent.glob("*.tmp")), "temporary file left behind"
     return json.loads(out.read_text())
@@ -57,40 +62,61 @@ def test_quick_json_layout(quick):
     assert r["schema"].startswith("taichi_cage.bench/")
     assert r["quick"] is True
     assert {"platform", "cpu_count", "python"} <= set(r["machine"])
-    assert r["precision"] == "f64"
+    assert r["precisions"] == ["f64", "f32"]
     assert r["threads"] == sorted(set(r["threads"])) and 1 in r["threads"]
+    assert "what_if" not in json.dumps(r)  # the obsolete what-if mode is gone everywhere
+    n_ok = 0
     for th in r["threads"]:
         st = r["stream"][f"threads_{th}"]
         assert st["bandwidth_B_s"] > 0
         for k in ("copy", "triad"):
             _timing_keys = {"median_s", "min_s", "bandwidth_B_s_best"}
             assert _timing_keys <= set(st[k])
-        w = r["taichi"][f"threads_{th}"]
-        assert "error" not in w, w.get("error")
-        assert w["threads"] == th and w["precision"] == "f64"
-        kinds = {(c["kind"], c["n_nodes"]) for c in w["cases"]}
-        assert {k for k, _ in kinds} == {"panel", "chain"}
-        for c in w["cases"]:
-            for mode in ("per_step_launch", "solver_parallel_path", "serial_batch"):
-                _timing(c["se"][mode])
-                assert c["se"][mode]["node_updates_per_s_best"] > 0
-                assert c["se"][mode]["spring_evaluations_per_s_best"] > 0
-        prof = w["profile"]
-        for k in ("empty_kernel", "parallel_loop_64", "serial_loop_64",
-                  "parallel_loop_64_4_template_args", "se_step_4_nodes", "forces_only",
-                  "update_only", "se_step_per_launch", "se_serial_batch"):
-            _timing(prof[k])
-        for k in ("spring_eval_const", "spring_eval_re"):
-            assert w["arithmetic"][k]["flop_rate_best"] > 0
+        for prec in r["precisions"]:
+            w = r["taichi"][f"{prec}_threads_{th}"]
+            assert "error" not in w, w.get("error")
+            assert w["threads"] == th and w["precision"] == prec
+            if w["status"] != "ok":
+                # only f32 may be missing, and then for the honest reason
+                assert prec == "f32" and w["status"] == "unavailable"
+                dtype = w["library_precision"]["field_dtype"]
+                assert w["reason"] == f"f32 unavailable: fields are {dtype}"
+                assert "cases" not in w
+                continue
+            n_ok += 1
+            assert w["library_precision"]["field_dtype"] == prec
+            kinds = {(c["kind"], c["n_nodes"]) for c in w["cases"]}
+            assert {k for k, _ in kinds} == {"panel", "chain"}
+            for c in w["cases"]:
+                for mode in ("per_step_launch", "solver_parallel_path", "serial_batch"):
+                    rec = c["se"][mode]
+                    _timing(rec)
+                    assert rec["node_updates_per_s_best"] > 0
+                    # each spring evaluated once a step: evaluations = springs applied
+                    assert rec["spring_evaluations_per_s_best"] == rec["springs_per_s_best"] > 0
+            prof = w["profile"]
+            for k in ("empty_kernel", "parallel_loop_64", "serial_loop_64",
+                      "parallel_loop_64_4_template_args", "se_step_4_nodes", "spring_pass_only",
+                      "forces_only", "update_only", "se_step_per_launch", "se_serial_batch"):
+                _timing(prof[k])
+            for k in ("spring_eval_const", "spring_eval_re"):
+                assert w["arithmetic"][k]["flop_rate_best"] > 0
         nb = r["numba"][f"threads_{th}"]
         assert nb["status"] in ("ok", "unavailable")
         if nb["status"] == "ok":
             for c in nb["cases"]:
-                for k in ("slot_per_step_call", "sid_per_step_call", "slot_fused"):
+                for k in ("once_per_step_call", "once_fused", "slot_per_step_call",
+                          "sid_per_step_call", "slot_fused"):
                     _timing(c[k])
+                    evals = 1 if k.startswith("once") else 2
+                    assert c[k]["spring_evaluations_per_spring"] == evals
+    assert r["taichi"]["f64_threads_1"]["status"] == "ok"
     assert r["numpy"]["cases"]
     for c in r["numpy"]["cases"]:
         _timing(c["numpy"])
+        assert c["numpy"]["state_dtype"] == "float64"
+        _timing(c["numpy_f32"])
+        assert c["numpy_f32"]["state_dtype"] == "float32"
     md = r["moordyn"]
     assert md["status"] in ("ok", "unavailable")
     if md["status"] == "ok":
@@ -100,28 +126,66 @@ def test_quick_json_layout(quick):
             _timing(m)
             assert np.isfinite(m["mid_node_z_m"])
     rows = r["analysis"]["rows"]
-    assert len(rows) == len(r["threads"]) * len(r["taichi"]["threads_1"]["cases"])
+    assert len(rows) == n_ok * len(r["taichi"]["f64_threads_1"]["cases"])
     for row in rows:
-        for k in ("node_updates_per_s_best", "spring_evaluations_per_s_best", "bytes_per_node",
-                  "memory_bound_s", "arithmetic_bound_s", "fraction_of_bandwidth",
+        for k in ("precision", "node_updates_per_s_best", "spring_evaluations_per_s_best",
+                  "bytes_per_node", "memory_bound_s", "arithmetic_bound_s",
+                  "fraction_of_bandwidth", "fraction_of_roofline", "roofline_s",
                   "binding_bound", "taichi_vs_numpy"):
             assert k in row, k
+        assert row["roofline_s"] == max(row["memory_bound_s"], row["arithmetic_bound_s"])
+        assert row["numpy_precision"] == row["precision"]
+        if r["numba"]["threads_1"]["status"] == "ok":
+            assert row["taichi_vs_numba"] > 0
         if md["status"] == "ok" and row["kind"] == "chain":
             assert row["taichi_vs_moordyn"] > 0
+    f64_panel = [x for x in rows if x["precision"] == "f64" and x["kind"] == "panel"][0]
+    f32_panel = [x for x in rows if x["precision"] == "f32" and x["kind"] == "panel"]
+    if f32_panel:  # f32 halves the float words, not the integers
+        assert f32_panel[0]["bytes_per_node"] < f64_panel["bytes_per_node"]
 
 
 def test_quick_consistency_recorded(quick):
     """The run's own check: the numpy (and numba) step equals the Taichi step to round-off."""
     c = quick["consistency"]["taichi_vs_numpy"]
     for case in ("panel", "chain"):
+        assert c[case]["field_dtype"] == "f64"
         for k in ("force_rel", "v_rel", "x_step_rel"):
             assert c[case][k] < ROUND_OFF, (case, k, c[case][k])
     nb = quick["consistency"]["numba_vs_numpy"]
     if nb != "unavailable":
         for case in ("panel", "chain"):
-            for layout in ("slot", "sid"):
+            for layout in ("once", "slot", "sid"):
                 assert nb[case][layout]["v_rel"] < ROUND_OFF
                 assert nb[case][layout]["x_step_rel"] < ROUND_OFF
+    # f32 is recorded against the f64 reference (not asserted to round-off: it is f32)
+    c32 = quick["consistency"]["taichi_f32_vs_numpy_f64"]
+    if isinstance(c32, dict):
+        assert c32["panel"]["field_dtype"] == "f32"
+        assert c32["panel"]["force_rel"] < 1e-3
+    else:
+        assert c32.startswith("f32 unavailable")
+
+
+def test_f32_unavailable_is_recorded(bench, quick):
+    """In this process the runtime is f64: a worker asking the library for f32 finds f64
+    fields and reports so; the analysis keeps such a worker out of the rows and the table
+    says why."""
+    lib = bench.library_precision("f32")
+    assert lib == {"status": "unavailable", "field_dtype": "f64",
+                   "reason": "f32 unavailable: fields are f64"}
+    assert bench.library_precision("f64")["status"] == "ok"
+    r = json.loads(json.dumps(quick))
+    r["taichi"] = {"f64_threads_1": r["taichi"]["f64_threads_1"],
+                   "f32_threads_1": {"threads": 1, "precision": "f32", **lib}}
+    an = bench.analyse(r)
+    assert {row["precision"] for row in an["rows"]} == {"f64"}
+    assert an["unavailable"] == [{"worker": "f32_threads_1", "threads": 1, "precision": "f32",
+                                  "reason": "f32 unavailable: fields are f64"}]
+    r["analysis"] = an
+    table = bench.summary_table(r)
+    assert "f32, 1 thread(s): f32 unavailable: fields are f64" in table
+    assert "what-if" not in table.lower()
 
 
 @pytest.mark.parametrize("structure", ["panel_knots_slack", "chain"])
@@ -173,14 +237,30 @@ def test_numpy_step_matches_taichi_step(bench, structure):
 
 
 def test_bytes_and_flops_model(bench):
-    """The roofline's byte count is what the docstring says it is."""
+    """The roofline's byte and flop counts are what the comments say they are."""
     b = bench.step_bytes(10, 20, reynolds=False)
     assert b["bytes_per_step"] == 10 * bench.BYTES_NODE + 20 * bench.BYTES_SPRING
-    # x, v in and out (4 × 24), mass, volume, cda, shield, added (5 × 8), fixed, adj_off, ke
-    assert bench.BYTES_NODE == 4 * 24 + 5 * 8 + 4 + 4 + 8
+    # per node: x, v in and out (4 × 24), mass, volume, cda, shield, added (5 × 8), fixed,
+    # adj_off (2 × 4), ke_node (8)
+    assert bench.BYTES_NODE == 4 * 24 + 5 * 8 + 2 * 4 + 8 == 152
+    # per spring: spring_i, spring_j (2 × 4), l0, ea, width, cn, ct (5 × 8), tonly (4),
+    # spring_t + spring_h written (48) and gathered back (48), adj_s + adj_sign at both CSR
+    # slots (2 × (4 + 8))
+    assert bench.BYTES_SPRING == 2 * 4 + 5 * 8 + 4 + 48 + 48 + 2 * (4 + 8) == 172
+    # with Re-dependent C_n: dtw (8) and use_re (4)
+    assert bench.BYTES_SPRING_RE == 12
     assert (bench.step_bytes(10, 20, True)["bytes_per_step"] - b["bytes_per_step"]
             == 20 * bench.BYTES_SPRING_RE)
-    assert bench.step_flops(1, 1, False) == bench.FLOPS_NODE + 2 * bench.FLOPS_SLOT
+    assert (b["bytes_per_step_write_allocate"] - b["bytes_per_step"]
+            == 10 * bench.BYTES_NODE_WRITE_ALLOCATE + 20 * bench.BYTES_SPRING_WRITE_ALLOCATE)
+    # f32 halves the float words, the integers stay 4 B
+    b32 = bench.step_bytes(1, 0, False, "f32")
+    assert b32["bytes_node"] == bench.NODE_FLOATS * 4 + bench.NODE_INTS * 4 == 80
+    assert bench.step_bytes(1, 1, True, "f32")["bytes_spring"] == (19 + 1) * 4 + (5 + 1) * 4
+    # flops: each spring evaluated once, gathered at its two ends, plus the node
+    assert bench.step_flops(1, 1, False) == (bench.FLOPS_NODE + bench.FLOPS_SPRING
+                                             + 2 * bench.FLOPS_GATHER_SLOT)
+    assert bench.step_flops(1, 1, True) - bench.step_flops(1, 1, False) == bench.FLOPS_SPRING_RE
 
 
 def test_optional_peers_unavailable(bench, monkeypatch):
