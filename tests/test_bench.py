@@ -44,7 +44,9 @@ def bench():
 @pytest.fixture(scope="module")
 def quick(tmp_path_factory):
     out = tmp_path_factory.mktemp("bench") / "x.json"
-    proc = subprocess.run([sys.executable, str(BENCH), "--quick", "--out", str(out)],
+    # one thread: the layout and the checks are the same, at half the worker start-ups
+    proc = subprocess.run([sys.executable, str(BENCH), "--quick", "--threads", "1", "--out",
+                           str(out)],
                           capture_output=True, text=True, timeout=600, cwd=str(ROOT))
     assert proc.returncode == 0, (proc.stdout[-2000:], proc.stderr[-4000:])
     assert not list(out.parent.glob("*.tmp")), "temporary file left behind"
