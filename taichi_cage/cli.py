@@ -7,7 +7,9 @@ unstable time step: the last good state is kept); 4 the renderer could not start
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+import threading
 from pathlib import Path
 
 
@@ -209,6 +211,12 @@ def main(argv: list[str] | None = None) -> int:
         return _cmd_bench(argparse.Namespace(bench_args=argv[1:]))
     args = build_parser().parse_args(argv)
     from .scene import SceneError
+
+    def _terminate(signum, frame):  # a run stops as on Ctrl-C: its files are still written
+        raise KeyboardInterrupt
+
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _terminate)
 
     try:
         return args.func(args)

@@ -235,15 +235,24 @@ def run_scene(scene: Scene, out_dir: str | Path, *, render: bool | None = None,
               f"{n_threads} thread(s); stable explicit dt {system.stable_dt():.3g} s",
               flush=True)
     failure = None
+    interrupted = False
     try:
         result = solver.run(system, scene, monitor)
     except (Diverged, UnstableTimeStep) as exc:
         failure = str(exc)
         result = None
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM (cli): keep what was computed
+        interrupted = True
+        last = monitor.rows[-1] if monitor.rows else {"step": 0, "time_s": 0.0}
+        failure = (f"interrupted after step {last['step']} (t = {last['time_s']:g} s); the "
+                   "time series and the state at the interrupt are kept")
+        result = None
     x = system.positions()
     wall = time.perf_counter() - t_wall
     summary = _summary(scene, model, system, monitor, result, x, volume_initial, wall,
                        n_threads, scene_path, failure)
+    if interrupted:
+        summary.update(diverged=False, interrupted=True)
     write_csv(out / "timeseries.csv", monitor.rows)
     _snapshot(model, x, out / "snapshots" / ("last_good.vtu" if failure else "final.vtu"),
               summary["sim_time_s"])

@@ -186,3 +186,32 @@ def test_unstable_time_step_is_refused(tmp_path, capsys):
     assert rc == 3
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "solver.dt_s" in err[0] and "stability limit" in err[0]
+
+
+def test_sigterm_stops_a_run_and_keeps_its_files(tmp_path):
+    """A transient stopped by SIGTERM (as a batch system stops a job) still writes its time
+    series, a summary that says it was interrupted (not diverged) and the state it reached."""
+    import signal
+    import subprocess
+    import sys
+
+    out = tmp_path / "stopped"
+    cmd = [sys.executable, "-m", "taichi_cage.cli", "run", str(MODEL_CAGE), "--out", str(out),
+           *[f"--set={o}" for o in COARSE], "--set=solver.kind=symplectic_euler",
+           "--set=solver.dt_s=2e-4", "--set=solver.t_end_s=1000", "--set=solver.threads=1",
+           "--set=solver.check_interval=500", "--set=output.progress_interval_s=0.01"]
+    proc = subprocess.Popen(cmd, cwd=str(ROOT), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    for line in proc.stdout:  # wait until it is stepping
+        if "symplectic_euler step" in line and " t=    0.000" not in line:
+            break
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 3, err
+    assert "interrupted after step" in err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["interrupted"] is True and summary["diverged"] is False
+    assert summary["converged"] is False
+    rows = (out / "timeseries.csv").read_text().splitlines()
+    assert len(rows) >= 3  # header, t = 0 and at least one interval
+    assert (out / "snapshots" / "last_good.vtu").is_file()
