@@ -1,0 +1,81 @@
+"""The moored 50 m Mediterranean tuna cage of 000 §3.5 (scenes/mediterranean_tuna_50m.yaml) on
+a coarse grid: it builds with its eight lines on the collar, mirror lines carry equal
+tensions at rest, and a current loads the upstream lines more than the downstream ones."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from taichi_cage.build import build_structure
+from taichi_cage.build.mooring import end_tensions
+from taichi_cage.physics.system import CageSystem
+from taichi_cage.run import run_scene, seabed_for
+from taichi_cage.scene import load_scene
+from taichi_cage.solvers import Monitor, SteadySolver
+
+SCENE = Path(__file__).resolve().parents[1] / "scenes" / "mediterranean_tuna_50m.yaml"
+#: 16 columns (a collar node every 22.5°, so one at each line's angle), 3 rings, 3 bottom rings
+COARSE = ["cage.meshes_around=16", "cage.meshes_deep=3", "cage.bottom_meshes_radial=3",
+          "cage.lower_edge_sinkers.count=16", "cage.lower_edge_sinkers.weight_in_water_N=801.75",
+          "output.snapshots=0"]
+NAMES = [f"m{a:03d}" for a in range(0, 360, 45)]
+MIRRORS = [("m045", "m315"), ("m090", "m270"), ("m135", "m225")]
+
+
+def coarse(*sets):
+    return load_scene(SCENE, COARSE + list(sets))
+
+
+def test_scene_builds_with_eight_lines_on_the_collar():
+    scene = coarse()
+    model = build_structure(scene)
+    outer = set(model.node_sets["collar.outer"].tolist())
+    for name in NAMES:
+        top = int(model.node_sets[f"moorings.{name}.fairlead"][0])
+        assert top in outer
+        p = model.position_m[top]
+        assert math.degrees(math.atan2(p[1], p[0])) % 360 == pytest.approx(int(name[1:]),
+                                                                           abs=1e-6)
+        anchor = model.position_m[int(model.node_sets[f"moorings.{name}.anchor"][0])]
+        assert anchor[2] == -80.0 and np.hypot(anchor[0], anchor[1]) == pytest.approx(255.0)
+        assert len(model.node_sets[f"moorings.{name}.all"]) == 17  # 16 of 000's 15.5 m
+
+
+def test_mirror_lines_carry_equal_tensions_at_rest():
+    """Still water, steady relaxation: each line pair mirrored about the current axis (and,
+    with eight-fold symmetry, every line) carries the same tension, near the 1.1 kN of the
+    elastic catenary the anchors' radius was chosen for."""
+    scene = coarse("waves.kind=none", "current.speed_m_s=0", "solver.kind=steady",
+                   "solver.residual_tol_N=0.5", "solver.max_iterations=400000")
+    model = build_structure(scene)
+    s = CageSystem(model, scene.water.density_kg_m3, scene.water.kinematic_viscosity_m2_s,
+                   scene.water.gravity_m_s2, scene.solver.slack_stiffness_fraction,
+                   seabed=seabed_for(scene))
+    res = SteadySolver().run(s, scene, Monitor(s, scene, quiet=True))
+    assert res.converged, res.message
+    t = end_tensions(model, s.positions())
+    for a, b in MIRRORS:
+        assert t[f"fairlead_tension_{a}_N"] == pytest.approx(t[f"fairlead_tension_{b}_N"],
+                                                             rel=1e-6)
+    f = [t[f"fairlead_tension_{n}_N"] for n in NAMES]
+    assert max(f) - min(f) < 1e-3 * max(f)
+    assert 500.0 < np.mean(f) < 2000.0
+
+
+def test_current_loads_the_upstream_lines_more(tmp_path):
+    """A short 0.7 m/s transient (the current comes from 180°): the upstream lines' mean
+    fairlead tension after the ramp-up exceeds the downstream lines'."""
+    scene = coarse("waves.kind=none", "solver.t_end_s=6", "solver.ramp_s=3")
+    summary = run_scene(scene, tmp_path, quiet=True, threads=1)
+    mean = {n: v["fairlead_tension_mean_N"] for n, v in summary["moorings"]["lines"].items()}
+    up = mean["m135"] + mean["m180"] + mean["m225"]
+    down = mean["m315"] + mean["m000"] + mean["m045"]
+    assert up > 5.0 * down
+    assert mean["m180"] > mean["m000"]
+    # the light, nearly inextensible lines chatter between slack and taut in a transient from
+    # rest, so mirror lines agree only roughly here (exactly at rest, see above)
+    assert mean["m135"] == pytest.approx(mean["m225"], rel=0.1)
