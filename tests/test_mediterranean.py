@@ -67,15 +67,17 @@ def test_mirror_lines_carry_equal_tensions_at_rest():
 
 
 def test_current_loads_the_upstream_lines_more(tmp_path):
-    """A short 0.7 m/s transient (the current comes from 180°): the upstream lines' mean
-    fairlead tension after the ramp-up exceeds the downstream lines'."""
-    scene = coarse("waves.kind=none", "solver.t_end_s=6", "solver.ramp_s=3")
+    """The moored cage's steady state in the 0.7 m/s current (coming from 180°): the upstream
+    lines carry far more than the downstream ones, and mirror lines about the current axis
+    carry the same tension (the steady state keeps the scene's symmetry)."""
+    scene = coarse("waves.kind=none", "solver.kind=steady", "solver.residual_tol_N=1",
+                   "solver.max_iterations=400000")
     summary = run_scene(scene, tmp_path, quiet=True, threads=1)
-    mean = {n: v["fairlead_tension_mean_N"] for n, v in summary["moorings"]["lines"].items()}
-    up = mean["m135"] + mean["m180"] + mean["m225"]
-    down = mean["m315"] + mean["m000"] + mean["m045"]
+    assert summary["converged"], summary["message"]
+    t = {n: v["fairlead_tension_N"] for n, v in summary["moorings"]["lines"].items()}
+    up = t["m135"] + t["m180"] + t["m225"]
+    down = t["m315"] + t["m000"] + t["m045"]
     assert up > 5.0 * down
-    assert mean["m180"] > mean["m000"]
-    # the light, nearly inextensible lines chatter between slack and taut in a transient from
-    # rest, so mirror lines agree only roughly here (exactly at rest, see above)
-    assert mean["m135"] == pytest.approx(mean["m225"], rel=0.1)
+    assert t["m180"] > t["m000"]
+    for a, b in MIRRORS:
+        assert t[a] == pytest.approx(t[b], rel=1e-3)
