@@ -603,3 +603,33 @@ def test_chain_slides_on_the_seabed_against_coulomb_friction(pull):
         v_ref = v_reg * pull / math.sqrt(1 - pull ** 2)
         assert v2 == pytest.approx(v_ref, rel=0.01)
         assert v1 == pytest.approx(v2, rel=0.01)  # already steady
+
+
+def test_line_internal_damping_decays_an_oscillation_at_its_rate():
+    """A 1 kg mass in air on a taut 1 m line (EA = 1e4 N, so ω = 100 rad/s) with internal
+    damping BA = 10 N·s (c = BA / l = 10 N·s/m, ζ = c / 2√(km) = 0.05): released 0.5 mm off
+    its static position (the line stays taut: it hangs 0.98 mm stretched), its swing decays
+    as exp(−ζ ω t) (peak ratio over 5 periods within 1 %), at the damped frequency
+    ω √(1 − ζ²)."""
+    k, m, ba, zeta = 1e4, 1.0, 10.0, 0.05
+    b = ModelBuilder(RHO, 1.0)
+    top = b.add_nodes([[0.0, 0.0, 20.0]], Component.ROPE, fixed=True)  # above the water
+    stretch = m * G / k
+    bob = b.add_nodes([[0.0, 0.0, 19.0 - stretch - 0.0005]], Component.ROPE)
+    b.add_point_mass(bob, m, 0.0)
+    b.add_springs(top, bob, component=Component.ROPE, axial_stiffness_N=k, tension_only=True,
+                  rest_length_m=1.0, axial_damping_Ns=ba)
+    s = CageSystem(b.finish(), RHO, NU, G, 0.0)
+    dt = 1e-5
+    assert dt < s.stable_dt()
+    z = []
+    for _ in range(6000):  # 0.6 s, ~9.5 periods
+        s.se_steps_serial(10, dt, 0.0, 0.0)
+        z.append(s.positions()[1, 2] - (19.0 - stretch))
+    z = np.array(z)
+    peaks = [i for i in range(1, len(z) - 1) if z[i] < z[i - 1] and z[i] <= z[i + 1]]
+    wd = 100.0 * math.sqrt(1 - zeta ** 2)
+    period = (peaks[5] - peaks[0]) * 10 * dt / 5
+    assert period == pytest.approx(2 * math.pi / wd, rel=0.01)
+    ratio = z[peaks[5]] / z[peaks[0]]
+    assert ratio == pytest.approx(math.exp(-zeta * 100.0 * 5 * 2 * math.pi / wd), rel=0.01)

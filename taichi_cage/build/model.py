@@ -55,6 +55,9 @@ class Model:
     #: (S,) quadratic term of a nonlinear line law, T = EA ε + EA₂ ε² for ε > 0 (001's model
     #: mooring line: T = 343.83 ε² + 79.14 ε N); 0 = linear
     quadratic_stiffness_N: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: (S,) internal (structural) damping of a line segment: the tension gains c ε̇ with ε̇ the
+    #: strain rate, c in N·s (MoorDyn's BA, Hall 2015); 0 = none. Transients only.
+    axial_damping_Ns: np.ndarray = field(default_factory=lambda: np.zeros(0))
     #: (N, 3) constant external load on a node (a mean wind or drift load on a floating body),
     #: ramped up with the current
     external_force_N: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
@@ -64,6 +67,8 @@ class Model:
     def __post_init__(self):
         if len(self.quadratic_stiffness_N) != len(self.springs):  # built without the term
             object.__setattr__(self, "quadratic_stiffness_N", np.zeros(len(self.springs)))
+        if len(self.axial_damping_Ns) != len(self.springs):
+            object.__setattr__(self, "axial_damping_Ns", np.zeros(len(self.springs)))
         if len(self.external_force_N) != len(self.position_m):
             object.__setattr__(self, "external_force_N", np.zeros((len(self.position_m), 3)))
 
@@ -111,8 +116,8 @@ class ModelBuilder:
         self._ncomp: list[np.ndarray] = []
         self._n = 0
         self._spr: dict[str, list[np.ndarray]] = {
-            k: [] for k in ("ij", "l0", "ea", "ea2", "tonly", "width", "dtw", "cn", "ct", "re",
-                            "comp")
+            k: [] for k in ("ij", "l0", "ea", "ea2", "ba", "tonly", "width", "dtw", "cn", "ct",
+                            "re", "comp")
         }
         self._tri: list[np.ndarray] = []
         self._tri_sn: list[np.ndarray] = []
@@ -175,6 +180,7 @@ class ModelBuilder:
         reynolds_cd=False,
         rest_length_m=None,
         quadratic_stiffness_N=0.0,
+        axial_damping_Ns=0.0,
     ) -> np.ndarray:
         """Add springs i–j; their mass (linear density × rest length) and displaced volume are
         lumped half to each end, with cylinder added mass C_a × ρ × volume."""
@@ -196,6 +202,7 @@ class ModelBuilder:
         self._spr["l0"].append(rest)
         self._spr["ea"].append(b(axial_stiffness_N))
         self._spr["ea2"].append(b(quadratic_stiffness_N))
+        self._spr["ba"].append(b(axial_damping_Ns))
         self._spr["tonly"].append(b(tension_only, bool))
         self._spr["width"].append(b(drag_width_m))
         self._spr["dtw"].append(b(twine_diameter_m))
@@ -251,7 +258,8 @@ class ModelBuilder:
         if s["ij"] is None:
             s = {
                 "ij": np.zeros((0, 2), np.int64),
-                **{k: np.zeros(0) for k in ("l0", "ea", "ea2", "width", "dtw", "cn", "ct")},
+                **{k: np.zeros(0) for k in ("l0", "ea", "ea2", "ba", "width", "dtw", "cn",
+                                            "ct")},
                 "tonly": np.zeros(0, bool), "re": np.zeros(0, bool), "comp": np.zeros(0, int),
             }
         free = ~np.concatenate(self._fixed)
@@ -295,6 +303,7 @@ class ModelBuilder:
             contact_side=contact_side,
             wetting_radius_m=wet_radius,
             quadratic_stiffness_N=s["ea2"],
+            axial_damping_Ns=s["ba"],
             external_force_N=external,
             node_sets=dict(self.node_sets),
             info=dict(self.info, n_nodes=n),

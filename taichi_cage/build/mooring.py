@@ -92,6 +92,7 @@ def line_properties(lt: LineType, rho_w: float, g: float) -> dict:
         added_mass_coefficient=(lt.added_mass_coefficient
                                 if lt.added_mass_coefficient is not None else ca),
         weight_N_m=(mass - rho_w * volume) * g,
+        damping_ratio=lt.internal_damping_ratio,
     )
 
 
@@ -172,6 +173,8 @@ def _add_line(b: ModelBuilder, start: int, end: int, pos: np.ndarray, length: fl
     nodes = np.concatenate([[start], interior, [end]]).astype(np.int64)
     ca = b.ca_line
     b.ca_line = props["added_mass_coefficient"]  # this line's own C_a for its lumped volume
+    seg = length / n
+    damping = props["damping_ratio"] * 2.0 * seg * math.sqrt(props["ea_N"] * props["mass_kg_m"])
     try:
         springs = b.add_springs(
             nodes[:-1], nodes[1:], component=Component.MOORING, axial_stiffness_N=props["ea_N"],
@@ -179,7 +182,8 @@ def _add_line(b: ModelBuilder, start: int, end: int, pos: np.ndarray, length: fl
             linear_volume_m3_m=props["volume_m3_m"], drag_width_m=props["diameter_m"],
             twine_diameter_m=props["diameter_m"], normal_cd=props["normal_cd"],
             tangential_cd=props["tangential_cd"], reynolds_cd=False,
-            rest_length_m=length / n, quadratic_stiffness_N=props["ea2_N"])
+            rest_length_m=seg, quadratic_stiffness_N=props["ea2_N"],
+            axial_damping_Ns=damping)
     finally:
         b.ca_line = ca
     return nodes, springs

@@ -143,6 +143,8 @@ class CageSystem:
         self.ea = ti.field(real, max(s, 1))
         self.ea2 = ti.field(real, max(s, 1))  # nonlinear line law's quadratic term
         self.has_quadratic = bool(np.any(model.quadratic_stiffness_N != 0))
+        self.ba = ti.field(real, max(s, 1))  # internal damping of line segments [N·s]
+        self.has_damping = bool(np.any(model.axial_damping_Ns != 0))
         self.tonly = ti.field(i32, max(s, 1))
         self.width = ti.field(real, max(s, 1))
         self.dtw = ti.field(real, max(s, 1))
@@ -201,6 +203,7 @@ class CageSystem:
             runtime.upload(self.l0, model.rest_length_m)
             runtime.upload(self.ea, model.axial_stiffness_N)
             runtime.upload(self.ea2, model.quadratic_stiffness_N)
+            runtime.upload(self.ba, model.axial_damping_Ns)
             runtime.upload(self.tonly, model.tension_only.astype(np.int32))
             runtime.upload(self.width, model.drag_width_m)
             runtime.upload(self.dtw, model.twine_diameter_m)
@@ -320,6 +323,15 @@ class CageSystem:
         if not np.any(free):
             return math.inf
         dt = float(np.min(np.sqrt(2 * m[free] / self.node_stiffness[free])))
+        if self.has_damping:
+            # a damper c = BA / l0 between two nodes: explicit steps need dt · Σc / m < 1
+            c = self.model.axial_damping_Ns / self.model.rest_length_m
+            csum = np.zeros(self.n)
+            np.add.at(csum, self.model.springs[:, 0], c)
+            np.add.at(csum, self.model.springs[:, 1], c)
+            damped = free & (csum > 0)
+            if np.any(damped):
+                dt = min(dt, float(np.min(m[damped] / csum[damped])))
         if self.has_friction:
             # the regularised friction is a damper μN / v_reg with N up to the node's weight:
             # explicit steps need dt · μ g / v_reg < 2
@@ -389,6 +401,11 @@ class CageSystem:
             tension = self.ea[s] * strain
             if ti.static(self.has_quadratic):
                 tension += self.ea2[s] * strain * ti.max(strain, 0.0)
+            if ti.static(self.has_damping):
+                # structural damping on the strain rate (MoorDyn's BA); a slack rope has none
+                rate = (V[j] - V[i]).dot(e) * use_vel / self.l0[s]
+                if strain > 0.0 or self.tonly[s] == 0:
+                    tension += self.ba[s] * rate
             if strain < 0.0 and self.tonly[s] != 0:
                 tension *= self.slack
             self.spring_t[s] = tension * e

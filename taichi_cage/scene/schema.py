@@ -345,6 +345,11 @@ class LineType(Strict):
     normal_cd: float | None = Field(None, ge=0, lt=10)
     tangential_cd: float | None = Field(None, ge=0, lt=10)
     added_mass_coefficient: float | None = Field(None, ge=0, lt=10)
+    #: structural damping of the line's segments as a fraction ζ of a segment's critical
+    #: axial damping (BA = ζ · 2 l sqrt(EA m) per segment of length l, mass m per metre; as
+    #: MoorDyn's negative BA, Hall 2015): numerical, it takes out the axial chatter of stiff,
+    #: light lines in transients; 0 = none
+    internal_damping_ratio: float = Field(0.0, ge=0, le=1)
 
 
 class Anchor(Strict):
