@@ -419,8 +419,7 @@ class CageSystem:
                 if ti.static(self.has_waves):
                     um = 0.5 * (self.flow_u[i] + self.flow_u[j])
                 vr = um - 0.5 * (V[i] * use_vel + V[j] * use_vel)
-                vt_along = vr.dot(e)  # |V_t| (e is a unit vector)
-                vt = vt_along * e
+                vt = vr.dot(e) * e
                 vn = vr - vt
                 vn_mag = vn.norm()
                 cn = self.cn[s]
@@ -428,7 +427,7 @@ class CageSystem:
                     if self.use_re[s] != 0:
                         cn = choo_casarella_cn(vn_mag * self.dtw[s] / self.nu)
                 fb = (0.25 * wet_bar * self.rho * self.width[s] * length) * (
-                    cn * vn_mag * vn + self.ct[s] * ti.abs(vt_along) * vt)
+                    cn * vn_mag * vn + self.ct[s] * vt.norm() * vt)
             self.spring_h[s] = fb
 
     @ti.func
