@@ -13,8 +13,9 @@
 
 Runs go to ``OUT/<group>/<key=value,...>/`` in worker processes (default one per core);
 finished runs are skipped, so an interrupted sweep resumes. ``OUT/results.csv`` (one row per
-run: group, parameters, converged, metrics, wall time) is rewritten, whole and atomically, as
-each run finishes.
+run: group, parameters, converged, metrics, wall time; for transient runs also the maxima and
+minima of :data:`STATISTIC_EXTREMES` and every mooring tension, :func:`statistic_columns`) is
+rewritten, whole and atomically, as each run finishes.
 """
 
 from __future__ import annotations
@@ -39,6 +40,38 @@ METRICS = [
     "egg_net_bottom_depth_downstream_m", "contacts", "max_penetration_m",
     "contact_thickness_m", "bottom_centre_depth_m", "error",
 ]
+
+
+#: transient runs: maxima and minima of these ``summary["statistics"]`` series (after the
+#: ramp-up) become columns ``max_<series>`` / ``min_<series>``; every mooring line's anchor and
+#: fairlead tension series gets its ``max_`` column, and ``max_anchor_tension_N`` /
+#: ``max_fairlead_tension_N`` are the largest over all lines
+STATISTIC_EXTREMES = {
+    "collar_pitch_deg": ("max", "min"), "collar_heave_m": ("max", "min"),
+    "collar_surge_m": ("max", "min"), "volume_ratio": ("min",), "max_tension_N": ("max",),
+}
+TENSION_PREFIXES = ("anchor_tension_", "fairlead_tension_", "leg_tension_")
+
+
+def statistic_columns(summary: dict) -> dict:
+    """The sweep's columns from a transient run's ``statistics`` (empty for steady runs)."""
+    stats = summary.get("statistics")
+    if not isinstance(stats, dict):
+        return {}
+    out: dict = {}
+    for key, kinds in STATISTIC_EXTREMES.items():
+        if isinstance(stats.get(key), dict):
+            for kind in kinds:
+                out[f"{kind}_{key}"] = stats[key][kind]
+    for end in ("anchor", "fairlead"):
+        series = {k: v for k, v in stats.items()
+                  if k.startswith(f"{end}_tension_") and isinstance(v, dict)}
+        if series:
+            out[f"max_{end}_tension_N"] = max(v["max"] for v in series.values())
+    for key, v in stats.items():
+        if key.startswith(TENSION_PREFIXES) and isinstance(v, dict):
+            out[f"max_{key}"] = v["max"]
+    return out
 
 
 def _fmt(v) -> str:
@@ -113,9 +146,15 @@ def results_rows(jobs: list[Job], summaries: dict[int, dict]) -> list[dict]:
                 row[m] = (s.get("drag_N") or [math.nan])[0]
             else:
                 row[m] = s.get(m, "")
+        row.update(statistic_columns(s))
         rows.append(row)
     _add_volume_differences(rows)
-    return rows
+    # rows of steady and transient runs (or of different moorings) have different statistic
+    # columns: every row gets all of them, in first-seen order, empty where a run has none
+    keys: list[str] = []
+    for r in rows:
+        keys += [k for k in r if k not in keys]
+    return [{k: r.get(k, "") for k in keys} for r in rows]
 
 
 def _add_volume_differences(rows: list[dict]) -> None:

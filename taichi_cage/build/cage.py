@@ -330,7 +330,8 @@ def _build_lower_rim(b: ModelBuilder, scene: Scene, net_radius: float) -> dict:
     D = lr.tube_diameter_m
     seg_len = 2 * Rr * math.sin(math.pi / na)
     a = lr.lattice_size_m or seg_len / 2
-    zc = -c.depth_m - 0.5 * a - D  # upper face one tube diameter below the net's lower edge
+    # upper face one tube diameter (or ``hang_length_m``) below the net's lower edge
+    zc = -c.depth_m - 0.5 * a - (lr.hang_length_m if lr.hang_length_m is not None else D)
     th = 2 * math.pi * np.arange(na) / na
     ea_edge = lr.bending_stiffness_factor * lr.youngs_modulus_Pa * math.pi * D**4 / (64 * a * a)
     cor, _ = _lattice_ring(b, Rr, zc, th, a, ea_edge, Component.LOWER_RIM,

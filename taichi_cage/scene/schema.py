@@ -182,6 +182,9 @@ class LowerRim(Strict):
     #: factor on the tube's bending stiffness EI (sensitivity studies; 1 = solid steel rod)
     bending_stiffness_factor: float = Field(1.0, gt=0, le=1e4)
     drag_coefficient: float = Field(1.2, gt=0, lt=5)  # circular cylinder, subcritical Re
+    #: vertical drop from the net's lower edge to the rim's upper face (the lacing lines'
+    #: height); None = one tube diameter. 001 §3.1 hangs its bottom collar on 5 cm lines
+    hang_length_m: float | None = Field(None, gt=0, lt=1000)
 
 
 class Sinkers(Strict):
