@@ -9,6 +9,7 @@ a crash never leaves a half-written result.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import json
 import math
@@ -169,14 +170,16 @@ def sea_for(scene: Scene):
     depth, g = scene.water.depth_m, scene.water.gravity_m_s2
     try:
         if w.kind == "regular":
-            return regular_wave(w.height_m, w.period_s, depth, along, direction, g=g)
-        return jonswap_sea(w.significant_height_m, w.peak_period_s, depth, gamma=w.gamma,
-                           n_components=w.components, f_min_hz=w.min_frequency_hz,
-                           f_max_hz=w.max_frequency_hz, seed=w.seed, current_m_s=along,
-                           direction_deg=direction, g=g)
+            sea = regular_wave(w.height_m, w.period_s, depth, along, direction, g=g)
+        else:
+            sea = jonswap_sea(w.significant_height_m, w.peak_period_s, depth, gamma=w.gamma,
+                              n_components=w.components, f_min_hz=w.min_frequency_hz,
+                              f_max_hz=w.max_frequency_hz, seed=w.seed, current_m_s=along,
+                              direction_deg=direction, g=g)
     except ValueError as exc:
         key = "waves.period_s" if w.kind == "regular" else "waves.peak_period_s"
         raise SceneError(f"{key}: {exc}") from None
+    return dataclasses.replace(sea, stretching=w.stretching)
 
 
 def seabed_for(scene: Scene) -> dict | None:

@@ -178,6 +178,41 @@ def test_no_water_load_above_the_instantaneous_surface():
     assert np.allclose(s.force.to_numpy()[0], want, rtol=1e-12, atol=1e-12)
 
 
+def test_wheeler_stretching_puts_the_mean_level_velocity_at_the_crest():
+    """Wheeler stretching (DNV-RP-C205 §3.2.3): at the instantaneous surface under a crest the
+    horizontal velocity is linear theory's mean-level value a ω_r coth(kd), not the
+    extrapolated a ω_r cosh k(η+d)/sinh kd; at the bed both agree; and the kernels' flow
+    prepass gives the same velocities as the numpy sea at nodes above, at and below the mean
+    level."""
+    import dataclasses
+
+    from taichi_cage.build.model import ModelBuilder
+    from taichi_cage.components import Component
+    from taichi_cage.physics.system import CageSystem
+
+    plain = regular_wave(0.35, 1.6, 1.0, current_m_s=0.08)
+    sea = dataclasses.replace(plain, stretching="wheeler")
+    a, k, wr = 0.175, plain.k[0], plain.omega_r[0]
+    crest = np.array([0.0, 0.0, a])  # x = 0, t = 0: a crest of height a
+    assert sea.velocity(crest, 0.0)[0] == pytest.approx(a * wr / math.tanh(k), rel=1e-12)
+    assert plain.velocity(crest, 0.0)[0] == pytest.approx(
+        a * wr * math.cosh(k * (a + 1.0)) / math.sinh(k), rel=1e-12)
+    assert plain.velocity(crest, 0.0)[0] > 1.3 * sea.velocity(crest, 0.0)[0]  # steep wave
+    bed = np.array([0.3, 0.0, -1.0])
+    assert np.allclose(sea.velocity(bed, 0.2), plain.velocity(bed, 0.2), rtol=1e-12)
+    # the kernels agree with the numpy sea
+    pts = np.array([[0.0, 0.0, 0.1], [0.4, 0.0, 0.0], [0.9, 0.0, -0.3], [1.7, 0.0, -0.8]])
+    b = ModelBuilder(RHO, 1.0)
+    nodes = b.add_nodes(pts, Component.SINKER)
+    b.add_point_mass(nodes, 1.0, 1e-4)
+    s = CageSystem(b.finish(), RHO, NU, G, 0.0, waves=sea)
+    s.set_current([0.08, 0.0, 0.0])
+    s.flow_time[None] = 0.3
+    s.compute_forces(1.0, 1)
+    want = sea.velocity(pts, 0.3) + np.array([0.08, 0.0, 0.0])
+    assert np.allclose(s.flow_u.to_numpy(), want, rtol=1e-12, atol=1e-14)
+
+
 def test_symplectic_euler_energy_does_not_grow(make_scene):
     """An undamped spring network in air (a stretched, tilted chain of springs that also
     carry compression, fixed at both ends, released from rest off equilibrium): symplectic

@@ -280,6 +280,7 @@ class CageSystem:
         self.wave_den = ti.field(real, nw)  # 1 − exp(−2kd): the profiles' denominator
         self.wave_dir = ti.Vector.field(3, real, ())
         self.wave_depth = float(waves.depth_m) if waves is not None else 1.0
+        self.wheeler = waves is not None and getattr(waves, "stretching", "none") == "wheeler"
         self.flow_u = ti.Vector.field(3, real, n)  # water velocity (current, shielded, + waves)
         self.flow_a = ti.Vector.field(3, real, n)  # local acceleration of the water
         self.eta = ti.field(real, n)  # surface elevation above the node
@@ -498,6 +499,14 @@ class CageSystem:
             s = xi.x * e.x + xi.y * e.y
             eta, us, uz, a_s, a_z = 0.0, 0.0, 0.0, 0.0, 0.0
             dus_ds, dus_dz, duz_dz = 0.0, 0.0, 0.0
+            z = xi.z  # the height the profiles are taken at
+            if ti.static(self.wheeler):
+                # Wheeler stretching: z' = d (z − η) / (d + η) (see waves.Sea.profile_height)
+                eta_w = 0.0
+                for c in range(self.n_waves):
+                    th = self.wave_k[c] * s - self.wave_w[c] * t + self.wave_phase[c]
+                    eta_w += g * self.wave_a[c] * ti.cos(th)
+                z = d * (xi.z - eta_w) / (d + eta_w)
             for c in range(self.n_waves):
                 k = self.wave_k[c]
                 th = k * s - self.wave_w[c] * t + self.wave_phase[c]
@@ -505,8 +514,8 @@ class CageSystem:
                 a = g * self.wave_a[c]
                 eta += a * cs
                 den = self.wave_den[c]
-                up = ti.exp(k * xi.z)
-                dn = ti.exp(-k * (xi.z + 2.0 * d))
+                up = ti.exp(k * z)
+                dn = ti.exp(-k * (z + 2.0 * d))
                 ch = (up + dn) / den  # cosh k(z+d) / sinh kd
                 sh = (up - dn) / den  # sinh k(z+d) / sinh kd
                 amp = a * self.wave_wr[c]

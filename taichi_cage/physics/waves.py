@@ -15,10 +15,12 @@ and with θ = k s − ω t + φ (s the distance along the wave direction)
 
 The wave part of the velocity is what this module returns (the current is added by the
 caller, with its shielding). Accelerations are material derivatives (see
-:meth:`Sea.acceleration`), what a Morison inertia term needs. Above the mean level under a
-crest the profile is
-extrapolated (linear theory says nothing there; the load stops at the instantaneous surface,
-which the solver checks per node).
+:meth:`Sea.acceleration`), what a Morison inertia term needs. Linear theory says nothing above
+the mean level under a crest: ``stretching="none"`` extrapolates the profile there;
+``"wheeler"`` (Wheeler 1970; DNV-RP-C205 §3.2.3) evaluates it at the stretched height
+z' = d (z − η) / (d + η), so the velocity at the instantaneous surface is the mean-level
+value and the profile is squeezed into the trough. Either way the load stops at the
+instantaneous surface, which the solver checks per node.
 
 Numpy only: the solver copies the components into Taichi fields.
 """
@@ -76,6 +78,7 @@ class Sea:
     current_m_s: float = 0.0  # current component along the wave direction
     direction_deg: float = 0.0
     g: float = G
+    stretching: str = "none"  # "none" (extrapolated above the mean level) or "wheeler"
 
     def __post_init__(self):
         for name in ("amplitude_m", "omega_rad_s", "phase_rad"):
@@ -100,6 +103,16 @@ class Sea:
         """η at horizontal positions ``x`` (..., ≥2) and times ``t`` (broadcast)."""
         return np.sum(self.amplitude_m * np.cos(self._theta(x, t)), axis=-1)
 
+    def profile_height(self, x, t) -> np.ndarray:
+        """The height the profiles are evaluated at: z, or Wheeler's d (z − η) / (d + η)."""
+        x = np.asarray(x, float)
+        z = x[..., 2]
+        if self.stretching == "wheeler":
+            eta = self.elevation(x, t)
+            d = self.depth_m
+            z = d * (z - eta) / (d + eta)
+        return z
+
     def _profiles(self, z):
         """cosh k(z+d)/sinh kd and sinh k(z+d)/sinh kd, in decaying exponentials (no
         overflow for short components in deep water; the kernels use the same form)."""
@@ -113,7 +126,7 @@ class Sea:
         """Wave particle velocity (without the current) at points ``x`` (..., 3)."""
         x = np.asarray(x, float)
         th = self._theta(x, t)
-        ch, sh = self._profiles(x[..., 2])
+        ch, sh = self._profiles(self.profile_height(x, t))
         amp = self.amplitude_m * self.omega_r
         us = np.sum(amp * ch * np.cos(th), axis=-1)
         uz = np.sum(amp * sh * np.sin(th), axis=-1)
@@ -128,7 +141,7 @@ class Sea:
         kinematics are taken at its instantaneous position. ``convective=False``: ∂u/∂t."""
         x = np.asarray(x, float)
         th = self._theta(x, t)
-        ch, sh = self._profiles(x[..., 2])
+        ch, sh = self._profiles(self.profile_height(x, t))
         amp = self.amplitude_m * self.omega_r
         c, s_ = np.cos(th), np.sin(th)
         a_s = np.sum(amp * self.omega_rad_s * ch * s_, axis=-1)

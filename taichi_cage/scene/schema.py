@@ -58,6 +58,10 @@ class Waves(Strict):
     max_frequency_hz: float | None = Field(None, gt=0)  # default 10 / Tp
     seed: int = Field(0, ge=0)
     direction_deg: float | None = Field(None, ge=-360, le=360)
+    #: kinematics above the mean level: ``wheeler`` stretching (Wheeler 1970, recommended for
+    #: linear waves by DNV-RP-C205 §3.2.3: the surface gets the mean-level velocity) or
+    #: ``none`` (the linear profile extrapolated up to the crest)
+    stretching: Literal["wheeler", "none"] = "wheeler"
 
 
 class Current(Strict):
