@@ -12,14 +12,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from steady_helpers import relax_scene
 
 from taichi_cage.build import build_structure
 from taichi_cage.build.mooring import end_tensions
-from taichi_cage.physics.system import CageSystem
-from taichi_cage.run import run_scene, seabed_for
+from taichi_cage.run import run_scene
 from taichi_cage.scene import apply_overrides, scene_from_dict
 from taichi_cage.scene.loader import read_scene_yaml
-from taichi_cage.solvers import Monitor, SteadySolver
 from taichi_cage.sweep import expand, results_rows, statistic_columns
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -59,12 +58,7 @@ def test_scene_builds_as_laid_out():
 
 
 def _steady(scene):
-    model = build_structure(scene)
-    s = CageSystem(model, scene.water.density_kg_m3, scene.water.kinematic_viscosity_m2_s,
-                   scene.water.gravity_m_s2, scene.solver.slack_stiffness_fraction,
-                   seabed=seabed_for(scene))
-    res = SteadySolver().run(s, scene, Monitor(s, scene, quiet=True))
-    assert res.converged, res.message
+    model, s = relax_scene(scene)
     return end_tensions(model, s.positions(), s.slack)
 
 

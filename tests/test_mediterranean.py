@@ -9,13 +9,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from steady_helpers import relax_scene
 
 from taichi_cage.build import build_structure
 from taichi_cage.build.mooring import end_tensions
-from taichi_cage.physics.system import CageSystem
-from taichi_cage.run import run_scene, seabed_for
+from taichi_cage.run import run_scene
 from taichi_cage.scene import load_scene
-from taichi_cage.solvers import Monitor, SteadySolver
 
 SCENE = Path(__file__).resolve().parents[1] / "scenes" / "mediterranean_tuna_50m.yaml"
 #: 16 columns (a collar node every 22.5°, so one at each line's angle), 3 rings, 3 bottom rings
@@ -51,12 +50,7 @@ def test_mirror_lines_carry_equal_tensions_at_rest():
     elastic catenary the anchors' radius was chosen for."""
     scene = coarse("waves.kind=none", "current.speed_m_s=0", "solver.kind=steady",
                    "solver.residual_tol_N=0.5", "solver.max_iterations=400000")
-    model = build_structure(scene)
-    s = CageSystem(model, scene.water.density_kg_m3, scene.water.kinematic_viscosity_m2_s,
-                   scene.water.gravity_m_s2, scene.solver.slack_stiffness_fraction,
-                   seabed=seabed_for(scene))
-    res = SteadySolver().run(s, scene, Monitor(s, scene, quiet=True))
-    assert res.converged, res.message
+    model, s = relax_scene(scene)
     t = end_tensions(model, s.positions())
     for a, b in MIRRORS:
         assert t[f"fairlead_tension_{a}_N"] == pytest.approx(t[f"fairlead_tension_{b}_N"],

@@ -9,14 +9,13 @@ import math
 
 import numpy as np
 import pytest
+from steady_helpers import relax_scene
 
 from taichi_cage.build import build_structure
 from taichi_cage.build.mooring import end_tensions
 from taichi_cage.physics.catenary import line_with_touchdown
-from taichi_cage.physics.system import CageSystem
-from taichi_cage.run import run_scene, seabed_for
+from taichi_cage.run import run_scene
 from taichi_cage.scene import SceneError, scene_from_dict
-from taichi_cage.solvers import Monitor, SteadySolver
 
 RHO, G = 1025.0, 9.81
 
@@ -45,14 +44,7 @@ def single_line(**solver) -> dict:
     }
 
 
-def relaxed(scene):
-    model = build_structure(scene)
-    s = CageSystem(model, scene.water.density_kg_m3, scene.water.kinematic_viscosity_m2_s,
-                   scene.water.gravity_m_s2, scene.solver.slack_stiffness_fraction,
-                   seabed=seabed_for(scene))
-    res = SteadySolver().run(s, scene, Monitor(s, scene, quiet=True))
-    assert res.converged, res.message
-    return model, s
+relaxed = relax_scene
 
 
 def test_line_from_the_seabed_matches_the_elastic_catenary():
