@@ -60,8 +60,10 @@ def main(argv=None) -> int:
     ap.add_argument("--rk4-run", help="finished RK4 run folder (skip running it)")
     ap.add_argument("--steady-run", help="finished steady run folder (skip running it)")
     ap.add_argument("--t-end", type=float, default=40.0, help="RK4 physical time [s]")
-    ap.add_argument("--settle", type=float, default=1e-3,
+    ap.add_argument("--settle", type=float, default=1e-2,
                     help="relative volume band for 'settled'")
+    ap.add_argument("--rk4-paused-s", type=float, default=0.0,
+                    help="seconds the RK4 process was stopped (SIGSTOP), left out of its wall")
     args = ap.parse_args(argv)
     work = ROOT / "runs" / "steady_vs_rk4"
     steady_dir = Path(args.steady_run) if args.steady_run else work / "steady"
@@ -79,13 +81,14 @@ def main(argv=None) -> int:
         "threads": 1, "precision": "f64",
         "steady": {"wall_s": steady["wall_time_s"], "iterations": steady["steps"],
                    "converged": steady["converged"]},
-        "rk4": {"wall_s": rk4["wall_time_s"], "steps": rk4["steps"],
+        "rk4": {"wall_s": rk4["wall_time_s"] - args.rk4_paused_s, "steps": rk4["steps"],
+                "paused_s": args.rk4_paused_s, "interrupted": rk4.get("interrupted", False),
                 "sim_time_s": rk4["sim_time_s"], "dt_s": rk4.get("solver_dt_s"),
-                "steps_per_s": rk4["steps"] / rk4["wall_time_s"],
+                "steps_per_s": rk4["steps"] / (rk4["wall_time_s"] - args.rk4_paused_s),
                 **settle_time(rk4_dir / "timeseries.csv", args.settle)},
         "metrics": {k: {"steady": steady.get(k), "rk4": rk4.get(k)} for k in METRICS},
     }
-    result["speed_up"] = rk4["wall_time_s"] / steady["wall_time_s"]
+    result["speed_up"] = result["rk4"]["wall_s"] / steady["wall_time_s"]
     out = Path(args.out)
     tmp = out.with_name(f".{out.name}.tmp")
     tmp.write_text(json.dumps(result, indent=2) + "\n")
