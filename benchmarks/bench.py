@@ -385,23 +385,46 @@ def build_numba():
         return 1.1 + 4.0 / math.sqrt(min(re, 2.33e5))
 
     @njit(inline="always", fastmath=True)
-    def node(i, xs, vs, xd, vd, ke, off, nbr, sid, use_sid, l0, ea, tonly, width, dtw, cn_a,
-             ct_a, use_re, mass, vol, added, cda, fixed, shield, dt, ux, uy, uz, slack):
-        xi0, xi1, xi2 = xs[i, 0], xs[i, 1], xs[i, 2]
-        vi0, vi1, vi2 = vs[i, 0], vs[i, 1], vs[i, 2]
-        wet = min(1.0, max(0.0, 1.0 - xi2 / band))
+    def point_load(i, xs, vs, mass, vol, cda, shield, ux, uy, uz):
+        """A node's own load: weight, buoyancy (5 cm band) and sphere drag (the part of
+        CageSystem.node_force before its springs); returns the wetted fraction, f, f_hydro."""
+        wet = min(1.0, max(0.0, 1.0 - xs[i, 2] / band))
         f0, f1, f2 = 0.0, 0.0, -mass[i] * G
         h0, h1, h2 = 0.0, 0.0, 0.0
         if wet > 0.0:
             f2 += wet * RHO * vol[i] * G
             if cda[i] > 0.0:
-                r0 = ux * shield[i] - vi0
-                r1 = uy * shield[i] - vi1
-                r2 = uz * shield[i] - vi2
+                r0 = ux * shield[i] - vs[i, 0]
+                r1 = uy * shield[i] - vs[i, 1]
+                r2 = uz * shield[i] - vs[i, 2]
                 c = 0.5 * wet * RHO * cda[i] * math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
                 h0 += c * r0
                 h1 += c * r1
                 h2 += c * r2
+        return wet, f0, f1, f2, h0, h1, h2
+
+    @njit(inline="always", fastmath=True)
+    def update(i, xs, vs, xd, vd, ke, f0, f1, f2, wet, mass, added, fixed, dt):
+        """CageSystem._se_node's symplectic-Euler update on the node's total force."""
+        if fixed[i] != 0:
+            xd[i, 0], xd[i, 1], xd[i, 2] = xs[i, 0], xs[i, 1], xs[i, 2]
+            vd[i, 0], vd[i, 1], vd[i, 2] = 0.0, 0.0, 0.0
+        else:
+            m = mass[i] + wet * added[i]
+            w0 = vs[i, 0] + dt * f0 / m
+            w1 = vs[i, 1] + dt * f1 / m
+            w2 = vs[i, 2] + dt * f2 / m
+            vd[i, 0], vd[i, 1], vd[i, 2] = w0, w1, w2
+            xd[i, 0], xd[i, 1] = xs[i, 0] + dt * w0, xs[i, 1] + dt * w1
+            xd[i, 2] = xs[i, 2] + dt * w2
+            ke[i] = 0.5 * m * (w0 * w0 + w1 * w1 + w2 * w2)
+
+    @njit(inline="always", fastmath=True)
+    def node(i, xs, vs, xd, vd, ke, off, nbr, sid, use_sid, l0, ea, tonly, width, dtw, cn_a,
+             ct_a, use_re, mass, vol, added, cda, fixed, shield, dt, ux, uy, uz, slack):
+        xi0, xi1, xi2 = xs[i, 0], xs[i, 1], xs[i, 2]
+        vi0, vi1, vi2 = vs[i, 0], vs[i, 1], vs[i, 2]
+        wet, f0, f1, f2, h0, h1, h2 = point_load(i, xs, vs, mass, vol, cda, shield, ux, uy, uz)
         for p in range(off[i], off[i + 1]):
             s = sid[p] if use_sid else p
             j = nbr[p]
@@ -435,20 +458,7 @@ def build_numba():
                 h0 += c * (a * n0 + bt * t0)
                 h1 += c * (a * n1 + bt * t1)
                 h2 += c * (a * n2 + bt * t2)
-        f0 += h0
-        f1 += h1
-        f2 += h2
-        if fixed[i] != 0:
-            xd[i, 0], xd[i, 1], xd[i, 2] = xi0, xi1, xi2
-            vd[i, 0], vd[i, 1], vd[i, 2] = 0.0, 0.0, 0.0
-        else:
-            m = mass[i] + wet * added[i]
-            w0 = vi0 + dt * f0 / m
-            w1 = vi1 + dt * f1 / m
-            w2 = vi2 + dt * f2 / m
-            vd[i, 0], vd[i, 1], vd[i, 2] = w0, w1, w2
-            xd[i, 0], xd[i, 1], xd[i, 2] = xi0 + dt * w0, xi1 + dt * w1, xi2 + dt * w2
-            ke[i] = 0.5 * m * (w0 * w0 + w1 * w1 + w2 * w2)
+        update(i, xs, vs, xd, vd, ke, f0 + h0, f1 + h1, f2 + h2, wet, mass, added, fixed, dt)
 
     @njit(parallel=True, fastmath=True)
     def step(xs, vs, xd, vd, ke, off, nbr, sid, use_sid, l0, ea, tonly, width, dtw, cn_a, ct_a,
@@ -511,21 +521,7 @@ def build_numba():
     def node_once(i, xs, vs, xd, vd, ke, off, sid, sign, ft, fh, mass, vol, added, cda, fixed,
                   shield, dt, ux, uy, uz):
         """CageSystem._se_node on the spring pass's arrays: the gather in CSR order."""
-        xi0, xi1, xi2 = xs[i, 0], xs[i, 1], xs[i, 2]
-        vi0, vi1, vi2 = vs[i, 0], vs[i, 1], vs[i, 2]
-        wet = min(1.0, max(0.0, 1.0 - xi2 / band))
-        f0, f1, f2 = 0.0, 0.0, -mass[i] * G
-        h0, h1, h2 = 0.0, 0.0, 0.0
-        if wet > 0.0:
-            f2 += wet * RHO * vol[i] * G
-            if cda[i] > 0.0:
-                r0 = ux * shield[i] - vi0
-                r1 = uy * shield[i] - vi1
-                r2 = uz * shield[i] - vi2
-                c = 0.5 * wet * RHO * cda[i] * math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
-                h0 += c * r0
-                h1 += c * r1
-                h2 += c * r2
+        wet, f0, f1, f2, h0, h1, h2 = point_load(i, xs, vs, mass, vol, cda, shield, ux, uy, uz)
         for p in range(off[i], off[i + 1]):
             s = sid[p]
             g = sign[p]
@@ -535,20 +531,7 @@ def build_numba():
             h0 += fh[s, 0]
             h1 += fh[s, 1]
             h2 += fh[s, 2]
-        f0 += h0
-        f1 += h1
-        f2 += h2
-        if fixed[i] != 0:
-            xd[i, 0], xd[i, 1], xd[i, 2] = xi0, xi1, xi2
-            vd[i, 0], vd[i, 1], vd[i, 2] = 0.0, 0.0, 0.0
-        else:
-            m = mass[i] + wet * added[i]
-            w0 = vi0 + dt * f0 / m
-            w1 = vi1 + dt * f1 / m
-            w2 = vi2 + dt * f2 / m
-            vd[i, 0], vd[i, 1], vd[i, 2] = w0, w1, w2
-            xd[i, 0], xd[i, 1], xd[i, 2] = xi0 + dt * w0, xi1 + dt * w1, xi2 + dt * w2
-            ke[i] = 0.5 * m * (w0 * w0 + w1 * w1 + w2 * w2)
+        update(i, xs, vs, xd, vd, ke, f0 + h0, f1 + h1, f2 + h2, wet, mass, added, fixed, dt)
 
     @njit(parallel=True, fastmath=True)
     def step_once(xs, vs, xd, vd, ke, ft, fh, off, sid, sign, si, sj, l0, ea, tonly, width, dtw,
