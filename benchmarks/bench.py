@@ -60,6 +60,8 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+from taichi_cage.output.files import write_text  # noqa: E402
+
 SCHEMA = "taichi_cage.bench/2"
 
 # environment of every benchmark structure
@@ -1472,19 +1474,7 @@ def _merge(objs):
 
 def write_json_atomic(path: Path, data: dict) -> None:
     """Write JSON to a temporary file next to ``path``, then rename it into place."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=str(path.parent))
-    try:
-        os.fchmod(fd, 0o644)
-        with os.fdopen(fd, "w") as fh:
-            json.dump(data, fh, indent=1, default=_json_default)
-            fh.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    write_text(path, json.dumps(data, indent=1, default=_json_default) + "\n")
 
 
 def _json_default(o):

@@ -22,6 +22,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from taichi_cage.batch import Job, run_jobs  # noqa: E402
+from taichi_cage.output.files import write_text  # noqa: E402
 
 SPEEDS = [0.2, 0.3, 0.4, 0.5, 0.6]
 
@@ -101,9 +102,7 @@ def main(argv=None) -> int:
         "results": table,
     }
     out = ROOT / "benchmarks" / "results" / "cage_002_study.json"
-    tmp = out.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(result, indent=2) + "\n")
-    os.replace(tmp, out)
+    write_text(out, json.dumps(result, indent=2) + "\n")
     print(markdown(result))
     print(f"study wall time {wall:.0f} s with {args.workers} workers -> {out}")
     return 0

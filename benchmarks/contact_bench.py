@@ -27,6 +27,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from taichi_cage.output.files import write_text  # noqa: E402
+
 BRUTE_LIMIT = 3_000  # egg-net nodes above which the all-pairs search is not timed
 
 
@@ -106,10 +108,7 @@ def main(argv=None) -> int:
                           "precision": "f64"},
               "rows": rows, "hash_scaling_exponent": slope}
     out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(result, indent=2) + "\n")
-    os.replace(tmp, out)
+    write_text(out, json.dumps(result, indent=2) + "\n")
     print(f"hash scaling exponent {slope:.3f} -> {out}")
     return 0
 

@@ -26,6 +26,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from taichi_cage.output.files import write_text  # noqa: E402
+
 CASE = ["current.speed_m_s=0.6", "egg_net.sinker_weight_N=78.5", "output.render=false"]
 METRICS = ("volume_ratio", "egg_net_bottom_depth_upstream_m",
            "egg_net_bottom_depth_downstream_m", "bottom_centre_depth_m", "max_tension_N",
@@ -90,9 +92,7 @@ def main(argv=None) -> int:
     }
     result["speed_up"] = result["rk4"]["wall_s"] / steady["wall_time_s"]
     out = Path(args.out)
-    tmp = out.with_name(f".{out.name}.tmp")
-    tmp.write_text(json.dumps(result, indent=2) + "\n")
-    os.replace(tmp, out)
+    write_text(out, json.dumps(result, indent=2) + "\n")
     print(json.dumps(result, indent=2))
     return 0
 

@@ -23,6 +23,8 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .output.files import copy_file
+
 
 @dataclass
 class Job:
@@ -70,9 +72,7 @@ def run_job(job: Job, keep: str = "snapshots", arch: str = "cpu") -> dict:
             out.mkdir(parents=True, exist_ok=True)
             for name in SUMMARY_FILES:
                 if (work / name).is_file():
-                    tmp = out / f".{name}.tmp{os.getpid()}"
-                    shutil.copyfile(work / name, tmp)
-                    os.replace(tmp, out / name)
+                    copy_file(work / name, out / name)
     finally:
         if work != out:
             shutil.rmtree(work, ignore_errors=True)

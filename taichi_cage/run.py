@@ -13,7 +13,6 @@ import dataclasses
 import io
 import json
 import math
-import os
 import platform
 import time
 from pathlib import Path
@@ -22,6 +21,7 @@ import numpy as np
 
 from .build import build_structure
 from .components import Component
+from .output.files import write_text
 from .scene import Scene
 
 
@@ -29,12 +29,7 @@ class RunFailed(RuntimeError):
     """The run stopped (diverged, or an unstable time step); message is one line."""
 
 
-def atomic_write_text(path: Path, text: str) -> None:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+atomic_write_text = write_text  # the one atomic writer (output/files.py)
 
 
 def _json_default(o):

@@ -12,7 +12,6 @@ No Taichi here.
 from __future__ import annotations
 
 import csv
-import os
 from collections import defaultdict
 from pathlib import Path
 
@@ -20,6 +19,8 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+
+from .files import write_with  # noqa: E402
 
 SPEED = "current.speed_m_s"
 SINKER = "egg_net.sinker_weight_N"
@@ -63,10 +64,9 @@ def _save(fig, out_dir: Path, name: str) -> list[Path]:
     paths = []
     for ext in ("png", "svg"):
         p = out_dir / f"{name}.{ext}"
-        tmp = p.with_name(f".{p.stem}.tmp{os.getpid()}.{ext}")
-        fig.savefig(tmp, dpi=120, bbox_inches="tight", metadata={"Date": None}
-                    if ext == "svg" else None)
-        os.replace(tmp, p)
+        write_with(p, lambda tmp, ext=ext: fig.savefig(
+            tmp, format=ext, dpi=120, bbox_inches="tight",
+            metadata={"Date": None} if ext == "svg" else None))
         paths.append(p)
     plt.close(fig)
     return paths

@@ -76,6 +76,7 @@ from pathlib import Path
 import numpy as np
 
 from taichi_cage.components import Component
+from taichi_cage.output.files import write_with
 from taichi_cage.output.snapshots import (
     SNAPSHOT_DIR,
     Snapshot,
@@ -738,17 +739,7 @@ def _save_png(img: np.ndarray, out_png: str | os.PathLike) -> Path:
 
     out = Path(out_png)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
-    os.close(fd)
-    try:
-        Image.fromarray(img).save(tmp, format="PNG")
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, out)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_with(out, lambda tmp: Image.fromarray(img).save(tmp, format="PNG"))
     return out
 
 
@@ -972,24 +963,9 @@ def render_timelapse(
 
     out = Path(out_gif)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
-    os.close(fd)
-    try:
-        frames[0].save(
-            tmp,
-            format="GIF",
-            save_all=True,
-            append_images=frames[1:],
-            duration=durations if len(frames) > 1 else durations[0],
-            loop=0,
-        )
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, out)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_with(out, lambda tmp: frames[0].save(
+        tmp, format="GIF", save_all=True, append_images=frames[1:],
+        duration=durations if len(frames) > 1 else durations[0], loop=0))
     return out
 
 

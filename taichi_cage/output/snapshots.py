@@ -22,13 +22,14 @@ from __future__ import annotations
 
 import os
 import re
-import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import meshio
 import numpy as np
+
+from .files import atomic_path
 
 __all__ = [
     "SNAPSHOT_DIR",
@@ -177,11 +178,7 @@ def write_snapshot(
         cell_data={COMPONENT_FIELD: cell_comp} if cells else None,
     )
 
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    tmp = Path(tmp_name)
-    try:
+    with atomic_path(path) as tmp:
         meshio.write(tmp, mesh, file_format="vtu")
         data = tmp.read_bytes()
         marker = b"<UnstructuredGrid>"
@@ -189,19 +186,8 @@ def write_snapshot(
         if pos < 0:  # pragma: no cover - meshio output format changed
             raise RuntimeError("unexpected meshio VTU output: no <UnstructuredGrid> element")
         pos += len(marker)
-        data = data[:pos] + b"\n" + _time_field_xml(time_s) + data[pos:].lstrip(b"\n")
-        with open(tmp, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        # mkstemp creates the file 0600; give it the usual permissions.
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+        tmp.write_bytes(data[:pos] + b"\n" + _time_field_xml(time_s)
+                        + data[pos:].lstrip(b"\n"))
     return path
 
 
