@@ -9,7 +9,6 @@ a crash never leaves a half-written result.
 from __future__ import annotations
 
 import csv
-import dataclasses
 import io
 import json
 import math
@@ -23,6 +22,8 @@ from .build import build_structure
 from .components import Component
 from .output.files import write_text
 from .scene import Scene
+from .scene.options import physics_options
+from .solvers.monitor import TRANSIENT_KINDS
 
 
 class RunFailed(RuntimeError):
@@ -132,60 +133,6 @@ def metrics(model, x: np.ndarray, scene: Scene) -> dict:
     return out
 
 
-def contact_settings(scene: Scene, model) -> dict | None:
-    """Contact parameters for the system, or None when the scene has no egg net."""
-    if not scene.egg_net.enabled:
-        return None
-    from .physics.contact import hertz_alpha
-
-    c = scene.contact
-    stiffness = c.stiffness
-    if stiffness == "hertz002":
-        cage, egg = scene.cage.net, scene.egg_net.net
-        stiffness = hertz_alpha(cage.diameter_m / 2, cage.youngs_modulus_Pa, c.poisson_ratio,
-                                egg.diameter_m / 2, egg.youngs_modulus_Pa, c.poisson_ratio)
-    mesh = scene.egg_net.height_m / scene.egg_net.meshes_deep
-    return {"thickness_m": c.thickness_m, "depth_m": c.search_depth_meshes * mesh,
-            "stiffness": stiffness, "rebuild_interval": c.rebuild_interval,
-            "two_way": c.two_way}
-
-
-def sea_for(scene: Scene):
-    """The scene's waves as a :class:`~taichi_cage.physics.waves.Sea`, or None. The Doppler
-    shift uses the current's component along the waves' direction."""
-    from .physics.waves import jonswap_sea, regular_wave
-    from .scene import SceneError
-
-    w = scene.waves
-    if w.kind == "none":
-        return None
-    direction = scene.current.direction_deg if w.direction_deg is None else w.direction_deg
-    along = scene.current.speed_m_s * math.cos(math.radians(direction
-                                                            - scene.current.direction_deg))
-    depth, g = scene.water.depth_m, scene.water.gravity_m_s2
-    try:
-        if w.kind == "regular":
-            sea = regular_wave(w.height_m, w.period_s, depth, along, direction, g=g)
-        else:
-            sea = jonswap_sea(w.significant_height_m, w.peak_period_s, depth, gamma=w.gamma,
-                              n_components=w.components, f_min_hz=w.min_frequency_hz,
-                              f_max_hz=w.max_frequency_hz, seed=w.seed, current_m_s=along,
-                              direction_deg=direction, g=g)
-    except ValueError as exc:
-        key = "waves.period_s" if w.kind == "regular" else "waves.peak_period_s"
-        raise SceneError(f"{key}: {exc}") from None
-    return dataclasses.replace(sea, stretching=w.stretching)
-
-
-def seabed_for(scene: Scene) -> dict | None:
-    if scene.water.depth_m is None:
-        return None
-    b = scene.water.seabed
-    return {"depth_m": scene.water.depth_m, "stiffness_Pa_m": b.stiffness_Pa_m,
-            "damping_Pa_s_m": b.damping_Pa_s_m, "friction_coefficient": b.friction_coefficient,
-            "friction_velocity_m_s": b.friction_velocity_m_s}
-
-
 def run_scene(scene: Scene, out_dir: str | Path, *, render: bool | None = None,
               quiet: bool = False, arch: str = "cpu", threads: int | None = None,
               scene_path: str | None = None) -> dict:
@@ -196,7 +143,7 @@ def run_scene(scene: Scene, out_dir: str | Path, *, render: bool | None = None,
     """
     from .physics import runtime
 
-    sea = sea_for(scene)  # input errors before anything is built or compiled
+    options = physics_options(scene)  # input errors before anything is built or compiled
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     t_wall = time.perf_counter()
@@ -204,13 +151,10 @@ def run_scene(scene: Scene, out_dir: str | Path, *, render: bool | None = None,
     n_threads = threads or scene.solver.threads or runtime.default_threads(model.n_nodes)
     runtime.init(arch=arch, threads=n_threads)
 
-    from .physics.system import CageSystem
+    from .physics.system import make_simulation
     from .solvers import Diverged, UnstableTimeStep, make_solver
 
-    system = CageSystem(model, scene.water.density_kg_m3, scene.water.kinematic_viscosity_m2_s,
-                        scene.water.gravity_m_s2, scene.solver.slack_stiffness_fraction,
-                        contact=contact_settings(scene, model), seabed=seabed_for(scene),
-                        waves=sea)
+    system = make_simulation(model, options)
     volume_initial = system.volume_m3()
     _snapshot(model, model.position_m, out / "snapshots" / "initial.vtu", 0.0)
 
@@ -322,7 +266,7 @@ def mooring_summary(model, x: np.ndarray, rows: list[dict], slack: float,
 def _snapshot_spacing(scene: Scene, n_snap: int) -> float:
     if n_snap <= 0:
         return math.inf
-    if scene.solver.kind == "steady":
+    if scene.solver.kind not in TRANSIENT_KINDS:
         return 2000.0  # iterations: relaxation paths are short; the count caps the files
     return scene.solver.t_end_s / (n_snap + 1)
 
@@ -330,17 +274,18 @@ def _snapshot_spacing(scene: Scene, n_snap: int) -> float:
 def _summary(scene, model, system, monitor, result, x, volume_initial, wall, threads,
              scene_path, failure) -> dict:
     from .physics import runtime
-    from .solvers.base import spring_tensions
+    from .physics.forces.springs import spring_tensions
 
     last = monitor.rows[-1] if monitor.rows else {}
     volume = float(system.volume_m3())
-    transient = scene.solver.kind != "steady"
+    transient = scene.solver.kind in TRANSIENT_KINDS
     if transient:
-        system.flow_time[None] = float(result.sim_time_s) if result else 0.0
+        system.flow.flow_time[None] = float(result.sim_time_s) if result else 0.0
     system.evaluate_forces(1.0, 1 if transient else 0)
     force = system.force.to_numpy()
     hydro = system.hydro.to_numpy().sum(axis=0)
-    tensions = spring_tensions(model, x, system.slack)
+    tensions = spring_tensions(model, x, system.velocities() if transient else None,
+                               system.slack)
     fixed = model.fixed
     summary = {
         "scene": scene.name,
@@ -355,7 +300,7 @@ def _summary(scene, model, system, monitor, result, x, volume_initial, wall, thr
         "n_nodes": model.n_nodes,
         "n_springs": model.n_springs,
         "current_speed_m_s": scene.current.speed_m_s,
-        "current_velocity_m_s": list(system.current[None].to_numpy()),
+        "current_velocity_m_s": list(system.flow.current[None].to_numpy()),
         "volume_initial_m3": volume_initial,
         "volume_m3": volume,
         "volume_ratio": volume / volume_initial if volume_initial else math.nan,

@@ -35,7 +35,7 @@ import numpy as np
 
 from ..components import Component
 from ..physics.catenary import catenary_profile, line_with_touchdown
-from ..scene.loader import SceneError
+from ..scene.errors import SceneError
 from ..scene.schema import Attachment, LineType, Scene
 from .cage import twine_effective_ea
 from .model import ModelBuilder

@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..components import NET_COMPONENTS, Component
+
 
 def kim2009_factor(solidity) -> np.ndarray:
     """Velocity ratio behind one net layer, 002 eq. 10 (Kim 2009)."""
@@ -155,3 +157,36 @@ def shielding_factors(positions, triangles, triangle_solidity, direction, mode="
     log_f = np.zeros(n)
     np.add.at(log_f, pn, cover * np.log(np.maximum(r, 1e-12)))
     return np.exp(log_f)
+
+
+def shielding_gap(model) -> float:
+    """Smallest upstream distance at which a crossed net panel counts as a separate layer:
+    the median length of the netting's virtual bars (one virtual mesh)."""
+    net = model.drag_width_m > 0
+    net &= np.isin(model.spring_component, [int(c) for c in NET_COMPONENTS])
+    return float(np.median(model.rest_length_m[net])) if np.any(net) else 0.0
+
+
+def shielding_for(model, options, x: np.ndarray) -> np.ndarray:
+    """Per-node shielding factors for geometry ``x`` under ``options.shielding`` (a
+    :class:`~taichi_cage.physics.options.PhysicsOptions`), the current's direction."""
+    sh = options.shielding
+    tris, solidity = model.triangles, model.triangle_solidity
+    tri_comp = model.triangle_component
+    if not sh.egg_net_shields:
+        keep = tri_comp != int(Component.EGG_NET)
+        tris, solidity, tri_comp = tris[keep], solidity[keep], tri_comp[keep]
+    # net ids: the egg net, and the cage net with everything mounted on it
+    egg = int(Component.EGG_NET)
+    node_net = np.where(model.node_component == egg, 2, 1)
+    triangle_net = np.where(tri_comp == egg, 2, 1)
+    return shielding_factors(x, tris, solidity, options.current_direction, sh.kind, sh.factor,
+                             min_gap=shielding_gap(model), node_net=node_net,
+                             triangle_net=triangle_net)
+
+
+def update_shielding(sim) -> np.ndarray:
+    """Recompute a simulation's per-node shielding factors from its present geometry."""
+    f = shielding_for(sim.model, sim.options, sim.positions())
+    sim.set_shielding(f)
+    return f

@@ -13,11 +13,8 @@ from typing import Any
 import yaml
 from pydantic import ValidationError
 
+from .errors import SceneError
 from .schema import Scene
-
-
-class SceneError(ValueError):
-    """Bad scene input; ``str(err)`` is a one-line message naming the key."""
 
 
 def _describe(err: dict) -> str:
@@ -94,14 +91,14 @@ def _wave_check(scene: Scene) -> str | None:
         return None
     if scene.water.depth_m is None:
         return f"waves.kind: {w.kind} waves need water.depth_m (finite-depth kinematics)"
-    if scene.solver.kind == "steady":
+    if scene.solver.kind in ("steady", "relaxation"):
         return (f"waves.kind: {w.kind} waves need a transient solver (solver.kind: rk4 or "
                 "symplectic_euler); the steady solver finds the current's equilibrium")
     if w.kind == "regular" and w.height_m <= 0:
         return "waves.height_m: must be > 0 for regular waves"
     if w.kind == "jonswap" and w.significant_height_m <= 0:
         return "waves.significant_height_m: must be > 0 for a JONSWAP sea"
-    from ..run import sea_for  # numpy only: a wave the current blocks is an input error
+    from .options import sea_for  # numpy only: a wave the current blocks is an input error
 
     try:
         sea_for(scene)

@@ -445,7 +445,9 @@ class Moorings(Strict):
 
 
 class Solver(Strict):
-    kind: Literal["steady", "rk4", "symplectic_euler"] = "steady"
+    #: steady: the current's equilibrium (relaxation: FIRE dynamic relaxation); rk4 and
+    #: symplectic_euler: explicit transients
+    kind: Literal["steady", "relaxation", "rk4", "symplectic_euler"] = "steady"
     #: transient time step (002 uses RK4 with 5e-5 s); steady solver ignores it
     dt_s: float = Field(5e-5, gt=0, lt=1.0)
     t_end_s: float = Field(60.0, gt=0, lt=1e6)
@@ -466,9 +468,9 @@ class Solver(Strict):
     #: steps)
     shielding_interval: int = Field(2000, ge=1, le=10_000_000)
     #: steady solver: water damping of the relaxation's pseudo motion, as this multiple of the
-    #: drag's sensitivity to velocity (see CageSystem.relax_reset; numerical, the balance does
-    #: not depend on it). With 100 the coarse egg-net case at 0.3 m/s converges, with 0 its
-    #: streaming egg net flutters; 1000 overdamps (creeps)
+    #: drag's sensitivity to velocity (see solvers.relaxation.FireIntegrator.reset; numerical,
+    #: the balance does not depend on it). With 100 the coarse egg-net case at 0.3 m/s
+    #: converges, with 0 its streaming egg net flutters; 1000 overdamps (creeps)
     relax_drag_velocity_scale: float = Field(100.0, ge=0, le=1e5)
     #: slack-spring regularisation: compressed netting/rope keeps this fraction of its axial
     #: stiffness (0 = pure tension-only); 1e-5 moves the 002 volume ratios by < 0.1 pp

@@ -1,15 +1,17 @@
-"""Solvers sharing one interface: ``solver.run(system, scene, monitor) -> SolveResult``."""
+"""Solvers sharing one interface: ``solver.run(sim, scene, monitor) -> SolveResult``."""
 
-from .base import Diverged, Monitor, SolveResult
+from .base import Diverged, SolveResult
 from .explicit import RK4, SymplecticEuler, UnstableTimeStep
-from .steady import SteadySolver
+from .monitor import TRANSIENT_KINDS, Monitor
+from .relaxation import RelaxationSolver
 
-SOLVERS = {"steady": SteadySolver, "rk4": RK4, "symplectic_euler": SymplecticEuler}
+SOLVERS = {"steady": RelaxationSolver, "relaxation": RelaxationSolver, "rk4": RK4,
+           "symplectic_euler": SymplecticEuler}
 
 
 def make_solver(kind: str):
     return SOLVERS[kind]()
 
 
-__all__ = ["Diverged", "Monitor", "SolveResult", "RK4", "SymplecticEuler", "SteadySolver",
-           "UnstableTimeStep", "SOLVERS", "make_solver"]
+__all__ = ["Diverged", "Monitor", "SolveResult", "RK4", "SymplecticEuler",
+           "RelaxationSolver", "UnstableTimeStep", "SOLVERS", "TRANSIENT_KINDS", "make_solver"]

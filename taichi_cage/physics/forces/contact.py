@@ -22,8 +22,8 @@ import math
 import numpy as np
 import taichi as ti
 
-from ..components import Component
-from . import runtime
+from ...components import Component
+from .. import runtime
 
 
 @ti.func
@@ -248,7 +248,7 @@ class ContactSet:
                     w = w / w.sum()
                     # the pair's stiffness: the softest of the node and the panel's vertices,
                     # so that neither side gets a spring stiffer than its relaxation mass
-                    # (Σ k + 2 k_contact, see CageSystem) allows
+                    # (Σ k + 2 k_contact, see fields.node_stiffness) allows
                     t3 = self.tri[t]
                     k = ti.min(self.k[q], ti.min(self.k[t3[0]], ti.min(self.k[t3[1]],
                                                                         self.k[t3[2]])))

@@ -1,0 +1,136 @@
+"""Model fields: the static per-node, per-spring and adjacency data of a structure, uploaded once.
+
+Made from a built :class:`~taichi_cage.build.model.Model` (numpy) by
+:func:`taichi_cage.physics.system.make_simulation`; the force components read them, nothing
+writes them after the upload. Fields use the runtime's float type (``runtime.real``).
+
+Also here, in numpy: each node's axial stiffness Σ EA/l0 (plus what contact and the seabed
+add), which sets the explicit stability limit and the relaxation's fictitious masses.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import taichi as ti
+
+from ..build.model import Model
+from . import runtime
+from .options import PhysicsOptions
+
+#: ``stiffness: auto``: penalty stiffness as a fraction of the contacting node's Σ EA/l
+CONTACT_AUTO_FRACTION = 0.25
+
+
+def spring_node_stiffness(model: Model) -> np.ndarray:
+    """Σ EA/l0 over each node's springs [N/m]."""
+    k = model.axial_stiffness_N / model.rest_length_m
+    stiff = np.zeros(model.n_nodes)
+    np.add.at(stiff, model.springs[:, 0], k)
+    np.add.at(stiff, model.springs[:, 1], k)
+    return stiff
+
+
+def seabed_contact_area(model: Model) -> np.ndarray:
+    """The seabed contact area a node stands for: diameter × length of the bars it carries
+    (half of each), as in MoorDyn (docs/physics.md §7)."""
+    area = np.zeros(model.n_nodes)
+    if model.n_springs:
+        share = 0.5 * model.drag_width_m * model.rest_length_m
+        np.add.at(area, model.springs[:, 0], share)
+        np.add.at(area, model.springs[:, 1], share)
+    return area
+
+
+def contact_node_stiffness(model: Model, options: PhysicsOptions) -> np.ndarray | None:
+    """Per-node penalty stiffness of the contact (None without contact)."""
+    c = options.contact
+    if c is None or not np.any(model.contact_side != 0):
+        return None
+    if c.stiffness == "auto":
+        return CONTACT_AUTO_FRACTION * spring_node_stiffness(model)
+    return np.full(model.n_nodes, float(c.stiffness))
+
+
+def node_stiffness(model: Model, options: PhysicsOptions) -> np.ndarray:
+    """Each node's stiffness bound: its springs' Σ EA/l0, plus up to twice its contact
+    stiffness (on the node and on a panel's vertices) and the seabed's k × area."""
+    stiff = spring_node_stiffness(model)
+    k_contact = contact_node_stiffness(model, options)
+    if k_contact is not None:
+        stiff = stiff + 2.0 * k_contact * (model.contact_side != 0)
+    if options.seabed is not None:
+        stiff = stiff + options.seabed.stiffness_Pa_m * seabed_contact_area(model)
+    return stiff
+
+
+@ti.data_oriented
+class ModelFields:
+    """Static data of every node and spring, in Taichi fields, plus compile-time switches that
+    let kernels skip what no node or spring of this model uses."""
+
+    def __init__(self, model: Model):
+        self.model = model
+        n, s = model.n_nodes, model.n_springs
+        self.n, self.s = n, s
+        real, i32 = runtime.real(), ti.i32
+        ns = max(s, 1)
+        # nodes
+        self.mass = ti.field(real, n)
+        self.volume = ti.field(real, n)
+        self.added = ti.field(real, n)
+        self.cda = ti.field(real, n)
+        self.fixed = ti.field(i32, n)
+        self.wet_radius = ti.field(real, n)  # floating tubes: circular-segment wetting
+        self.f_ext = ti.Vector.field(3, real, n)  # constant loads (Model.external_force_N)
+        # springs
+        self.spring_i = ti.field(i32, ns)
+        self.spring_j = ti.field(i32, ns)
+        self.l0 = ti.field(real, ns)
+        self.ea = ti.field(real, ns)
+        self.ea2 = ti.field(real, ns)  # nonlinear line law's quadratic term
+        self.ba = ti.field(real, ns)  # internal damping of line segments [N·s]
+        self.tonly = ti.field(i32, ns)
+        self.width = ti.field(real, ns)
+        self.dtw = ti.field(real, ns)
+        self.cn = ti.field(real, ns)
+        self.ct = ti.field(real, ns)
+        self.use_re = ti.field(i32, ns)
+        # node → spring CSR adjacency; sign +1 where the node is its spring's first end
+        offsets, adj_s, adj_o = model.adjacency()
+        na = max(len(adj_s), 1)
+        self.adj_off = ti.field(i32, n + 1)
+        self.adj_s = ti.field(i32, na)
+        self.adj_sign = ti.field(real, na)
+        # compile-time switches
+        self.has_quadratic = bool(np.any(model.quadratic_stiffness_N != 0))
+        self.has_damping = bool(np.any(model.axial_damping_Ns != 0))
+        self.has_re = bool(np.any(model.reynolds_cd))
+        self.has_tubes = bool(np.any(model.wetting_radius_m > 0))
+        self.has_external = bool(np.any(model.external_force_N != 0))
+
+        runtime.upload(self.mass, model.mass_kg)
+        runtime.upload(self.volume, model.volume_m3)
+        runtime.upload(self.added, model.added_mass_kg)
+        runtime.upload(self.cda, model.sphere_cda_m2)
+        runtime.upload(self.fixed, model.fixed.astype(np.int32))
+        runtime.upload(self.f_ext, model.external_force_N)
+        wr = model.wetting_radius_m
+        runtime.upload(self.wet_radius, wr if len(wr) == n else np.zeros(n))
+        if s:
+            runtime.upload(self.spring_i, model.springs[:, 0].astype(np.int32))
+            runtime.upload(self.spring_j, model.springs[:, 1].astype(np.int32))
+            runtime.upload(self.l0, model.rest_length_m)
+            runtime.upload(self.ea, model.axial_stiffness_N)
+            runtime.upload(self.ea2, model.quadratic_stiffness_N)
+            runtime.upload(self.ba, model.axial_damping_Ns)
+            runtime.upload(self.tonly, model.tension_only.astype(np.int32))
+            runtime.upload(self.width, model.drag_width_m)
+            runtime.upload(self.dtw, model.twine_diameter_m)
+            runtime.upload(self.cn, model.normal_cd)
+            runtime.upload(self.ct, model.tangential_cd)
+            runtime.upload(self.use_re, model.reynolds_cd.astype(np.int32))
+        runtime.upload(self.adj_off, offsets.astype(np.int32))
+        if len(adj_s):
+            runtime.upload(self.adj_s, adj_s.astype(np.int32))
+            first = model.springs[adj_s, 1] == adj_o  # the other end is the spring's second
+            runtime.upload(self.adj_sign, np.where(first, 1.0, -1.0))

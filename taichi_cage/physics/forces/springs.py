@@ -1,0 +1,131 @@
+"""Springs: axial tension of bars, ropes and mooring segments, and the bars' drag
+(docs/physics.md §2-3).
+
+Each spring is evaluated once per force evaluation (:meth:`SpringForces.evaluate`, a
+parallel loop over springs): its tension vector on its first end into ``tension`` and the half
+bar load each end carries into ``bar_load``. Each node then gathers these over its own springs
+in the model's CSR order (:meth:`SpringForces.gather`), negating the tension for a second end
+— exact in floating point — so the sums are bit-reproducible (no atomic scatter).
+
+The tension law (:func:`axial_tension`) is written once in plain arithmetic so that the
+kernels and the host-side reporters (:func:`spring_tensions`) use the same definition.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import taichi as ti
+
+from .. import runtime
+from .drag import bar_drag
+from .wetting import wet_fraction, wetted
+
+
+def axial_tension(strain, strain_rate, ea, ea2, ba, tension_only, slack, quadratic, damped):
+    """Axial force (tension positive) of a spring at ``strain`` = l/l0 − 1 (docs/physics.md
+    §2.1): ``EA ε`` (plus ``EA₂ ε max(ε, 0)`` for a nonlinear line law, 001 eq. 27), plus
+    structural damping ``BA ε̇`` (MoorDyn's internal damping) unless the spring is a slack
+    tension-only one; a slack tension-only spring keeps ``slack`` × its force (a documented
+    regularisation). Written in plain arithmetic (no branches on values), so the same code
+    runs on Taichi scalars in kernels and on numpy arrays; ``quadratic`` and ``damped`` are
+    switches constant for a model."""
+    t = ea * strain
+    if quadratic:
+        t = t + ea2 * strain * (0.5 * (strain + abs(strain)))
+    if damped:
+        t = t + ba * strain_rate * (1 - (strain <= 0.0) * tension_only)
+    slack_now = (strain < 0.0) * tension_only
+    return t * (slack_now * slack + (1 - slack_now) * 1.0)
+
+
+axial_tension_ti = ti.func(axial_tension)
+
+
+def spring_tensions(model, x: np.ndarray, v: np.ndarray | None = None,
+                    slack: float = 0.0) -> np.ndarray:
+    """Axial force of every spring at positions ``x`` (and velocities ``v`` for the damping
+    term; at rest without them), tension positive: the force the kernels apply."""
+    i, j = model.springs[:, 0], model.springs[:, 1]
+    d = x[j] - x[i]
+    length = np.linalg.norm(d, axis=1)
+    strain = length / model.rest_length_m - 1.0
+    rate = np.zeros_like(strain)
+    if v is not None and np.any(model.axial_damping_Ns):
+        e = d / np.maximum(length, 1e-12)[:, None]
+        rate = np.einsum("ij,ij->i", v[j] - v[i], e) / model.rest_length_m
+    return axial_tension(strain, rate, model.axial_stiffness_N, model.quadratic_stiffness_N,
+                         model.axial_damping_Ns, model.tension_only, slack, True, True)
+
+
+@ti.func
+def vec3(a, b, c):
+    return ti.Vector([a, b, c])
+
+
+@ti.data_oriented
+class SpringForces:
+    def __init__(self, fields, flow, water_density: float, viscosity: float, slack: float):
+        self.f = fields
+        self.flow = flow
+        self.rho, self.nu, self.slack = float(water_density), float(viscosity), float(slack)
+        real = runtime.real()
+        ns = max(fields.s, 1)
+        self.tension = ti.Vector.field(3, real, ns)  # on the first end
+        self.bar_load = ti.Vector.field(3, real, ns)  # half the bar's fluid load, each end
+
+    @ti.func
+    def wet_bar(self, i, j, h):
+        """Wetted fraction of the bar i-j at its midpoint height h: a tube bar (both ends on a
+        tube) by its circular segment, any other bar by the 5 cm band."""
+        w = 0.0
+        if ti.static(self.f.has_tubes):
+            ri, rj = self.f.wet_radius[i], self.f.wet_radius[j]
+            w = wet_fraction(h, 0.5 * (ri + rj) * ti.cast(ri > 0.0 and rj > 0.0, float))
+        else:
+            w = wetted(h)
+        return w
+
+    @ti.func
+    def evaluate(self, X, V, ramp, use_vel):
+        """Every spring once for state (X, V): tension along the bar and cross-flow drag, the
+        fluid seeing the bar's midpoint velocity times ``use_vel``."""
+        f = self.f
+        u_cur = self.flow.ramped_current(ramp)
+        for s in range(f.s):
+            i = f.spring_i[s]
+            j = f.spring_j[s]
+            xi = X[i]
+            xj = X[j]
+            d = xj - xi
+            length = d.norm()
+            e = d / ti.max(length, 1e-12)
+            strain = length / f.l0[s] - 1.0
+            rate = 0.0
+            if ti.static(f.has_damping):
+                rate = (V[j] - V[i]).dot(e) * use_vel / f.l0[s]
+            tension = axial_tension_ti(strain, rate, f.ea[s], f.ea2[s], f.ba[s], f.tonly[s],
+                                       self.slack, ti.static(f.has_quadratic),
+                                       ti.static(f.has_damping))
+            self.tension[s] = tension * e
+            um, eta_bar = self.flow.at_bar(i, j, u_cur)
+            wet = self.wet_bar(i, j, 0.5 * (xi.z + xj.z) - eta_bar)
+            fb = vec3(0.0, 0.0, 0.0)
+            if f.width[s] > 0.0 and wet > 0.0:
+                vr = um - 0.5 * (V[i] * use_vel + V[j] * use_vel)
+                use_re = 0
+                if ti.static(f.has_re):
+                    use_re = f.use_re[s]
+                fb = bar_drag(vr, e, f.cn[s], f.ct[s], f.dtw[s], self.nu, use_re,
+                              0.25 * wet * self.rho * f.width[s] * length)
+            self.bar_load[s] = fb
+
+    @ti.func
+    def gather(self, i, f_total, f_hydro):
+        """Add node i's springs to its force accumulators (in CSR order): each spring's
+        tension, equal and opposite on its two ends, and half its bar load."""
+        fl = self.f
+        for p in range(fl.adj_off[i], fl.adj_off[i + 1]):
+            sp = fl.adj_s[p]
+            f_total += fl.adj_sign[p] * self.tension[sp]
+            f_hydro += self.bar_load[sp]
+        return f_total, f_hydro

@@ -1,0 +1,116 @@
+"""The solvers' monitor: time series, progress lines, snapshot hooks and the divergence guard.
+
+A monitor is told its clock (``transient``): a transient samples the waves at the sampled
+instant and the fluid sees the structure's velocity; a steady solve counts iterations, its
+loads are at rest and at full strength.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from ..components import Component
+from ..physics.forces.flow import ramp_factor
+from ..physics.forces.springs import spring_tensions
+from .base import Diverged
+
+#: solver kinds whose clock is physical time
+TRANSIENT_KINDS = ("rk4", "symplectic_euler")
+
+
+class Monitor:
+    """Collects the time series, prints progress lines, and calls snapshot hooks."""
+
+    def __init__(self, sim, scene, snapshot_hook=None, quiet: bool = False,
+                 transient: bool | None = None):
+        self.system = sim
+        self.scene = scene
+        self.transient = (scene.solver.kind in TRANSIENT_KINDS if transient is None
+                          else bool(transient))
+        self.rows: list[dict] = []
+        self.snapshot_hook = snapshot_hook
+        self.quiet = quiet
+        self._last_print = time.perf_counter()
+        self.progress_interval = scene.output.progress_interval_s
+        self.x0 = sim.model.position_m.copy()
+        self.last_good: tuple[np.ndarray, np.ndarray] = (self.x0.copy(),
+                                                         np.zeros_like(self.x0))
+        self.last_good_step = 0
+        self.last_good_time = 0.0
+        self.snapshot_every = math.inf  # in iterations (steady) or seconds (transient)
+        self._next_snapshot = math.inf
+
+    # ------------------------------------------------------------ sampling
+    def sample(self, step: int, time_s: float, residual: float, ke: float) -> dict:
+        s = self.system
+        if self.transient:
+            s.flow.flow_time[None] = time_s  # waves at the sampled instant
+        s.evaluate_forces(self.ramp(time_s) if self.transient else 1.0, int(self.transient))
+        hydro = s.hydro.to_numpy().sum(axis=0)
+        x = s.positions()
+        t = spring_tensions(s.model, x, s.velocities() if self.transient else None, s.slack)
+        row = dict(step=step, time_s=time_s, volume_m3=s.volume_m3(),
+                   drag_x_N=hydro[0], drag_y_N=hydro[1], drag_z_N=hydro[2],
+                   residual_N=residual, kinetic_energy_J=ke,
+                   max_tension_N=float(t.max()) if len(t) else 0.0)
+        stats = s.contact_stats()
+        if stats:
+            row["contacts"] = stats["contacts"]
+            row["max_penetration_m"] = stats["max_penetration_m"]
+        self.rows.append(row)
+        self._maybe_snapshot(step, time_s, x)
+        return row
+
+    def _maybe_snapshot(self, step: int, time_s: float, x: np.ndarray) -> None:
+        if self.snapshot_hook is None or not math.isfinite(self.snapshot_every):
+            return
+        clock = time_s if self.transient else step
+        if not math.isfinite(self._next_snapshot):
+            self._next_snapshot = self.snapshot_every
+        if clock >= self._next_snapshot and clock > 0:
+            self.snapshot_hook(step, time_s, x)
+            while self._next_snapshot <= clock:
+                self._next_snapshot += self.snapshot_every
+
+    def ramp(self, time_s: float) -> float:
+        return ramp_factor(time_s, self.scene.solver.ramp_s)
+
+    def progress(self, row: dict, label: str, force: bool = False) -> None:
+        now = time.perf_counter()
+        if self.quiet or (not force and now - self._last_print < self.progress_interval):
+            return
+        self._last_print = now
+        print(f"  {label} step {row['step']:>8d}  t={row['time_s']:9.3f}  "
+              f"residual={row['residual_N']:10.4g} N  KE={row['kinetic_energy_J']:10.4g} J  "
+              f"volume={row['volume_m3']:10.2f} m3", flush=True)
+
+    # --------------------------------------------------------------- guard
+    def check(self, step: int, time_s: float) -> None:
+        """Raise :class:`Diverged` (restoring the last good state) if the state is bad."""
+        s = self.system
+        x = s.positions()
+        v = s.velocities()
+        scale = 10.0 * max(1.0, float(np.ptp(self.x0, axis=0).max()))
+        bad = ~np.isfinite(x).all(axis=1) | ~np.isfinite(v).all(axis=1)
+        far = np.linalg.norm(x - self.x0, axis=1) > scale
+        fast = np.linalg.norm(v, axis=1) > self.scene.solver.max_speed_m_s
+        if not self.transient:
+            fast[:] = False  # pseudo-velocities of a steady solve are not speeds
+        worst = bad | far | fast
+        if np.any(worst):
+            i = int(np.flatnonzero(worst)[0])
+            comp = Component(int(s.model.node_component[i])).name.lower()
+            what = ("non-finite position/velocity" if bad[i] else
+                    f"moved {np.linalg.norm(x[i] - self.x0[i]):.3g} m" if far[i] else
+                    f"speed {np.linalg.norm(v[i]):.3g} m/s > solver.max_speed_m_s")
+            s.set_state(*self.last_good)
+            raise Diverged(
+                f"diverged at step {step} (t = {time_s:.6g} s): node {i} ({comp}) {what}; "
+                f"last good state kept from step {self.last_good_step} "
+                f"(t = {self.last_good_time:.6g} s)")
+        self.last_good = (x, v)
+        self.last_good_step = step
+        self.last_good_time = time_s
