@@ -1,0 +1,381 @@
+"""Drawing snapshots: colours, line widths, Open3D geometry, images and PNG files.
+
+What is drawn
+    * springs as lines, coloured by component after the usual figures of cage papers:
+      cage net and bottom net blue, egg collection net red, rims and ropes black (drawn
+      thicker), mooring lines dark grey; sinker nodes as small dark spheres;
+    * the still-water surface z = 0 as a faint translucent plane (in the ``side`` view, where
+      the plane is seen edge-on, as a light-blue waterline instead);
+    * the current direction as a green arrow on the upstream side, pointing along the current
+      (omitted for a zero current). Triangle cells of a snapshot are not drawn.
+    The camera (views, fixed framing) is in :mod:`.camera`.
+
+Overlays
+    When several snapshots are drawn on one image, snapshot k uses palette k (cycled):
+    0 = the paper colours above; 1 = nets orange, egg net magenta, rims/ropes/sinkers mid
+    grey, mooring light grey; 2 = nets purple, egg net brown, rims/ropes/sinkers dark grey.
+    So with two runs the first is blue/red/black and the second orange/magenta/grey.
+
+Determinism
+    Post-processing (tone mapping, temporal anti-aliasing) is switched off, so rendering the
+    same snapshot twice gives identical pixels; edges are anti-aliased by supersampling
+    (render at ``supersample`` times the size, then a box filter down).
+
+Open3D 0.20 on lavapipe: what this module works around
+    * geometry is passed as tensor geometry (``open3d.t.geometry``); legacy meshes made some
+      frames spin for seconds to minutes in a shader;
+    * the line shader's width scales with the orthographic frustum height, so widths are
+      converted (:meth:`.camera.Frame.line_width`);
+    * the unlit material's unlit colour is halved on tensor meshes without vertex colours,
+      so meshes get white vertex colours; with post-processing off, material colours are
+      linearised but not re-encoded, so they are sRGB-encoded first (:func:`_srgb_encode`);
+    * Open3D's unlit transparent material crashes on Vulkan; the water plane uses the lit
+      transparent one under a fixed, uniform ambient light.
+    Colours and widths were checked on Open3D 0.20.0 with Mesa 22.3 (Debian 12).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from taichi_cage.components import Component
+from taichi_cage.output.files import write_with
+from taichi_cage.output.snapshots import Snapshot
+
+from .backend import get_renderer, import_open3d
+from .camera import VIEWS, Frame, as_bounds, default_bounds, unit
+
+RGB = tuple[float, float, float]
+
+_BLACK: RGB = (0.0, 0.0, 0.0)
+#: Palette per overlay layer: component -> sRGB colour in [0, 1]. SINKER colours the spheres.
+PALETTES: tuple[dict[Component, RGB], ...] = (
+    {
+        Component.CAGE_NET: (0.10, 0.30, 0.85),
+        Component.BOTTOM_NET: (0.10, 0.30, 0.85),
+        Component.EGG_NET: (0.85, 0.10, 0.10),
+        Component.ROPE: _BLACK,
+        Component.LOWER_RIM: _BLACK,
+        Component.UPPER_RIM: _BLACK,
+        Component.SINKER: (0.15, 0.15, 0.15),
+        Component.MOORING: (0.35, 0.35, 0.35),
+    },
+    {
+        Component.CAGE_NET: (0.95, 0.55, 0.05),
+        Component.BOTTOM_NET: (0.95, 0.55, 0.05),
+        Component.EGG_NET: (0.85, 0.20, 0.75),
+        Component.ROPE: (0.50, 0.50, 0.50),
+        Component.LOWER_RIM: (0.50, 0.50, 0.50),
+        Component.UPPER_RIM: (0.50, 0.50, 0.50),
+        Component.SINKER: (0.50, 0.50, 0.50),
+        Component.MOORING: (0.70, 0.70, 0.70),
+    },
+    {
+        Component.CAGE_NET: (0.55, 0.25, 0.70),
+        Component.BOTTOM_NET: (0.55, 0.25, 0.70),
+        Component.EGG_NET: (0.60, 0.40, 0.10),
+        Component.ROPE: (0.30, 0.30, 0.30),
+        Component.LOWER_RIM: (0.30, 0.30, 0.30),
+        Component.UPPER_RIM: (0.30, 0.30, 0.30),
+        Component.SINKER: (0.30, 0.30, 0.30),
+        Component.MOORING: (0.55, 0.55, 0.55),
+    },
+)
+#: Line width relative to the net lines.
+_WIDTH_FACTOR = {
+    Component.ROPE: 2.0,
+    Component.LOWER_RIM: 2.5,
+    Component.UPPER_RIM: 2.5,
+    Component.MOORING: 1.5,
+}
+_ARROW_COLOR: RGB = (0.10, 0.60, 0.20)
+_WATERLINE_COLOR: RGB = (0.45, 0.65, 0.90)
+_BACKGROUND: RGB = (1.0, 1.0, 1.0)
+# Translucent water plane: lit, transparent material (Open3D's unlit transparent material
+# crashes on the Vulkan backend). Intensity tuned so that white seen through it becomes
+# about (228, 238, 248): a faint blue.
+_WATER_RGBA = (0.40, 0.70, 1.00, 0.15)
+_WATER_LIGHT_INTENSITY = 200_000.0
+
+
+def _srgb_encode(c: Iterable[float]) -> list[float]:
+    """Material colour that comes out as sRGB ``c`` with post-processing off.
+
+    Open3D treats material colours as sRGB and converts them to linear; without the
+    post-processing pass the linear value is written to the image as is. Encoding first
+    cancels that, so palette values are the pixel values.
+    """
+    out = []
+    for x in c:
+        x = min(max(float(x), 0.0), 1.0)
+        out.append(12.92 * x if x <= 0.0031308 else 1.055 * x ** (1 / 2.4) - 0.055)
+    return out
+
+
+def _material(shader: str, rgb: RGB, alpha: float = 1.0, line_width: float | None = None):
+    rendering = import_open3d().visualization.rendering
+    m = rendering.MaterialRecord()
+    m.shader = shader
+    if shader == "defaultLitTransparency":
+        m.base_color = [*rgb, alpha]
+        m.base_roughness = 1.0
+        m.base_reflectance = 0.0
+        m.base_metallic = 0.0
+    else:
+        m.base_color = [*_srgb_encode(rgb), alpha]
+    if line_width is not None:
+        m.line_width = float(line_width)
+    return m
+
+
+# Geometry is handed to Open3D as tensor geometry (open3d.t.geometry). With the legacy
+# geometry classes, a frame on the lavapipe Vulkan backend sometimes ran for seconds to
+# minutes of CPU in a shader (Open3D 0.20, Mesa 22.3); the tensor path has not shown that.
+
+
+def _line_set(points: np.ndarray, lines: np.ndarray):
+    o3d = import_open3d()
+    ls = o3d.t.geometry.LineSet()
+    ls.point.positions = o3d.core.Tensor(np.ascontiguousarray(points, dtype=np.float32))
+    ls.line.indices = o3d.core.Tensor(np.ascontiguousarray(lines, dtype=np.int32))
+    return ls
+
+
+def _mesh(vertices: np.ndarray, triangles: np.ndarray):
+    """Triangle mesh with vertex normals; its colour comes from the material."""
+    o3d = import_open3d()
+    m = o3d.t.geometry.TriangleMesh()
+    m.vertex.positions = o3d.core.Tensor(np.ascontiguousarray(vertices, dtype=np.float32))
+    m.triangle.indices = o3d.core.Tensor(np.ascontiguousarray(triangles, dtype=np.int32))
+    m.compute_vertex_normals()
+    # white vertex colours: without them the unlit material comes out at half brightness
+    m.vertex.colors = o3d.core.Tensor(np.ones((len(vertices), 3), dtype=np.float32))
+    return m
+
+
+def _spheres(centres: np.ndarray, radius: float):
+    tmpl = import_open3d().geometry.TriangleMesh.create_sphere(radius=radius, resolution=8)
+    v = np.asarray(tmpl.vertices)
+    t = np.asarray(tmpl.triangles)
+    k = len(centres)
+    verts = (centres[:, None, :] + v[None, :, :]).reshape(-1, 3)
+    tris = (t[None, :, :] + (np.arange(k) * len(v))[:, None, None]).reshape(-1, 3)
+    return _mesh(verts, tris)
+
+
+def _rotation_z_to(d: np.ndarray) -> np.ndarray:
+    z = np.array([0.0, 0.0, 1.0])
+    d = unit(d)
+    v = np.cross(z, d)
+    c = float(z @ d)
+    if np.linalg.norm(v) < 1e-12:
+        return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
+    vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+    return np.eye(3) + vx + vx @ vx * (1.0 / (1.0 + c))
+
+
+def _arrow(frame: Frame):
+    length = frame.arrow_len
+    arrow = import_open3d().geometry.TriangleMesh.create_arrow(
+        cylinder_radius=0.035 * length,
+        cone_radius=0.09 * length,
+        cylinder_height=0.72 * length,
+        cone_height=0.28 * length,
+        resolution=24,
+    )
+    v = np.asarray(arrow.vertices) @ _rotation_z_to(frame.d).T + frame.arrow_tail
+    return _mesh(v, np.asarray(arrow.triangles))
+
+
+def _water(frame: Frame):
+    c = 0.5 * (frame.lo + frame.hi)
+    r = 8.0 * frame.size
+    verts = np.array([[c[0] - r, c[1] - r, 0], [c[0] + r, c[1] - r, 0],
+                      [c[0] + r, c[1] + r, 0], [c[0] - r, c[1] + r, 0]], dtype=np.float64)
+    # counter-clockwise seen from above: faces +z (the views with a plane look from above)
+    tris = np.array([[0, 1, 2], [0, 2, 3]])
+    return _mesh(verts, tris)
+
+
+def _waterline(frame: Frame):
+    """Line along z = 0 across the whole frame, behind the structure (side view)."""
+    c = frame.centre.copy()
+    c[2] = 0.0
+    back = c + frame.forward * (0.6 * frame.size)
+    r = frame.right * (frame.half_w * 1.5)
+    return _line_set(np.array([back - r, back + r]), np.array([[0, 1]]))
+
+
+def _resolve_palette(k: int, colors_override) -> dict[int, RGB]:
+    pal = {int(c): rgb for c, rgb in PALETTES[k % len(PALETTES)].items()}
+    if colors_override is None:
+        return pal
+    if isinstance(colors_override, Mapping):
+        override = colors_override
+    else:
+        seq = list(colors_override)
+        override = seq[k] if k < len(seq) and seq[k] is not None else {}
+    for key, rgb in override.items():
+        if isinstance(key, str):
+            key = Component[key.upper()]
+        rgb = tuple(float(x) for x in rgb)
+        if len(rgb) != 3:
+            raise ValueError(f"colour for {key!r} must be RGB, got {rgb}")
+        pal[int(key)] = rgb
+    return pal
+
+
+def _add_snapshot(scene, snap: Snapshot, k: int, palette, frame: Frame, base_px: float,
+                  sinker_r: float):
+    comps = np.asarray(snap.spring_component)
+    for comp in np.unique(comps):
+        comp = int(comp)
+        rgb = palette.get(comp, _BLACK)
+        lines = snap.springs[comps == comp]
+        try:
+            factor = _WIDTH_FACTOR.get(Component(comp), 1.0)
+        except ValueError:
+            factor = 1.0
+        scene.add_geometry(
+            f"s{k}_c{comp}",
+            _line_set(snap.points, lines),
+            _material("unlitLine", rgb, line_width=frame.line_width(max(1.0, base_px * factor))),
+        )
+    sinkers = snap.points[snap.node_component == int(Component.SINKER)]
+    if len(sinkers):
+        rgb = palette.get(int(Component.SINKER), (0.15, 0.15, 0.15))
+        scene.add_geometry(
+            f"s{k}_sinkers", _spheres(sinkers, sinker_r), _material("defaultUnlit", rgb)
+        )
+
+
+def render_image(
+    snapshots: Sequence[Snapshot] | Snapshot,
+    view: str = "side",
+    bounds=None,
+    current_dir=(1.0, 0.0, 0.0),
+    width: int = 1280,
+    height: int = 720,
+    colors_override=None,
+    *,
+    supersample: int = 2,
+    line_width: float | None = None,
+    show_water: bool = True,
+    show_current: bool = True,
+) -> np.ndarray:
+    """Render snapshots superimposed; returns the image as a (height, width, 3) uint8 array.
+
+    Arguments as for :func:`render_snapshots`.
+    """
+    if isinstance(snapshots, Snapshot):
+        snapshots = [snapshots]
+    snapshots = list(snapshots)
+    if not snapshots:
+        raise ValueError("no snapshots to render")
+    if view not in VIEWS:
+        raise ValueError(f"unknown view {view!r}; expected one of {VIEWS}")
+    width, height, ss = int(width), int(height), max(1, int(supersample))
+    lo, hi = default_bounds(snapshots) if bounds is None else as_bounds(bounds)
+
+    renderer = get_renderer(width * ss, height * ss)
+    scene = renderer.scene
+    scene.clear_geometry()
+    scene.set_background([*_BACKGROUND, 1.0])
+    scene.show_axes(False)
+    scene.view.set_post_processing(False)
+    scene.scene.enable_sun_light(False)
+    scene.scene.set_indirect_light_intensity(_WATER_LIGHT_INTENSITY)
+
+    frame = Frame(lo, hi, view, current_dir, width, height)
+    frame.apply(renderer)
+
+    # widths in pixels of the supersampled image
+    base_px = (line_width if line_width is not None else max(1.0, width / 640.0)) * ss
+    sinker_r = max(0.006 * frame.size, 3.0 * frame.m_per_px)
+    for k, snap in enumerate(snapshots):
+        palette = _resolve_palette(k, colors_override)
+        _add_snapshot(scene, snap, k, palette, frame, base_px, sinker_r)
+
+    if show_current and frame.has_current:
+        scene.add_geometry("current_arrow", _arrow(frame), _material("defaultUnlit", _ARROW_COLOR))
+    if show_water:
+        if view == "side":
+            scene.add_geometry(
+                "waterline",
+                _waterline(frame),
+                _material("unlitLine", _WATERLINE_COLOR, line_width=frame.line_width(base_px)),
+            )
+        else:
+            rgba = _WATER_RGBA
+            scene.add_geometry(
+                "water",
+                _water(frame),
+                _material("defaultLitTransparency", rgba[:3], alpha=rgba[3]),
+            )
+
+    img = np.array(renderer.render_to_image(), dtype=np.uint8, copy=True)
+    scene.clear_geometry()
+    if img.ndim == 3 and img.shape[2] == 4:
+        img = img[:, :, :3]
+    if ss > 1:
+        from PIL import Image
+
+        img = np.asarray(
+            Image.fromarray(img).resize((width, height), Image.Resampling.BOX), dtype=np.uint8
+        )
+    return img
+
+
+def save_png(img: np.ndarray, out_png: str | os.PathLike) -> Path:
+    from PIL import Image
+
+    out = Path(out_png)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    write_with(out, lambda tmp: Image.fromarray(img).save(tmp, format="PNG"))
+    return out
+
+
+def render_snapshots(
+    snapshots: Sequence[Snapshot] | Snapshot,
+    out_png: str | os.PathLike,
+    view: str = "side",
+    bounds=None,
+    current_dir=(1.0, 0.0, 0.0),
+    width: int = 1280,
+    height: int = 720,
+    colors_override=None,
+    *,
+    supersample: int = 2,
+    line_width: float | None = None,
+    show_water: bool = True,
+    show_current: bool = True,
+) -> Path:
+    """Render one or more snapshots superimposed to a PNG; returns its path.
+
+    ``view``: ``side`` | ``iso`` | ``top``. ``bounds``: (lo, hi) box [m] (array (2, 3), or a
+    Snapshot whose box is used) that fixes the camera; default: the first snapshot's box
+    without mooring nodes. ``current_dir``: current vector (only its direction matters; a
+    zero vector draws no arrow and orients the views as for +x). ``colors_override``: a
+    mapping ``Component | int | name -> (r, g, b)`` applied to every layer, or a sequence of
+    such mappings (or None), one per snapshot. ``line_width``: net line width in output
+    pixels (default ``max(1, width / 800)``; ropes/rims/moorings are drawn thicker).
+    ``supersample``: render this many times larger and filter down (anti-aliasing).
+    """
+    img = render_image(
+        snapshots,
+        view=view,
+        bounds=bounds,
+        current_dir=current_dir,
+        width=width,
+        height=height,
+        colors_override=colors_override,
+        supersample=supersample,
+        line_width=line_width,
+        show_water=show_water,
+        show_current=show_current,
+    )
+    return save_png(img, out_png)

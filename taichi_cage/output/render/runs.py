@@ -1,0 +1,295 @@
+"""Renders of run folders: a run's snapshots, several runs superimposed, a time-lapse GIF and
+a sweep's final shapes on a grid.
+
+Every image of a run is framed by the run's initial snapshot (``snapshots/initial.vtu``) and
+oriented by the current in its ``summary.json``, so renders of one run, and of runs of the same
+scene, line up (see :mod:`.camera`).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from taichi_cage.output.files import write_with
+from taichi_cage.output.snapshots import (
+    SNAPSHOT_DIR,
+    Snapshot,
+    list_snapshots,
+    read_snapshot,
+)
+
+from .camera import scene_bounds
+from .draw import render_image, render_snapshots, save_png
+
+log = logging.getLogger(__name__)
+
+
+def _run_current_dir(run_dir: Path) -> tuple[float, float, float]:
+    """Current velocity from ``summary.json`` (``current_velocity_m_s``); +x when absent."""
+    path = Path(run_dir) / "summary.json"
+    try:
+        data = json.loads(path.read_text())
+        vel = data["current_velocity_m_s"]
+        vec = tuple(float(x) for x in vel)
+        if len(vec) != 3:
+            raise ValueError(vec)
+        return vec  # type: ignore[return-value]
+    except FileNotFoundError:
+        return (1.0, 0.0, 0.0)
+    except (KeyError, TypeError, ValueError, json.JSONDecodeError):
+        log.warning("%s has no usable current_velocity_m_s; assuming +x", path)
+        return (1.0, 0.0, 0.0)
+
+
+def _snapshot_file(run_dir: Path, name: str) -> Path:
+    path = Path(run_dir) / SNAPSHOT_DIR / f"{name}.vtu"
+    if not path.is_file():
+        raise FileNotFoundError(f"snapshot {path} not found")
+    return path
+
+
+def _run_bounds(run_dir: Path, fallback: Snapshot) -> np.ndarray:
+    initial = Path(run_dir) / SNAPSHOT_DIR / "initial.vtu"
+    snap = read_snapshot(initial) if initial.is_file() else fallback
+    return scene_bounds(snap)
+
+
+def render_run(
+    run_dir: str | os.PathLike,
+    views: Sequence[str] = ("side", "iso"),
+    which: str = "final",
+    width: int = 1280,
+    height: int = 720,
+    *,
+    supersample: int = 2,
+) -> list[Path]:
+    """Render a run directory to ``run_dir/renders/<which>_<view>.png``; returns the paths.
+
+    ``which``: ``final`` | ``initial`` | a snapshot stem such as ``step_000100`` |
+    ``compare`` (final in the paper colours over initial in overlay palette 1: orange nets,
+    grey rims). The camera comes from ``snapshots/initial.vtu`` (or the drawn snapshot when
+    there is no initial one), the current direction from ``summary.json``.
+    """
+    run_dir = Path(run_dir)
+    if which == "compare":
+        snaps = [read_snapshot(_snapshot_file(run_dir, "final")),
+                 read_snapshot(_snapshot_file(run_dir, "initial"))]
+    else:
+        snaps = [read_snapshot(_snapshot_file(run_dir, which))]
+    bounds = _run_bounds(run_dir, snaps[0])
+    current = _run_current_dir(run_dir)
+    out = []
+    for view in views:
+        out.append(
+            render_snapshots(
+                snaps,
+                run_dir / "renders" / f"{which}_{view}.png",
+                view=view,
+                bounds=bounds,
+                current_dir=current,
+                width=width,
+                height=height,
+                supersample=supersample,
+            )
+        )
+    return out
+
+
+def render_overlay(
+    run_dirs: Sequence[str | os.PathLike],
+    out_png: str | os.PathLike,
+    view: str = "side",
+    which: str = "final",
+    width: int = 1280,
+    height: int = 720,
+    *,
+    supersample: int = 2,
+) -> Path:
+    """Superimpose the ``which`` snapshot of several runs (run k in palette k).
+
+    The camera is framed on the union of the runs' initial boxes, the current direction is
+    the first run's.
+    """
+    run_dirs = [Path(r) for r in run_dirs]
+    if not run_dirs:
+        raise ValueError("no run directories")
+    snaps = [read_snapshot(_snapshot_file(r, which)) for r in run_dirs]
+    boxes = np.array([_run_bounds(r, s) for r, s in zip(run_dirs, snaps, strict=True)])
+    bounds = np.stack([boxes[:, 0].min(axis=0), boxes[:, 1].max(axis=0)])
+    return render_snapshots(
+        snaps,
+        out_png,
+        view=view,
+        bounds=bounds,
+        current_dir=_run_current_dir(run_dirs[0]),
+        width=width,
+        height=height,
+        supersample=supersample,
+    )
+
+
+def _timelapse_snapshots(run_dir: Path) -> list[tuple[str, Snapshot]]:
+    """(label, snapshot) in time order: initial, steps by step number, final.
+
+    A run writes its snapshots in that order, so the file order is the time order; it is
+    also right for steady (pseudo-time) solvers whose stored times need not increase.
+    """
+    paths = list_snapshots(run_dir)
+    if not paths:
+        raise FileNotFoundError(f"no snapshots under {run_dir / SNAPSHOT_DIR}")
+    out = []
+    for p in paths:
+        s = read_snapshot(p)
+        name = p.stem.replace("_", " ")
+        out.append((f"{name}   t = {s.time_s:.2f} s", s))
+    return out
+
+
+def render_timelapse(
+    run_dir: str | os.PathLike,
+    out_gif: str | os.PathLike,
+    view: str = "side",
+    width: int = 640,
+    height: int = 360,
+    *,
+    frame_ms: int = 150,
+    max_frames: int | None = 200,
+    label: bool = True,
+    supersample: int = 2,
+) -> Path:
+    """Animated GIF of all snapshots of a run in time order (fixed camera from initial).
+
+    Frames: ``snapshots/initial.vtu``, ``step_*.vtu`` by step number, then ``final.vtu`` (or
+    ``last_good.vtu``). ``max_frames`` thins long series evenly (first and last frame kept);
+    ``label`` writes the snapshot name and stored time in the top-left corner; the last frame
+    is held three times as long.
+    """
+    from PIL import Image, ImageDraw, ImageFont
+
+    run_dir = Path(run_dir)
+    items = _timelapse_snapshots(run_dir)
+    if max_frames is not None and len(items) > max_frames > 1:
+        idx = np.unique(np.round(np.linspace(0, len(items) - 1, max_frames)).astype(int))
+        items = [items[i] for i in idx]
+    bounds = _run_bounds(run_dir, items[0][1])
+    current = _run_current_dir(run_dir)
+    try:
+        font = ImageFont.load_default(size=max(10, height // 24))
+    except TypeError:  # Pillow < 10.1
+        font = ImageFont.load_default()
+    frames = []
+    for text, s in items:
+        img = render_image(
+            s,
+            view=view,
+            bounds=bounds,
+            current_dir=current,
+            width=width,
+            height=height,
+            supersample=supersample,
+        )
+        im = Image.fromarray(img)
+        if label:
+            ImageDraw.Draw(im).text((8, 6), text, fill=(0, 0, 0), font=font)
+        frames.append(im)
+    durations = [int(frame_ms)] * len(frames)
+    durations[-1] = 3 * int(frame_ms)
+
+    out = Path(out_gif)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    write_with(out, lambda tmp: frames[0].save(
+        tmp, format="GIF", save_all=True, append_images=frames[1:],
+        duration=durations if len(frames) > 1 else durations[0], loop=0))
+    return out
+
+
+# --------------------------------------------------------------------------------------
+# Sweep grids (002 Fig. 8: rows = current speeds, columns = sinker weights)
+# --------------------------------------------------------------------------------------
+
+#: units for the grid labels of the usual sweep keys (last part of the dotted key)
+_GRID_UNITS = {"speed_m_s": "m/s", "sinker_weight_N": "N", "direction_deg": "°"}
+
+
+def _parse_tag(name: str) -> dict[str, str]:
+    """``speed_m_s=0.2,sinker_weight_N=19.6`` → {"speed_m_s": "0.2", ...} (sweep folders)."""
+    out = {}
+    for part in name.split(","):
+        key, sep, value = part.partition("=")
+        if sep:
+            out[key] = value
+    return out
+
+
+def _grid_runs(group_dir: Path, row_key: str, col_key: str):
+    runs = {}
+    for run in sorted(p for p in group_dir.iterdir() if p.is_dir()):
+        tag = _parse_tag(run.name)
+        if row_key in tag and col_key in tag and (run / SNAPSHOT_DIR / "final.vtu").is_file():
+            try:  # a run that did not converge is left out (its cell stays blank)
+                if json.loads((run / "summary.json").read_text()).get("converged") is False:
+                    continue
+            except (OSError, json.JSONDecodeError):
+                pass
+            runs[(tag[row_key], tag[col_key])] = run
+    if not runs:
+        raise FileNotFoundError(f"no finished runs with {row_key} and {col_key} under "
+                                f"{group_dir}")
+    rows = sorted({r for r, _ in runs}, key=float)
+    cols = sorted({c for _, c in runs}, key=float)
+    return runs, rows, cols
+
+
+def render_sweep_grid(
+    sweep_dir: str | os.PathLike,
+    out_png: str | os.PathLike,
+    group: str = "egg_net",
+    row_key: str = "speed_m_s",
+    col_key: str = "sinker_weight_N",
+    view: str = "side",
+    cell_width: int = 480,
+    cell_height: int = 270,
+    *,
+    supersample: int = 2,
+) -> Path:
+    """One image of a sweep's final shapes on a grid, rows by ``row_key`` and columns by
+    ``col_key`` (the last part of the swept dotted keys, as in the run folder names), every
+    cell with the same camera (the union of the runs' initial boxes) — 002 Fig. 8 for the
+    egg-net study. A missing or unconverged run leaves its cell blank."""
+    from PIL import Image, ImageDraw, ImageFont
+
+    runs, rows, cols = _grid_runs(Path(sweep_dir) / group, row_key, col_key)
+    snaps = {k: read_snapshot(_snapshot_file(r, "final")) for k, r in runs.items()}
+    boxes = np.array([_run_bounds(runs[k], s) for k, s in snaps.items()])
+    bounds = np.stack([boxes[:, 0].min(axis=0), boxes[:, 1].max(axis=0)])
+    current = _run_current_dir(next(iter(runs.values())))
+    font_px = max(12, cell_height // 12)
+    try:
+        font = ImageFont.load_default(size=font_px)
+    except TypeError:  # Pillow < 10.1
+        font = ImageFont.load_default()
+    left, top = 4 * font_px, 2 * font_px
+    grid = Image.new("RGB", (left + len(cols) * cell_width, top + len(rows) * cell_height),
+                     (255, 255, 255))
+    draw = ImageDraw.Draw(grid)
+    unit = {k: _GRID_UNITS.get(k, "") for k in (row_key, col_key)}
+    for j, c in enumerate(cols):
+        draw.text((left + j * cell_width + cell_width // 2, top // 2), f"{c} {unit[col_key]}",
+                  fill=(0, 0, 0), font=font, anchor="mm")
+    for i, r in enumerate(rows):
+        draw.text((left // 2, top + i * cell_height + cell_height // 2),
+                  f"{r}\n{unit[row_key]}", fill=(0, 0, 0), font=font, anchor="mm",
+                  align="center")
+        for j, c in enumerate(cols):
+            if (r, c) not in snaps:
+                continue
+            img = render_image(snaps[(r, c)], view=view, bounds=bounds, current_dir=current,
+                               width=cell_width, height=cell_height, supersample=supersample)
+            grid.paste(Image.fromarray(img), (left + j * cell_width, top + i * cell_height))
+    return save_png(np.asarray(grid), out_png)
