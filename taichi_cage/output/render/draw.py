@@ -334,7 +334,6 @@ def save_png(img: np.ndarray, out_png: str | os.PathLike) -> Path:
     from PIL import Image
 
     out = Path(out_png)
-    out.parent.mkdir(parents=True, exist_ok=True)
     write_with(out, lambda tmp: Image.fromarray(img).save(tmp, format="PNG"))
     return out
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 import logging
 import os
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -58,6 +58,22 @@ def _run_bounds(run_dir: Path, fallback: Snapshot) -> np.ndarray:
     initial = Path(run_dir) / SNAPSHOT_DIR / "initial.vtu"
     snap = read_snapshot(initial) if initial.is_file() else fallback
     return scene_bounds(snap)
+
+
+def _union_bounds(boxes: Iterable[np.ndarray]) -> np.ndarray:
+    """The box (2, 3) holding every (2, 3) box: one camera for several runs."""
+    arr = np.array(list(boxes))
+    return np.stack([arr[:, 0].min(axis=0), arr[:, 1].max(axis=0)])
+
+
+def _label_font(size: int):
+    """Pillow's default font at ``size`` pixels (its fixed bitmap font before Pillow 10.1)."""
+    from PIL import ImageFont
+
+    try:
+        return ImageFont.load_default(size=size)
+    except TypeError:  # Pillow < 10.1
+        return ImageFont.load_default()
 
 
 def render_run(
@@ -120,8 +136,7 @@ def render_overlay(
     if not run_dirs:
         raise ValueError("no run directories")
     snaps = [read_snapshot(_snapshot_file(r, which)) for r in run_dirs]
-    boxes = np.array([_run_bounds(r, s) for r, s in zip(run_dirs, snaps, strict=True)])
-    bounds = np.stack([boxes[:, 0].min(axis=0), boxes[:, 1].max(axis=0)])
+    bounds = _union_bounds(_run_bounds(r, s) for r, s in zip(run_dirs, snaps, strict=True))
     return render_snapshots(
         snaps,
         out_png,
@@ -170,7 +185,7 @@ def render_timelapse(
     ``label`` writes the snapshot name and stored time in the top-left corner; the last frame
     is held three times as long.
     """
-    from PIL import Image, ImageDraw, ImageFont
+    from PIL import Image, ImageDraw
 
     run_dir = Path(run_dir)
     items = _timelapse_snapshots(run_dir)
@@ -179,10 +194,7 @@ def render_timelapse(
         items = [items[i] for i in idx]
     bounds = _run_bounds(run_dir, items[0][1])
     current = _run_current_dir(run_dir)
-    try:
-        font = ImageFont.load_default(size=max(10, height // 24))
-    except TypeError:  # Pillow < 10.1
-        font = ImageFont.load_default()
+    font = _label_font(max(10, height // 24))
     frames = []
     for text, s in items:
         img = render_image(
@@ -202,7 +214,6 @@ def render_timelapse(
     durations[-1] = 3 * int(frame_ms)
 
     out = Path(out_gif)
-    out.parent.mkdir(parents=True, exist_ok=True)
     write_with(out, lambda tmp: frames[0].save(
         tmp, format="GIF", save_all=True, append_images=frames[1:],
         duration=durations if len(frames) > 1 else durations[0], loop=0))
@@ -262,18 +273,14 @@ def render_sweep_grid(
     ``col_key`` (the last part of the swept dotted keys, as in the run folder names), every
     cell with the same camera (the union of the runs' initial boxes) — 002 Fig. 8 for the
     egg-net study. A missing or unconverged run leaves its cell blank."""
-    from PIL import Image, ImageDraw, ImageFont
+    from PIL import Image, ImageDraw
 
     runs, rows, cols = _grid_runs(Path(sweep_dir) / group, row_key, col_key)
     snaps = {k: read_snapshot(_snapshot_file(r, "final")) for k, r in runs.items()}
-    boxes = np.array([_run_bounds(runs[k], s) for k, s in snaps.items()])
-    bounds = np.stack([boxes[:, 0].min(axis=0), boxes[:, 1].max(axis=0)])
+    bounds = _union_bounds(_run_bounds(runs[k], s) for k, s in snaps.items())
     current = _run_current_dir(next(iter(runs.values())))
     font_px = max(12, cell_height // 12)
-    try:
-        font = ImageFont.load_default(size=font_px)
-    except TypeError:  # Pillow < 10.1
-        font = ImageFont.load_default()
+    font = _label_font(font_px)
     left, top = 4 * font_px, 2 * font_px
     grid = Image.new("RGB", (left + len(cols) * cell_width, top + len(rows) * cell_height),
                      (255, 255, 255))
