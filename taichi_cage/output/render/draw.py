@@ -361,7 +361,7 @@ def render_snapshots(
     zero vector draws no arrow and orients the views as for +x). ``colors_override``: a
     mapping ``Component | int | name -> (r, g, b)`` applied to every layer, or a sequence of
     such mappings (or None), one per snapshot. ``line_width``: net line width in output
-    pixels (default ``max(1, width / 800)``; ropes/rims/moorings are drawn thicker).
+    pixels (default ``max(1, width / 640)``; ropes/rims/moorings are drawn thicker).
     ``supersample``: render this many times larger and filter down (anti-aliasing).
     """
     img = render_image(
