@@ -215,14 +215,18 @@ def run_worker(kind: str, spec: dict, timeout_s: float) -> dict:
 
 def merge_rounds(runs: list) -> dict:
     """Best of several rounds of one worker: every timing record (a dict with ``median_s``) is
-    the round with the lowest median, with all rounds' medians and minima kept beside it."""
+    the round with the lowest median, with all rounds' medians and minima kept beside it;
+    ``contention_rounds``: every round's contention record (the first round as it is when no
+    round succeeded)."""
     ok = [r for r in runs if isinstance(r, dict) and "error" not in r and
           r.get("status", "ok") == "ok"]
     if not ok:
-        return runs[0]
-    merged = _merge(ok) if len(ok) > 1 else dict(ok[0])
-    merged["rounds"] = len(ok)
-    merged["rounds_failed"] = [r.get("error") for r in runs if r not in ok]
+        merged = runs[0]
+    else:
+        merged = _merge(ok) if len(ok) > 1 else dict(ok[0])
+        merged["rounds"] = len(ok)
+        merged["rounds_failed"] = [r.get("error") for r in runs if r not in ok]
+    merged["contention_rounds"] = [r.get("contention") for r in runs]
     return merged
 
 
@@ -434,18 +438,12 @@ def main(argv=None) -> int:
     result["taichi"], result["numba"] = {}, {}
     for prec in precisions:
         for th in threads:
-            rs = runs[("taichi", th, prec)]
-            merged = merge_rounds(rs)
-            merged["contention_rounds"] = [r.get("contention") for r in rs]
-            result["taichi"][f"{prec}_threads_{th}"] = merged
+            result["taichi"][f"{prec}_threads_{th}"] = merge_rounds(runs[("taichi", th, prec)])
     for th in threads:
         if args.no_numba:
             result["numba"][f"threads_{th}"] = {"status": "skipped", "threads": th}
             continue
-        rs = runs[("numba", th, None)]
-        merged = merge_rounds(rs)
-        merged["contention_rounds"] = [r.get("contention") for r in rs]
-        result["numba"][f"threads_{th}"] = merged
+        result["numba"][f"threads_{th}"] = merge_rounds(runs[("numba", th, None)])
     ref = runs[("reference", None, None)][0]
     if "error" in ref:
         result["numpy"] = result["moordyn"] = ref
