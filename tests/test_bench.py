@@ -7,8 +7,8 @@ numba and MoorDyn are optional: the quick run uses them when installed and recor
 
 The library's step evaluates each spring once (``CageSystem._spring_pass``) and gathers the
 stored forces per node (``CageSystem.node_force``). If the force law there changes, ``NumpyStep``
-(and the numba kernels) in ``benchmarks/bench.py`` must follow, or
-``test_numpy_step_matches_taichi_step`` fails.
+(and the numba kernels) in ``benchmarks/bench_peers.py`` must follow, or
+``test_numpy_step_matches_taichi_step`` fails. ``bench.py`` re-exports the names used here.
 
 The quick run times Taichi in f64 and f32; an f32 worker whose library kept f64 fields must
 record "f32 unavailable" rather than a timing (``test_f32_unavailable_is_recorded``).
