@@ -9,12 +9,13 @@ What is measured (every figure: median and min over repeats after a warm-up; com
 
 1. Symplectic-Euler step on a square net panel with its edges held (~1e3 … 1e6 nodes) and on a
    hanging chain (1e3 … 1e5 nodes), 1 and 2 threads, f64 and f32 (``--precisions``), by
-   :meth:`CageSystem.se_step` one launch a step (ping-pong buffers), by the solver's parallel
-   path (``se_step`` + two ``copy_from``) and by the serial batch ``se_steps_serial``. The
-   library's step is two loops in one launch: ``_spring_pass`` evaluates every spring once
-   (tension vector on its first end into ``spring_t``, half bar drag into ``spring_h``), then
-   each node gathers ``adj_sign · spring_t + spring_h`` over its CSR slots and updates itself.
-   RK4 (``rk4_stage`` × 4, ``rk4_steps_serial``) on one chain.
+   ``SymplecticEulerIntegrator.step`` one launch a step (ping-pong buffers), by the solver's
+   parallel path (``step`` + two ``copy_from``) and by the serial batch ``steps_serial``. The
+   library's step is two loops in one launch: ``SpringForces.evaluate`` evaluates every spring
+   once (tension vector on its first end into ``tension``, half bar drag into ``bar_load``),
+   then each node gathers ``adj_sign · tension + bar_load`` over its CSR slots and updates
+   itself.
+   RK4 (``RK4Integrator.stage`` × 4, ``steps_serial``) on one chain.
 2. Roofline: bytes a step must move (every field the kernel touches streamed once), the
    bandwidth of a numpy STREAM-like copy and triad on arrays far larger than the caches, and an
    arithmetic bound (flops of the spring pass, the gather and the node update × the measured
@@ -33,7 +34,7 @@ Taichi can be initialised once per process with one thread count and one default
 each (kind, thread count, precision) runs in its own worker process (``bench.py --worker
 taichi|numba|reference``), twice (the best round is kept, all rounds' medians beside it), each
 after waiting for the machine to be quiet; the CPU time other processes used meanwhile is
-recorded. A Taichi worker asked for f32 checks the library's field type (``CageSystem.x.dtype``)
+recorded. A Taichi worker asked for f32 checks the library's field type (``Simulation.x.dtype``)
 and, where the library kept f64, records "f32 unavailable" instead of timing. The parent
 measures the bandwidth, collects the workers' JSON and writes the result atomically. Drag is on
 in every implementation with the same law (the library's cross-flow bar drag; Choo & Casarella
@@ -372,7 +373,7 @@ def main(argv=None) -> int:
               "machine": machine_info(), "config": cfg, "threads": threads,
               "precisions": precisions,
               "precision_note": "each Taichi worker runs runtime.init(precision=...) and checks "
-                                "CageSystem.x.dtype: where the library kept another float "
+                                "Simulation.x.dtype: where the library kept another float "
                                 "type the worker records 'unavailable' instead of timing. "
                                 "numba and MoorDyn are f64 (MoorDyn is double); numpy is "
                                 "timed in f64 and, for the f32 rows, in f32.",
@@ -393,9 +394,10 @@ def main(argv=None) -> int:
               "flops_model": {"spring": FLOPS_SPRING, "spring_reynolds_extra": FLOPS_SPRING_RE,
                               "gather_slot": FLOPS_GATHER_SLOT, "slots_per_spring": 2,
                               "node": FLOPS_NODE},
-              "step": "CageSystem.se_step: _spring_pass (each spring evaluated once into "
-                      "spring_t, spring_h), then per node a gather of adj_sign * spring_t + "
-                      "spring_h over its CSR slots and the update, one launch"}
+              "step": "SymplecticEulerIntegrator.step: SpringForces.evaluate (each spring "
+                      "evaluated once into tension, bar_load), then per node a gather of "
+                      "adj_sign * tension + bar_load over its CSR slots and the update, one "
+                      "launch"}
     print(f"bench: STREAM ({cfg['stream_elems']:,} doubles per array)", flush=True)
     result["stream_wait"] = wait_quiet(cfg["quiet_wait_s"])
     with Contention() as c:

@@ -84,7 +84,7 @@ def chain_dt(n_nodes: int) -> float:
     return 2.0 ** math.floor(math.log2(dt))
 
 def _stable_dt(model) -> float:
-    """CageSystem.stable_dt without a system (the same Gershgorin bound)."""
+    """Simulation.stable_dt without a system (the same Gershgorin bound)."""
     k = model.axial_stiffness_N / model.rest_length_m
     stiff = np.zeros(model.n_nodes)
     np.add.at(stiff, model.springs[:, 0], k)

@@ -3,7 +3,7 @@ vectorised numpy (``NumpyStep``, the round-off reference) and in numba (``build_
 ``NumbaStep``: three layouts). numba is optional (``optional_import``): without it its part
 reads "unavailable". The third peer, MoorDyn, is in ``bench_moordyn.py``.
 
-If the library's force law (``CageSystem._spring_pass``, ``CageSystem.node_force``) changes,
+If the library's force law (``SpringForces.evaluate``, ``Simulation.node_force``) changes,
 ``NumpyStep`` and the numba kernels must follow (``tests/test_bench.py`` checks the numpy step
 against the library's to round-off).
 """
@@ -27,15 +27,16 @@ class NumpyStep:
     """The library's step in vectorised numpy on the same arrays: forces per spring (tension
     along the bar, tension-only slack, cross-flow bar drag half to each end), scattered onto the
     nodes with ``np.bincount``; weight, buoyancy and sphere drag per node; symplectic Euler with
-    added mass while submerged. Mirrors :meth:`CageSystem._spring_pass` and
-    :meth:`CageSystem.node_force` term by term. ``dtype`` float32 runs the same arithmetic in
+    added mass while submerged. Mirrors :meth:`SpringForces.evaluate` and
+    :meth:`Simulation.node_force` term by term. ``dtype`` float32 runs the same arithmetic in
     f32 (for the f32 rows' ratio; ``np.bincount`` sums in f64 and is cast back)."""
 
     def __init__(self, model, current=(0.0, 0.0, 0.0), slack: float = 0.0,
                  dtype=np.float64):
-        from taichi_cage.physics import system as tsys
-        self.band = float(tsys.SURFACE_BAND_M)
-        self.re_blend = float(getattr(tsys, "RE_BLEND", 0.0))
+        from taichi_cage.physics.forces.drag import RE_BLEND
+        from taichi_cage.physics.forces.wetting import SURFACE_BAND_M
+        self.band = float(SURFACE_BAND_M)
+        self.re_blend = float(RE_BLEND)
         m = model
         self.dtype = np.dtype(dtype)
 
@@ -142,9 +143,10 @@ def build_numba():
         return None
     from numba import njit, prange
 
-    from taichi_cage.physics import system as tsys
-    band = float(tsys.SURFACE_BAND_M)
-    b = float(getattr(tsys, "RE_BLEND", 0.0))
+    from taichi_cage.physics.forces.drag import RE_BLEND
+    from taichi_cage.physics.forces.wetting import SURFACE_BAND_M
+    band = float(SURFACE_BAND_M)
+    b = float(RE_BLEND)
 
     @njit(inline="always", fastmath=True)
     def cc_cn(re):
@@ -167,7 +169,7 @@ def build_numba():
     @njit(inline="always", fastmath=True)
     def point_load(i, xs, vs, mass, vol, cda, shield, ux, uy, uz):
         """A node's own load: weight, buoyancy (5 cm band) and sphere drag (the part of
-        CageSystem.node_force before its springs); returns the wetted fraction, f, f_hydro."""
+        Simulation.node_force before its springs); returns the wetted fraction, f, f_hydro."""
         wet = min(1.0, max(0.0, 1.0 - xs[i, 2] / band))
         f0, f1, f2 = 0.0, 0.0, -mass[i] * G
         h0, h1, h2 = 0.0, 0.0, 0.0
@@ -185,7 +187,7 @@ def build_numba():
 
     @njit(inline="always", fastmath=True)
     def update(i, xs, vs, xd, vd, ke, f0, f1, f2, wet, mass, added, fixed, dt):
-        """CageSystem._se_node's symplectic-Euler update on the node's total force."""
+        """SymplecticEulerIntegrator._node's symplectic-Euler update on the node's total force."""
         if fixed[i] != 0:
             xd[i, 0], xd[i, 1], xd[i, 2] = xs[i, 0], xs[i, 1], xs[i, 2]
             vd[i, 0], vd[i, 1], vd[i, 2] = 0.0, 0.0, 0.0
@@ -265,7 +267,7 @@ def build_numba():
     @njit(inline="always", fastmath=True)
     def spring(s, xs, vs, si, sj, l0, ea, tonly, width, dtw, cn_a, ct_a, use_re, shield, ux, uy,
                uz, slack, ft, fh):
-        """CageSystem._spring_pass for spring s: tension vector on its first end into ft[s],
+        """SpringForces.evaluate for spring s: tension vector on its first end into ft[s],
         the half bar drag each end carries into fh[s]."""
         i, j = si[s], sj[s]
         d0, d1, d2 = xs[j, 0] - xs[i, 0], xs[j, 1] - xs[i, 1], xs[j, 2] - xs[i, 2]
@@ -300,7 +302,7 @@ def build_numba():
     @njit(inline="always", fastmath=True)
     def node_once(i, xs, vs, xd, vd, ke, off, sid, sign, ft, fh, mass, vol, added, cda, fixed,
                   shield, dt, ux, uy, uz):
-        """CageSystem._se_node on the spring pass's arrays: the gather in CSR order."""
+        """SymplecticEulerIntegrator._node on the spring pass's arrays: the gather in CSR order."""
         wet, f0, f1, f2, h0, h1, h2 = point_load(i, xs, vs, mass, vol, cda, shield, ux, uy, uz)
         for p in range(off[i], off[i + 1]):
             s = sid[p]

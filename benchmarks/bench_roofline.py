@@ -12,8 +12,9 @@ import numpy as np
 from benchmarks.bench_common import _stats
 
 # ----------------------------------------------------------------------------- bytes and flops
-# The step (CageSystem.se_step) is two loops in one launch: ``_spring_pass`` over springs, then
-# ``_se_node`` over nodes (node_force's gather + the update). Bytes are counted as STREAM counts
+# The step (SymplecticEulerIntegrator.step) is two loops in one launch:
+# ``SpringForces.evaluate`` over springs, then ``_node`` over nodes (node_force's gather + the
+# update). Bytes are counted as STREAM counts
 # them: every field the step touches is streamed once per step (stores counted once, no
 # write-allocate); what a loop reads through an index (neighbour x, v, shield in the spring
 # pass, spring_t/spring_h at the gather's second slot of a spring) is assumed to hit in cache,
@@ -48,7 +49,7 @@ BYTES_NODE_WRITE_ALLOCATE = _bytes(NODE_WRITE_FLOATS, 0)
 BYTES_SPRING_WRITE_ALLOCATE = _bytes(SPRING_WRITE_FLOATS, 0)
 
 #: flops of one spring evaluation (constant C_n, wet bar), counted from
-#: CageSystem._spring_pass: d 3, |d| 6 (1 sqrt), e 4 (3 div), strain 2, tension 1, spring_t =
+#: SpringForces.evaluate: d 3, |d| 6 (1 sqrt), e 4 (3 div), strain 2, tension 1, spring_t =
 #: tension e 3, wetted 6, current at the midpoint 5, relative velocity 15 (both ends' v ×
 #: use_vel), v_t 8, v_n 3, |v_n| 6 (sqrt), prefactor 4, C_n|v_n|v_n 4, C_t|v_t|v_t 10 (sqrt),
 #: sum 3, scale 3. ``spring_eval`` (the arithmetic-rate kernel) counts the same 86: its

@@ -1,5 +1,5 @@
 """What each worker process runs (``bench.py --worker taichi|numba|reference``): the Taichi worker
-times the library's kernels (``CageSystem``) in the precision and thread count it was started
+times the library's kernels (``Simulation``) in the precision and thread count it was started
 with, profiles a cage-size step and measures the scalar flop rate; the numba worker times the
 numba layouts; the reference worker times numpy and MoorDyn. Each returns the JSON record the
 parent merges.
@@ -47,7 +47,8 @@ def build_taichi_kernels():
         return _KERNELS
     import taichi as ti
 
-    from taichi_cage.physics.system import choo_casarella_cn, wetted
+    from taichi_cage.physics.forces.drag import choo_casarella_cn
+    from taichi_cage.physics.forces.wetting import wetted
 
     @ti.kernel
     def k_empty():
@@ -82,9 +83,9 @@ def build_taichi_kernels():
 
     @ti.kernel
     def k_spring_pass(s: ti.template()):
-        """The spring pass of a step alone (CageSystem._prepass: every spring evaluated once
-        into spring_t / spring_h), at the state in x, v."""
-        s._prepass(s.x, s.v, 1.0, 1)
+        """The spring pass of a step alone (Simulation.prepass: every spring evaluated once
+        into its tension / bar-load fields), at the state in x, v."""
+        s.prepass(s.x, s.v, 1.0, 1)
 
     @ti.func
     def spring_eval(t, use_re: ti.template()):
@@ -141,9 +142,15 @@ def build_taichi_kernels():
 
 # ----------------------------------------------------------------------------- Taichi worker
 def _make_system(model):
-    from taichi_cage.physics.system import CageSystem
-    return CageSystem(model, water_density=RHO, viscosity=NU, gravity=G,
-                      slack_stiffness_fraction=0.0)
+    """The library's simulation with its two explicit integrators (``se``, ``rk4``)."""
+    from taichi_cage.physics.options import PhysicsOptions
+    from taichi_cage.physics.system import make_simulation
+    from taichi_cage.solvers.explicit import RK4Integrator, SymplecticEulerIntegrator
+    s = make_simulation(model, PhysicsOptions(water_density=RHO, viscosity=NU, gravity=G,
+                                              slack_stiffness_fraction=0.0))
+    s.se = SymplecticEulerIntegrator(s)
+    s.rk4 = RK4Integrator(s)
+    return s
 
 def consistency_taichi(model, current, dt) -> dict:
     """Forces and one step from the same perturbed state: Taichi (in the runtime's precision)
@@ -153,12 +160,13 @@ def consistency_taichi(model, current, dt) -> dict:
     s = _make_system(model)
     s.set_current(current)
     s.set_state(x0, v0)
-    s.compute_forces(1.0, 1)
+    s.evaluate_forces(1.0, 1)
     ti.sync()
     f_ti = s.force.to_numpy()
-    s.se_step(s.x, s.v, s.xa, s.va, dt, 1.0)
+    a = s.se.scratch
+    s.se.step(s.x, s.v, a.x, a.v, dt, 1.0)
     ti.sync()
-    x_ti, v_ti = s.xa.to_numpy(), s.va.to_numpy()
+    x_ti, v_ti = a.x.to_numpy(), a.v.to_numpy()
     ref = NumpyStep(model, current)
     f_np = ref.forces(x0, v0)
     x_np, v_np = ref.step(x0, v0, dt)
@@ -168,30 +176,32 @@ def consistency_taichi(model, current, dt) -> dict:
             "x_rel": _rel(x_np, x_ti)}
 
 def _taichi_se(s, dt, repeats, target_s, serial=True, solver_path=True) -> dict:
-    """Library symplectic Euler on CageSystem s: one launch a step (ping-pong buffers), the
-    solver's parallel path (se_step + 2 copy_from) and the serial batch (k steps, one launch).
-    Each launch runs the spring pass, then the node gather and update."""
+    """Library symplectic Euler on simulation s: one launch a step (ping-pong between the
+    state and the integrator's scratch), the solver's parallel path (step + 2 copy_from) and
+    the serial batch (k steps, one launch). Each launch runs the spring pass, then the node
+    gather and update."""
     import taichi as ti
     state = {"q": 0}
+    a = s.se.scratch
 
     def pingpong(k):
         for _ in range(k):
             if state["q"] % 2 == 0:
-                s.se_step(s.x, s.v, s.xa, s.va, dt, 1.0)
+                s.se.step(s.x, s.v, a.x, a.v, dt, 1.0)
             else:
-                s.se_step(s.xa, s.va, s.x, s.v, dt, 1.0)
+                s.se.step(a.x, a.v, s.x, s.v, dt, 1.0)
             state["q"] += 1
         ti.sync()
 
     def solver(k):
         for _ in range(k):
-            s.se_step(s.x, s.v, s.xa, s.va, dt, 1.0)
-            s.x.copy_from(s.xa)
-            s.v.copy_from(s.va)
+            s.se.step(s.x, s.v, a.x, a.v, dt, 1.0)
+            s.x.copy_from(a.x)
+            s.v.copy_from(a.v)
         ti.sync()
 
     def batch(k):
-        s.se_steps_serial(k, dt, 0.0, 0.0)
+        s.se.steps_serial(k, dt, 0.0, 0.0)
         ti.sync()
 
     out = {"per_step_launch": measure(pingpong, repeats, target_s)}
@@ -207,14 +217,12 @@ def _taichi_rk4(s, dt, repeats, target_s) -> dict:
 
     def per_step(k):
         for _ in range(k):
-            s.rk4_stage(s.x, s.v, s.xa, s.va, dt, 1.0, 0.5, 1.0, 1, 0)
-            s.rk4_stage(s.xa, s.va, s.xb, s.vb, dt, 1.0, 0.5, 2.0, 0, 0)
-            s.rk4_stage(s.xb, s.vb, s.xa, s.va, dt, 1.0, 1.0, 2.0, 0, 0)
-            s.rk4_stage(s.xa, s.va, s.xb, s.vb, dt, 1.0, 0.0, 1.0, 0, 1)
+            for stage in range(4):
+                s.rk4.stage(stage, 0.0, dt, 0.0)
         ti.sync()
 
     def batch(k):
-        s.rk4_steps_serial(k, dt, 0.0, 0.0)
+        s.rk4.steps_serial(k, dt, 0.0, 0.0)
         ti.sync()
 
     return {"per_step_launch": measure(per_step, repeats, target_s, warm=1),
@@ -223,7 +231,7 @@ def _taichi_rk4(s, dt, repeats, target_s) -> dict:
 
 def library_precision(precision: str) -> dict:
     """Whether the library follows ``runtime.init(precision=...)``: the dtype of a small
-    CageSystem's fields (made in the runtime already initialised)."""
+    simulation's fields (made in the runtime already initialised)."""
     s = _make_system(chain_model(4))
     dtype = str(s.x.dtype)
     del s
@@ -303,9 +311,11 @@ def profile(side: int, repeats: int, target_s: float) -> dict:
     out["se_step_4_nodes"] = _taichi_se(tiny, chain_dt(4), repeats, target_s, serial=False,
                                         solver_path=False)["per_step_launch"]
     out["spring_pass_only"] = measure(loop(lambda: k["spring_pass"](s)), repeats, target_s)
-    out["forces_only"] = measure(loop(lambda: s.compute_forces(1.0, 1)), repeats, target_s)
+    out["forces_only"] = measure(loop(lambda: s.compute_forces(s.x, s.v, 1.0, 1)), repeats,
+                                 target_s)
+    a, f = s.se.scratch, s.fields
     out["update_only"] = measure(loop(lambda: k["integrate"](
-        s.x, s.v, s.xa, s.va, s.force, s.mass, s.added, s.fixed, s.ke_node, dt)),
+        s.x, s.v, a.x, a.v, s.force, f.mass, f.added, f.fixed, s.se.ke_node, dt)),
         repeats, target_s)
     se = _taichi_se(s, dt, repeats, target_s)
     out["se_step_per_launch"] = se["per_step_launch"]

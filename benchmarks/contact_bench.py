@@ -62,15 +62,14 @@ def main(argv=None) -> int:
     import taichi as ti
 
     from taichi_cage.physics import runtime
-    from taichi_cage.physics.system import CageSystem
-    from taichi_cage.run import contact_settings
+    from taichi_cage.physics.system import make_simulation
+    from taichi_cage.scene.options import physics_options
 
     runtime.init(threads=1)
     rows = []
     for n in args.sizes:
         scene, model, x = two_nets(n)
-        sysm = CageSystem(model, 1025.0, 1.19e-6, 9.81, 0.0,
-                          contact=contact_settings(scene, model))
+        sysm = make_simulation(model, physics_options(scene))
         sysm.set_state(x)
         cs = sysm.contact
         t0 = time.perf_counter()

@@ -44,8 +44,9 @@ sys.path.insert(0, str(ROOT))
 
 from taichi_cage.build import build_structure  # noqa: E402
 from taichi_cage.physics.catenary import line_with_touchdown  # noqa: E402
-from taichi_cage.run import run_scene, seabed_for  # noqa: E402
+from taichi_cage.run import run_scene  # noqa: E402
 from taichi_cage.scene import load_scene  # noqa: E402
+from taichi_cage.scene.options import physics_options  # noqa: E402
 
 SCENE = ROOT / "scenes" / "chain_mooring_004.yaml"
 LENGTHS = (880.0, 924.0, 968.0)
@@ -72,13 +73,11 @@ def mean_load_N() -> float:
                                "moorings.body.fixed=true"])
     model = build_structure(scene)
     runtime.init(threads=1)
-    from taichi_cage.physics.system import CageSystem
-    from taichi_cage.solvers import Monitor, SteadySolver
+    from taichi_cage.physics.system import make_simulation
+    from taichi_cage.solvers import Monitor, make_solver
 
-    s = CageSystem(model, scene.water.density_kg_m3, scene.water.kinematic_viscosity_m2_s,
-                   scene.water.gravity_m_s2, scene.solver.slack_stiffness_fraction,
-                   seabed=seabed_for(scene))
-    res = SteadySolver().run(s, scene, Monitor(s, scene, quiet=True))
+    s = make_simulation(model, physics_options(scene))
+    res = make_solver(scene.solver.kind).run(s, scene, Monitor(s, scene, quiet=True))
     if not res.converged:
         raise SystemExit(f"calibration did not converge: {res.message}")
     s.evaluate_forces(1.0, 0)

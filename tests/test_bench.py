@@ -5,8 +5,8 @@ benchmark times, not a speed check: nothing here asserts on timings).
 numba and MoorDyn are optional: the quick run uses them when installed and records
 ``unavailable`` otherwise; the skip path is checked in-process with ``BENCH_DISABLE``.
 
-The library's step evaluates each spring once (``CageSystem._spring_pass``) and gathers the
-stored forces per node (``CageSystem.node_force``). If the force law there changes, ``NumpyStep``
+The library's step evaluates each spring once (``SpringForces.evaluate``) and gathers the
+stored forces per node (``Simulation.node_force``). If the force law there changes, ``NumpyStep``
 (and the numba kernels) in ``benchmarks/bench_peers.py`` must follow, or
 ``test_numpy_step_matches_taichi_step`` fails. ``bench.py`` re-exports the names used here.
 
@@ -198,8 +198,10 @@ def test_numpy_step_matches_taichi_step(bench, structure):
     import taichi as ti
 
     from taichi_cage.build.primitives import net_panel
-    from taichi_cage.physics.system import CageSystem
+    from taichi_cage.physics.options import PhysicsOptions
+    from taichi_cage.physics.system import make_simulation
     from taichi_cage.scene.schema import Twine
+    from taichi_cage.solvers.explicit import SymplecticEulerIntegrator
 
     slack = 0.0
     if structure == "chain":
@@ -216,20 +218,21 @@ def test_numpy_step_matches_taichi_step(bench, structure):
         slack = 1e-3
     assert structure == "chain" or model.sphere_cda_m2.max() > 0
     x0, v0 = bench.perturbed_state(model, seed=3)
-    s = CageSystem(model, water_density=bench.RHO, viscosity=bench.NU, gravity=bench.G,
-                   slack_stiffness_fraction=slack)
+    s = make_simulation(model, PhysicsOptions(water_density=bench.RHO, viscosity=bench.NU,
+                                              gravity=bench.G, slack_stiffness_fraction=slack))
     s.set_current(current)
     s.set_state(x0, v0)
-    s.compute_forces(1.0, 1)
-    s.se_step(s.x, s.v, s.xa, s.va, dt, 1.0)
+    s.evaluate_forces(1.0, 1)
+    se = SymplecticEulerIntegrator(s)
+    se.step(s.x, s.v, se.scratch.x, se.scratch.v, dt, 1.0)
     ti.sync()
     ref = bench.NumpyStep(model, current, slack=slack)
     f_np = ref.forces(x0, v0)
     x_np, v_np = ref.step(x0, v0, dt)
     f_ti = s.force.to_numpy()
     assert bench._rel(f_np, f_ti) < ROUND_OFF
-    assert bench._rel(v_np, s.va.to_numpy()) < ROUND_OFF
-    assert bench._rel(x_np, s.xa.to_numpy(), np.max(np.abs(x_np - x0))) < ROUND_OFF
+    assert bench._rel(v_np, se.scratch.v.to_numpy()) < ROUND_OFF
+    assert bench._rel(x_np, se.scratch.x.to_numpy(), np.max(np.abs(x_np - x0))) < ROUND_OFF
     # held nodes stay put and at rest in both
     assert np.array_equal(x_np[model.fixed], x0[model.fixed])
     assert not np.any(v_np[model.fixed])

@@ -188,7 +188,8 @@ def test_free_collar_heaves_and_pitches_with_a_long_wave(tmp_path, floating):
     (a J0(kr) for a ring, 0.83 a here) and its pitch the slope of the plane fitted to η at
     them (2 a J1(kr) / r). Amplitudes after the ramp within 3 % of those, the mean heave at
     the still-water equilibrium, the horizontal motion bounded (orbital, plus a slow drift)."""
-    from taichi_cage.run import _plane_slopes, sea_for
+    from taichi_cage.run import _plane_slopes
+    from taichi_cage.scene.options import sea_for
 
     _, _, still, _, _ = floating
     scene = scene_from_dict({

@@ -6,14 +6,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from sim_helpers import simulation
 
 from taichi_cage.build import build_structure
 from taichi_cage.build.model import ModelBuilder
 from taichi_cage.components import Component
-from taichi_cage.physics.system import CageSystem
-from taichi_cage.run import contact_settings, run_scene
+from taichi_cage.physics.system import make_simulation
+from taichi_cage.run import run_scene
 from taichi_cage.scene import load_scene, scene_from_dict
+from taichi_cage.scene.options import physics_options
 from taichi_cage.solvers import Monitor, make_solver
+from taichi_cage.solvers.explicit import SymplecticEulerIntegrator
 
 ROOT = Path(__file__).resolve().parents[1]
 EGG_SCENE = ROOT / "scenes" / "tuna_cage_egg_net.yaml"
@@ -53,7 +56,7 @@ def _two_panels(gap, lower_fixed=True, mass=0.2, n=6, size=2.0):
 
 
 def _system(model, thickness=0.05, depth=0.3, stiffness=2e4, gravity=9.81):
-    return CageSystem(model, 1025.0, 1.19e-6, gravity, 0.0,
+    return simulation(model, g=gravity,
                       contact={"thickness_m": thickness, "depth_m": depth,
                                "stiffness": stiffness, "rebuild_interval": 1})
 
@@ -106,11 +109,11 @@ def test_side_memory_stops_tunnelling():
     v[up.ravel(), 2] = -8.0  # 8 m/s down: crosses the 6 cm gap in under 1 ms
     sysm.set_state(model.position_m, v)
     dt = 0.9 * sysm.stable_dt()
+    se = SymplecticEulerIntegrator(sysm)
     for _ in range(400):
         sysm.contact.build(sysm.x)
-        sysm.se_step(sysm.x, sysm.v, sysm.xa, sysm.va, dt, 1.0)
-        sysm.x.copy_from(sysm.xa)
-        sysm.v.copy_from(sysm.va)
+        se.step(sysm.x, sysm.v, se.scratch.x, se.scratch.v, dt, 1.0)
+        sysm.state.copy_from(se.scratch)
     x = sysm.positions()
     assert np.all(x[up.ravel(), 2] > -5.0)
 
@@ -121,7 +124,7 @@ def test_hash_finds_exactly_the_brute_force_pairs():
     randomly deformed cage with egg net."""
     scene = load_scene(EGG_SCENE, COARSE_EGG)
     model = build_structure(scene)
-    sysm = CageSystem(model, 1025.0, 1.19e-6, 9.81, 0.0, contact=contact_settings(scene, model))
+    sysm = make_simulation(model, physics_options(scene))
     rng = np.random.default_rng(7)
     x = model.position_m + rng.normal(0, 0.15, model.position_m.shape)
     sysm.set_state(x)
@@ -177,8 +180,7 @@ def test_shielding_through_all_layers_of_both_nets():
     """Undeformed, current along +x: in the egg-net band the upstream cage net sits behind the
     egg net (Kim's factor for Sn 0.6768), the downstream egg net behind egg → cage → cage;
     with ``hydrodynamics.egg_net_shields: false`` only the cage net's layers count."""
-    from taichi_cage.physics.shielding import kim2009_factor
-    from taichi_cage.solvers.base import shielding_for
+    from taichi_cage.physics.shielding import kim2009_factor, shielding_for
 
     for shields in (True, False):
         scene = load_scene(EGG_SCENE, COARSE_EGG + [f"hydrodynamics.egg_net_shields={shields}"])
@@ -192,7 +194,7 @@ def test_shielding_through_all_layers_of_both_nets():
         assert np.isclose(r_egg, 0.13, atol=3e-3)  # PHYSICS.md §2: 0.13 for the egg net
         want_cage, want_egg = (r_egg, r_egg * r_cage**2) if shields else (1.0, r_cage**2)
         x = m.position_m
-        f = shielding_for(m, scene, x)
+        f = shielding_for(m, physics_options(scene), x)
         band = (x[:, 2] < -0.1) & (x[:, 2] > -scene.egg_net.height_m + 0.05)
         axis = np.abs(x[:, 1]) < 0.3 * scene.cage.diameter_m
         cage_up = band & axis & (x[:, 0] < 0) & (m.node_component == Component.CAGE_NET)
@@ -207,13 +209,12 @@ def test_shadow_is_mirror_symmetric_and_fades_at_a_free_edge():
     (y → −y), and a probe moved down past the upstream egg net's lower edge, behind it, sees
     the egg net's reduction fade out continuously over a fringe (no jump), from Kim's factor
     for the egg net to none."""
-    from taichi_cage.physics.shielding import kim2009_factor, shielding_factors
-    from taichi_cage.solvers.base import shielding_for
+    from taichi_cage.physics.shielding import kim2009_factor, shielding_factors, shielding_for
 
     scene = load_scene(EGG_SCENE, COARSE_EGG)
     m = build_structure(scene)
     x = m.position_m
-    f = shielding_for(m, scene, x)
+    f = shielding_for(m, physics_options(scene), x)
     flip = x * np.array([1.0, -1.0, 1.0])
     twin = np.argmin(np.linalg.norm(flip[:, None, :] - x[None, :, :], axis=2), axis=1)
     assert np.allclose(np.linalg.norm(flip - x[twin], axis=1), 0.0, atol=1e-9)
@@ -240,7 +241,7 @@ def test_one_way_contact_leaves_cage_nodes_out():
     (the cage net still takes their reactions)."""
     scene = load_scene(EGG_SCENE, COARSE_EGG + ["contact.two_way=false"])
     model = build_structure(scene)
-    sysm = CageSystem(model, 1025.0, 1.19e-6, 9.81, 0.0, contact=contact_settings(scene, model))
+    sysm = make_simulation(model, physics_options(scene))
     group = sysm.contact.group.to_numpy()
     cage = (model.node_component == Component.CAGE_NET) & (model.contact_side != 0)
     egg = (model.node_component == Component.EGG_NET) & ~model.fixed

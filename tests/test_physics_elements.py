@@ -12,21 +12,21 @@ import math
 
 import numpy as np
 import pytest
+from sim_helpers import NU, RHO, G, simulation
 
 from taichi_cage.build import build_structure
 from taichi_cage.build.model import ModelBuilder
 from taichi_cage.build.primitives import chain, net_panel, panel_basis, point_body
 from taichi_cage.components import Component
-from taichi_cage.physics.system import CageSystem
+from taichi_cage.physics.system import Simulation
 from taichi_cage.scene import scene_from_dict
 from taichi_cage.scene.schema import Twine
-from taichi_cage.solvers import RK4, Monitor, SteadySolver, SymplecticEuler
+from taichi_cage.solvers import RK4, Monitor, RelaxationSolver, SymplecticEuler
+from taichi_cage.solvers.explicit import SymplecticEulerIntegrator
 
-RHO, NU, G = 1025.0, 1.19e-6, 9.81  # sea water at 15 °C, PHYSICS.md conventions
 
-
-def make_system(model, slack=0.0) -> CageSystem:
-    return CageSystem(model, RHO, NU, G, slack)
+def make_system(model, slack=0.0) -> Simulation:
+    return simulation(model, slack)
 
 
 def solve(solver, system, scene):
@@ -40,7 +40,7 @@ def relax(system, make_scene, residual_tol_N, max_iterations, check_interval):
                                "max_iterations": max_iterations,
                                "check_interval": check_interval},
                        hydrodynamics={"shielding": "none"})
-    res = solve(SteadySolver(), system, scene)
+    res = solve(RelaxationSolver(), system, scene)
     assert res.converged, res.message
     return res
 
@@ -201,7 +201,7 @@ def test_elastic_catenary(make_scene):
     relax(s, make_scene, 1e-8, 200_000, 200)
     x = s.positions()
     sag = -3.0 - x[model.node_sets["chain.middle"][0], 2]
-    s.compute_forces(1.0, 0)
+    s.evaluate_forces(1.0, 0)
     reaction = np.linalg.norm(s.force.to_numpy()[model.node_sets["chain.ends"]], axis=1)
     assert abs(sag - sag_c) / sag_c < 1e-2
     assert np.all(np.abs(reaction - t_c) / t_c < 1e-2)
@@ -233,7 +233,7 @@ def bar_area(model, x, springs):
 
 
 def total_hydro(s) -> np.ndarray:
-    s.compute_forces(1.0, 0)
+    s.evaluate_forces(1.0, 0)
     return s.hydro.to_numpy().sum(axis=0)
 
 
@@ -341,7 +341,7 @@ def test_choo_casarella_cn():
     Re = 1 and Re = 30 (where the published fit jumps by 1.7 % and 1.1 %; the kernel blends the
     branches within ±10 %, staying within those jumps of either branch), and is flat above
     2.33e5."""
-    from taichi_cage.physics.system import RE_BLEND
+    from taichi_cage.physics.forces.drag import RE_BLEND
 
     d, length = 0.004, 1.0
     model = chain([0.0, -0.5, -5.0], [0.0, 0.5, -5.0], 1, length, 1e3, 0.0, 0.0,
@@ -453,9 +453,9 @@ def internal_force_sum(s, x, v, current):
     m = s.model
     s.set_state(x, v)
     s.set_current(current)
-    s.compute_forces(1.0, 1)
+    s.evaluate_forces(1.0, 1)
     f = s.force.to_numpy() - s.hydro.to_numpy()
-    from taichi_cage.physics.system import SURFACE_BAND_M
+    from taichi_cage.physics.forces.wetting import SURFACE_BAND_M
 
     wet = np.clip(1.0 - x[:, 2] / SURFACE_BAND_M, 0.0, 1.0)  # buoyancy fades above the surface
     f[:, 2] -= -m.mass_kg * G + wet * RHO * m.volume_m3 * G
@@ -505,7 +505,7 @@ def test_mooring_line_with_seabed_touchdown_matches_the_catenary(make_scene):
     model = chain([0.0, 0.0, -depth], [span, 0.0, fair_z], n, length, ea, mu, area,
                   drag_width_m=dia)
     seabed = {"depth_m": depth, "stiffness_Pa_m": 3e6, "damping_Pa_s_m": 3e5}
-    s = CageSystem(model, RHO, NU, G, 0.0, seabed=seabed)
+    s = simulation(model, seabed=seabed)
     x0 = model.position_m.copy()
     x0[:, 2] = np.maximum(x0[:, 2], -depth)  # start on the seabed, not below it
     s.set_state(x0)
@@ -583,7 +583,7 @@ def test_chain_slides_on_the_seabed_against_coulomb_friction(pull):
     model = dataclasses.replace(base, external_force_N=force)
     seabed = {"depth_m": depth, "stiffness_Pa_m": k_bed, "damping_Pa_s_m": 3e5,
               "friction_coefficient": mu, "friction_velocity_m_s": v_reg}
-    s = CageSystem(model, RHO, NU, G, 0.0, seabed=seabed)
+    s = simulation(model, seabed=seabed)
     bed_area = np.full(base.n_nodes, dia * length / n)
     bed_area[[0, -1]] *= 0.5
     x0 = model.position_m.copy()
@@ -591,9 +591,10 @@ def test_chain_slides_on_the_seabed_against_coulomb_friction(pull):
     s.set_state(x0)
     dt = 2e-4
     assert dt < s.stable_dt()
-    s.se_steps_serial(5000, dt, 0.0, 0.0)  # 1 s
+    se = SymplecticEulerIntegrator(s)
+    se.advance(5000, dt=dt, t0=0.0, ramp_s=0.0, serial=True)  # 1 s
     v1 = s.velocities()[:, 0].mean()
-    s.se_steps_serial(5000, dt, 1.0, 0.0)
+    se.advance(5000, dt=dt, t0=1.0, ramp_s=0.0, serial=True)
     v2 = s.velocities()[:, 0].mean()
     if pull > 1:
         m_eff = (base.mass_kg + base.added_mass_kg)[n // 2]
@@ -619,12 +620,13 @@ def test_line_internal_damping_decays_an_oscillation_at_its_rate():
     b.add_point_mass(bob, m, 0.0)
     b.add_springs(top, bob, component=Component.ROPE, axial_stiffness_N=k, tension_only=True,
                   rest_length_m=1.0, axial_damping_Ns=ba)
-    s = CageSystem(b.finish(), RHO, NU, G, 0.0)
+    s = simulation(b.finish())
     dt = 1e-5
     assert dt < s.stable_dt()
+    se = SymplecticEulerIntegrator(s)
     z = []
     for _ in range(6000):  # 0.6 s, ~9.5 periods
-        s.se_steps_serial(10, dt, 0.0, 0.0)
+        se.advance(10, dt=dt, t0=0.0, ramp_s=0.0, serial=True)
         z.append(s.positions()[1, 2] - (19.0 - stretch))
     z = np.array(z)
     peaks = [i for i in range(1, len(z) - 1) if z[i] < z[i - 1] and z[i] <= z[i + 1]]

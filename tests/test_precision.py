@@ -18,14 +18,15 @@ from taichi_cage.scene.schema import Twine
 from taichi_cage.physics import runtime
 precision, out = sys.argv[1], sys.argv[2]
 runtime.init("cpu", threads=1, precision=precision)
-from taichi_cage.physics.system import CageSystem
+from taichi_cage.physics.options import PhysicsOptions
+from taichi_cage.physics.system import make_simulation
 model = net_panel(4.0, 3.0, 12, 9, Twine(knot_diameter_m=0.012), reynolds_cd=True)
-s = CageSystem(model, 1025.0, 1.19e-6, 9.81, 1e-4)
+s = make_simulation(model, PhysicsOptions(slack_stiffness_fraction=1e-4))
 rng = np.random.default_rng(1)
 s.set_state(model.position_m + rng.normal(0, 0.01, model.position_m.shape),
             rng.normal(0, 0.2, model.position_m.shape))
 s.set_current([0.5, 0.1, 0.0])
-s.compute_forces(1.0, 1)
+s.evaluate_forces(1.0, 1)
 np.save(out, np.stack([s.force.to_numpy().astype(np.float64),
                        s.hydro.to_numpy().astype(np.float64)]))
 print(s.x.dtype)

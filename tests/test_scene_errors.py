@@ -20,7 +20,7 @@ def no_taichi(monkeypatch):
 
     monkeypatch.setattr(run_mod, "run_scene", forbidden)
     monkeypatch.setattr(runtime_mod, "init", forbidden)
-    monkeypatch.setattr(system_mod, "CageSystem", forbidden)
+    monkeypatch.setattr(system_mod, "make_simulation", forbidden)
 
 
 def write(tmp_path, text: str, name: str = "scene.yaml"):

@@ -15,6 +15,7 @@ from taichi_cage.physics.waves import (
     significant_height,
     solve_wavenumber,
 )
+from taichi_cage.solvers.explicit import RK4Integrator, SymplecticEulerIntegrator
 
 
 def test_dispersion_relation_deep_shallow_and_doppler():
@@ -120,20 +121,22 @@ def test_neutral_particle_follows_the_wave_orbit(make_scene):
     and after one period is back where it started but for the Stokes drift ω k r² T;
     with the local acceleration ∂u/∂t alone it would sink off its orbit by a third of r a
     period. The kernel's flow equals the numpy kinematics."""
+    from sim_helpers import simulation
+
     from taichi_cage.build.primitives import point_body
-    from taichi_cage.physics.system import CageSystem
 
     sea = regular_wave(0.1, 2.0, 50.0)
     k, a, z0, period = sea.k[0], 0.05, -1.0, 2.0
     vol = 1e-3
     model = point_body([0.0, 0.0, z0], mass_kg=RHO * vol, volume_m3=vol, cda_m2=0.0,
                        added_mass_coefficient=0.5)
-    s = CageSystem(model, RHO, NU, G, 0.0, waves=sea)
+    s = simulation(model, sea=sea)
     x0 = model.position_m.copy()
     s.set_state(x0, sea.velocity(x0, 0.0))
+    rk4 = RK4Integrator(s)
     track = []
     for _ in range(20):
-        s.rk4_steps_serial(50, 2e-3, len(track) * 0.1, 0.0)
+        rk4.advance(50, dt=2e-3, t0=len(track) * 0.1, ramp_s=0.0, serial=True)
         track.append(s.positions()[0].copy())
     track = np.array(track)
     r = a * math.exp(k * z0)
@@ -147,29 +150,30 @@ def test_neutral_particle_follows_the_wave_orbit(make_scene):
     assert abs(track[-1, 2] - z0) < 0.02 * r  # back at its height after one period
     assert abs(track[-1, 0] - x0[0, 0] - drift) < 0.1 * drift  # Stokes drift
     # kernel flow = numpy kinematics at the particle
-    s.flow_time[None] = 0.7
-    s.compute_forces(1.0, 0)
+    s.flow.flow_time[None] = 0.7
+    s.evaluate_forces(1.0, 0)
     xp = s.positions()
-    assert np.allclose(s.flow_u.to_numpy()[0], sea.velocity(xp[0], 0.7), atol=1e-12)
-    assert np.allclose(s.flow_a.to_numpy()[0], sea.acceleration(xp[0], 0.7), atol=1e-12)
-    assert np.isclose(s.eta.to_numpy()[0], sea.elevation(xp[0], 0.7), atol=1e-12)
+    assert np.allclose(s.flow.flow_u.to_numpy()[0], sea.velocity(xp[0], 0.7), atol=1e-12)
+    assert np.allclose(s.flow.flow_a.to_numpy()[0], sea.acceleration(xp[0], 0.7), atol=1e-12)
+    assert np.isclose(s.flow.eta.to_numpy()[0], sea.elevation(xp[0], 0.7), atol=1e-12)
 
 
 def test_no_water_load_above_the_instantaneous_surface():
     """A node 3 cm below the still level under a 10 cm trough is 7 cm above the water,
     beyond the 5 cm wetting band: weight only."""
+    from sim_helpers import simulation
+
     from taichi_cage.build.primitives import point_body
-    from taichi_cage.physics.system import CageSystem
 
     sea = regular_wave(0.2, 2.0, 50.0, phase_rad=math.pi)  # trough at x = 0, t = 0
     model = point_body([0.0, 0.0, -0.03], mass_kg=1.0, volume_m3=1e-3, cda_m2=0.01)
-    s = CageSystem(model, RHO, NU, G, 0.0, waves=sea)
-    s.flow_time[None] = 0.0
-    s.compute_forces(1.0, 1)
+    s = simulation(model, sea=sea)
+    s.flow.flow_time[None] = 0.0
+    s.evaluate_forces(1.0, 1)
     f = s.force.to_numpy()[0]
     assert np.allclose(f, [0.0, 0.0, -G], atol=1e-12)
-    s.flow_time[None] = 1.0  # half a period later: a crest, under water: buoyancy, drag and
-    s.compute_forces(1.0, 1)  # the Morison inertia of the water's (material) acceleration
+    s.flow.flow_time[None] = 1.0  # half a period later: a crest, under water: buoyancy, drag and
+    s.evaluate_forces(1.0, 1)  # the Morison inertia of the water's (material) acceleration
     x = model.position_m[0]
     u = sea.velocity(x, 1.0)
     drag = 0.5 * RHO * 0.01 * np.linalg.norm(u) * u
@@ -186,9 +190,10 @@ def test_wheeler_stretching_puts_the_mean_level_velocity_at_the_crest():
     level."""
     import dataclasses
 
+    from sim_helpers import simulation
+
     from taichi_cage.build.model import ModelBuilder
     from taichi_cage.components import Component
-    from taichi_cage.physics.system import CageSystem
 
     plain = regular_wave(0.35, 1.6, 1.0, current_m_s=0.08)
     sea = dataclasses.replace(plain, stretching="wheeler")
@@ -205,12 +210,12 @@ def test_wheeler_stretching_puts_the_mean_level_velocity_at_the_crest():
     b = ModelBuilder(RHO, 1.0)
     nodes = b.add_nodes(pts, Component.SINKER)
     b.add_point_mass(nodes, 1.0, 1e-4)
-    s = CageSystem(b.finish(), RHO, NU, G, 0.0, waves=sea)
+    s = simulation(b.finish(), sea=sea)
     s.set_current([0.08, 0.0, 0.0])
-    s.flow_time[None] = 0.3
-    s.compute_forces(1.0, 1)
+    s.flow.flow_time[None] = 0.3
+    s.evaluate_forces(1.0, 1)
     want = sea.velocity(pts, 0.3) + np.array([0.08, 0.0, 0.0])
-    assert np.allclose(s.flow_u.to_numpy(), want, rtol=1e-12, atol=1e-14)
+    assert np.allclose(s.flow.flow_u.to_numpy(), want, rtol=1e-12, atol=1e-14)
 
 
 def test_symplectic_euler_energy_does_not_grow(make_scene):
@@ -218,13 +223,14 @@ def test_symplectic_euler_energy_does_not_grow(make_scene):
     carry compression, fixed at both ends, released from rest off equilibrium): symplectic
     Euler keeps kinetic + elastic + gravitational energy within 5 % of the pluck's energy
     over 20,000 steps, with no drift between the first and the last thousand."""
+    from sim_helpers import simulation
+
     from taichi_cage.build.primitives import chain
-    from taichi_cage.physics.system import CageSystem
 
     n, length, ea, mu = 20, 10.0, 2e3, 1.0
     model = chain([0.0, 0.0, 50.0], [9.0, 0.0, 52.0], n, length, ea, mu, 0.0,
                   tension_only=False)
-    s = CageSystem(model, RHO, NU, G, 0.0)
+    s = simulation(model)
     x0 = model.position_m.copy()
     x0[1:-1, 1] += 0.3 * np.sin(np.linspace(0, math.pi, n + 1)[1:-1])  # pluck sideways
     s.set_state(x0)
@@ -240,9 +246,10 @@ def test_symplectic_euler_energy_does_not_grow(make_scene):
         return 0.5 * (m * (v**2).sum(axis=1)).sum() + elastic + (m * G * x[:, 2]).sum()
 
     e0 = energy()
+    se = SymplecticEulerIntegrator(s)
     series = []
     for _ in range(200):
-        s.se_steps_serial(100, dt, 0.0, 0.0)
+        se.advance(100, dt=dt, t0=0.0, ramp_s=0.0, serial=True)
         series.append(energy())
     series = np.array(series)
     swing = e0 - (m * G * x0[:, 2]).sum()  # the pluck's elastic energy: the scale

@@ -80,6 +80,7 @@ class Simulation:
         real = runtime.real()
         self.force = ti.Vector.field(3, real, self.n)  # total, at the last evaluation
         self.hydro = ti.Vector.field(3, real, self.n)  # its fluid part
+        self.k_node = ti.Matrix.field(3, 3, real, self.n)  # ∂f_i/∂x_i of the node's own loads
 
     # ------------------------------------------------------------ host side
     @property
@@ -175,6 +176,21 @@ class Simulation:
             f, fh = self.node_force(i, X, V, ramp, use_vel)
             self.force[i] = f
             self.hydro[i] = fh
+
+    @ti.kernel
+    def compute_tangent(self, X: ti.template(), ramp: float):
+        """Every component's tangent blocks at rest at positions X (see
+        :class:`~taichi_cage.physics.tangent.Tangent`, which assembles them): springs' axial
+        and drag blocks, each node's own-load and seabed block, contact pairs."""
+        if ti.static(self.has_contact):
+            self.contact.prepass(X)
+            self.contact.tangent(X)
+        self.springs.tangent(X, ramp)
+        for i in range(self.n):
+            k = self.node_loads.tangent(i, X[i], ramp)
+            if ti.static(self.has_seabed):
+                k += self.seabed.tangent(i, X[i])
+            self.k_node[i] = k
 
     def evaluate_forces(self, ramp: float, use_vel: int, state: State | None = None) -> None:
         """:meth:`compute_forces` on ``state`` (the simulation's own by default) with fresh

@@ -472,6 +472,23 @@ class Solver(Strict):
     #: the balance does not depend on it). With 100 the coarse egg-net case at 0.3 m/s
     #: converges, with 0 its streaming egg net flutters; 1000 overdamps (creeps)
     relax_drag_velocity_scale: float = Field(100.0, ge=0, le=1e5)
+    #: steady (Newton) solver, docs/physics.md §13.7: stop when every free node's residual
+    #: force is below residual_rtol × its own load scale (weight + buoyancy + drag) and the
+    #: largest node displacement of the last step below displacement_tol_m; ``absolute``: the
+    #: largest residual below residual_tol_N instead of the relative test
+    stop: Literal["relative", "absolute"] = "relative"
+    residual_rtol: float = Field(1e-6, gt=0, lt=1)
+    displacement_tol_m: float = Field(1e-6, gt=0, lt=1)
+    max_newton_steps: int = Field(2000, ge=1, le=1_000_000)
+    #: pseudo-transient continuation (backward Euler on the physical masses and the water's
+    #: drag damping, one Newton step per pseudo step; Kelley & Keyes 1998): first step, growth
+    #: after a step that lowered the residual, largest step [s]
+    pseudo_dt_initial_s: float = Field(0.05, gt=0, lt=1e6)
+    pseudo_dt_growth: float = Field(1.6, gt=1, le=10)
+    pseudo_dt_max_s: float = Field(1000.0, gt=0, le=1e9)
+    #: steady (Newton): balances solved again with the shielding factors of the previous
+    #: balanced shape (the first uses the initial shape's)
+    shielding_refreshes: int = Field(3, ge=0, le=100)
     #: slack-spring regularisation: compressed netting/rope keeps this fraction of its axial
     #: stiffness (0 = pure tension-only); 1e-5 moves the 002 volume ratios by < 0.1 pp
     slack_stiffness_fraction: float = Field(1e-5, ge=0, le=1)

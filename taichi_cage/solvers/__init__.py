@@ -3,9 +3,10 @@
 from .base import Diverged, SolveResult
 from .explicit import RK4, SymplecticEuler, UnstableTimeStep
 from .monitor import TRANSIENT_KINDS, Monitor
+from .newton import NewtonSolver
 from .relaxation import RelaxationSolver
 
-SOLVERS = {"steady": RelaxationSolver, "relaxation": RelaxationSolver, "rk4": RK4,
+SOLVERS = {"steady": NewtonSolver, "relaxation": RelaxationSolver, "rk4": RK4,
            "symplectic_euler": SymplecticEuler}
 
 
@@ -13,5 +14,5 @@ def make_solver(kind: str):
     return SOLVERS[kind]()
 
 
-__all__ = ["Diverged", "Monitor", "SolveResult", "RK4", "SymplecticEuler",
+__all__ = ["Diverged", "Monitor", "SolveResult", "RK4", "SymplecticEuler", "NewtonSolver",
            "RelaxationSolver", "UnstableTimeStep", "SOLVERS", "TRANSIENT_KINDS", "make_solver"]

@@ -30,6 +30,7 @@ import numpy as np
 import taichi as ti
 
 from ..physics import runtime
+from ..physics.forces.drag import drag_velocity_sensitivity
 from ..physics.shielding import update_shielding
 from .base import SolveResult
 from .monitor import Monitor
@@ -39,8 +40,6 @@ from .monitor import Monitor
 FIRE_DT_START, FIRE_DT_MAX, FIRE_DT_MIN = 0.1, 1.0, 0.02
 FIRE_N_MIN, FIRE_F_INC, FIRE_F_DEC = 5, 1.1, 0.5
 FIRE_ALPHA_START, FIRE_F_ALPHA = 0.1, 0.99
-#: normal drag coefficient used to linearise the drag for the relaxation's water damping
-CN_LINEARISE = 1.2
 
 #: refresh the shielding on schedule only once some node has moved this fraction of the median
 #: spring length since the last refresh (a still geometry keeps its factors: no kicks) ...
@@ -203,13 +202,7 @@ class FireIntegrator:
         sim = self.sim
         sim.state.v.fill(0)
         u = float(np.linalg.norm(sim.flow.current[None].to_numpy()))
-        m = sim.model
-        c = 0.5 * CN_LINEARISE * m.drag_width_m * m.rest_length_m
-        damp = np.zeros(sim.n)
-        if sim.s:
-            np.add.at(damp, m.springs[:, 0], 0.5 * c)
-            np.add.at(damp, m.springs[:, 1], 0.5 * c)
-        damp = (damp + m.sphere_cda_m2) * sim.options.water_density * u
+        damp = drag_velocity_sensitivity(sim.model, sim.options.water_density, u)
         runtime.upload(self.damping, float(drag_velocity_scale) * damp
                        / self.dr_mass.to_numpy())
         self.dt[None] = FIRE_DT_START

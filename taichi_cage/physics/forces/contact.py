@@ -112,6 +112,11 @@ class ContactSet:
         self.n_active = ti.field(i32, ())
         self.max_pen = ti.field(real, ())
         self.blend = ti.field(real, n)  # per-node normaliser of the edge-blend weights
+        # tangent (Newton): per candidate slot, the pair's effective stiffness (0 if inactive),
+        # the panel's outward normal and the reaction weights of its three vertices
+        self.pair_k = ti.field(real, (n, MAX_CANDIDATES))
+        self.pair_n = ti.Vector.field(3, real, (n, MAX_CANDIDATES))
+        self.pair_w = ti.Vector.field(3, real, (n, MAX_CANDIDATES))
 
         runtime.upload(self.side, side)
         runtime.upload(self.group, group)
@@ -221,8 +226,9 @@ class ContactSet:
     @ti.func
     def _raw(self, q, t, X):
         """Penetration force of node q against panel t's plane (before edge blending), the
-        barycentric weights of its projection, the edge-blend weight s and the signed distance
-        d on q's side (d = 1e30 when out of range)."""
+        barycentric weights of its projection, the edge-blend weight s, the signed distance
+        d on q's side (d = 1e30 when out of range), the pair's stiffness and the panel's
+        outward normal."""
         a = X[self.tri[t][0]]
         b = X[self.tri[t][1]]
         c = X[self.tri[t][2]]
@@ -232,6 +238,8 @@ class ContactSet:
         w = vec3(0.0, 0.0, 0.0)
         s = 0.0
         d = 1e30
+        k_pair = 0.0
+        normal = vec3(0.0, 0.0, 0.0)
         if nn > 1e-14:
             n_out = -n / nn  # builders wind panels so that −(b−a)×(c−a) points outward
             dist = (X[q] - a).dot(n_out)
@@ -254,13 +262,15 @@ class ContactSet:
                                                                         self.k[t3[2]])))
                     f = k * (self.thickness - dq) * self.side[q] * n_out
                     d = dq
-        return f, w, s, d
+                    k_pair = k
+                    normal = n_out
+        return f, w, s, d, k_pair, normal
 
     @ti.func
     def _blend_total(self, q, X):
         total = 0.0
         for k in range(self.cand_n[q]):
-            f, w, s, d = self._raw(q, self.cand[q, k], X)
+            f, w, s, d, kp, nrm = self._raw(q, self.cand[q, k], X)
             total += s
         return ti.max(total, 1.0)
 
@@ -280,7 +290,7 @@ class ContactSet:
         still counts with a weight falling linearly to zero, and each node's panel weights are
         normalised to sum to at most one: the force stays continuous when a node slides from
         one panel to the next (a hard in/out test makes it jump, and relaxation then stalls)."""
-        f, w, s, d = self._raw(q, t, X)
+        f, w, s, d, kp, nrm = self._raw(q, t, X)
         if s > 0.0:
             f *= s / self.blend[q]
         return f, w, d
@@ -301,6 +311,25 @@ class ContactSet:
                     f -= w[slot] * fp
         return f
 
+    @ti.func
+    def tangent(self, X):
+        """Per candidate pair at state X (after :meth:`prepass`): the effective stiffness
+        k s / blend of an active pair, its panel's normal and vertex weights. With the normal
+        and the blend held fixed (docs/physics.md §11), the penalty force f_q = k_eff
+        (thickness − d) n on node q and −w_v f_q on the panel's vertices have
+        ∂f_q/∂x_q = −k_eff n nᵀ, ∂f_q/∂x_v = ∂f_v/∂x_q = w_v k_eff n nᵀ and
+        ∂f_v/∂x_u = −w_v w_u k_eff n nᵀ (assembled by the Newton solver)."""
+        for q in range(self.n):
+            for k in range(MAX_CANDIDATES):
+                self.pair_k[q, k] = 0.0
+            if self.group[q] > 0:
+                for k in range(self.cand_n[q]):
+                    f, w, s, d, kp, nrm = self._raw(q, self.cand[q, k], X)
+                    if s > 0.0:
+                        self.pair_k[q, k] = kp * s / self.blend[q]
+                        self.pair_n[q, k] = nrm
+                        self.pair_w[q, k] = w
+
     @ti.kernel
     def stats(self, X: ti.template()):
         """Number of active contacts (edge-blended ones included) and the largest penetration
@@ -312,7 +341,7 @@ class ContactSet:
         self.max_pen[None] = 0.0
         for q in range(self.n):
             for k in range(self.cand_n[q]):
-                f, w, s, d = self._raw(q, self.cand[q, k], X)
+                f, w, s, d, kp, nrm = self._raw(q, self.cand[q, k], X)
                 if d < 1e29:
                     self.n_active[None] += 1
                     if s >= 1.0:

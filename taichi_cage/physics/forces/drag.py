@@ -1,9 +1,14 @@
-"""Drag laws (docs/physics.md §3): Choo & Casarella's normal drag coefficient of a cylinder
+"""Drag laws (docs/physics.md §5): Choo & Casarella's normal drag coefficient of a cylinder
 and the cross-flow (Morison drag) load on a bar."""
 
 import math
 
+import numpy as np
 import taichi as ti
+
+#: normal drag coefficient used to linearise the drag about the current (the solvers' water
+#: damping of pseudo motion, :func:`drag_velocity_sensitivity`)
+CN_LINEARISE = 1.2
 
 #: relative half-width of the Reynolds-number bands over which Choo & Casarella's branches are
 #: blended: the published fit jumps by 1.7 % at Re = 1 and 1.1 % at Re = 30, and a force that
@@ -67,3 +72,16 @@ def bar_drag(vr, e, cn, ct, twine_diameter, viscosity, use_reynolds, scale):
     if use_reynolds != 0:
         c = choo_casarella_cn(vn_mag * twine_diameter / viscosity)
     return scale * (c * vn_mag * vn + ct * vt.norm() * vt)
+
+
+def drag_velocity_sensitivity(model, water_density: float, speed: float) -> np.ndarray:
+    """Each node's drag sensitivity to its own velocity at the current speed [N·s/m], the
+    drag linearised about the current with C_n = CN_LINEARISE: ρ |U| (Σ ¼ C_n w L over its
+    bars + C_d A of its spheres). The steady solvers damp their pseudo motion with it (water
+    resists a fictitious motion as it resists a real one, most where drag dominates)."""
+    c = 0.5 * CN_LINEARISE * model.drag_width_m * model.rest_length_m
+    damp = np.zeros(model.n_nodes)
+    if model.n_springs:
+        np.add.at(damp, model.springs[:, 0], 0.5 * c)
+        np.add.at(damp, model.springs[:, 1], 0.5 * c)
+    return (damp + model.sphere_cda_m2) * water_density * speed

@@ -5,7 +5,7 @@ surface band, floating tubes by their submerged circular segment); in waves, Mor
 
 import taichi as ti
 
-from .wetting import wet_fraction, wetted
+from .wetting import wet_fraction, wet_fraction_slope, wetted, wetted_slope
 
 
 @ti.func
@@ -55,3 +55,23 @@ class NodeLoads:
         if ti.static(self.flow.has_waves):
             eta = self.flow.eta[i]
         return self.f.mass[i] + self.wet(i, X[i].z - eta) * self.f.added[i]
+
+    @ti.func
+    def wet_slope(self, i, h):
+        k = 0.0
+        if ti.static(self.f.has_tubes):
+            k = wet_fraction_slope(h, self.f.wet_radius[i])
+        else:
+            k = wetted_slope(h)
+        return k
+
+    @ti.func
+    def tangent(self, i, xi, ramp):
+        """∂f/∂x of the node's own loads at rest: buoyancy and sphere drag change with the
+        wetted fraction as the node rises through the surface band (a column in z)."""
+        u_i, eta_i = self.flow.at_node(i, ramp)
+        slope = self.wet_slope(i, xi.z - eta_i)
+        load = vec3(0.0, 0.0, self.rho * self.f.volume[i] * self.g)
+        if self.f.cda[i] > 0.0:
+            load += (0.5 * self.rho * self.f.cda[i] * u_i.norm()) * u_i
+        return (slope * load).outer_product(vec3(0.0, 0.0, 1.0))

@@ -45,3 +45,12 @@ class Seabed:
             normal = ti.max(bed, 0.0)
             f -= (self.mu * normal / ti.sqrt(vh.norm_sqr() + self.v_reg ** 2)) * vh
         return f
+
+    @ti.func
+    def tangent(self, i, xi):
+        """∂f/∂x of the reaction at rest: −k × area in z below the seabed (friction does not
+        act on a structure at rest)."""
+        k = ti.Matrix.zero(float, 3, 3)
+        if self.z - xi.z > 0.0:
+            k[2, 2] = -self.area[i] * self.k
+        return k

@@ -17,7 +17,7 @@ import numpy as np
 import taichi as ti
 
 from .. import runtime
-from .drag import bar_drag
+from .drag import bar_drag, choo_casarella_cn
 from .wetting import wet_fraction, wetted
 
 
@@ -38,7 +38,18 @@ def axial_tension(strain, strain_rate, ea, ea2, ba, tension_only, slack, quadrat
     return t * (slack_now * slack + (1 - slack_now) * 1.0)
 
 
+def axial_stiffness(strain, ea, ea2, tension_only, slack, quadratic):
+    """dT/dε of :func:`axial_tension` at rest (EA, plus 2 EA₂ max(ε, 0), times ``slack`` for
+    a slack tension-only spring): the material part of a spring's tangent, EA/l0 × this."""
+    k = ea
+    if quadratic:
+        k = k + ea2 * (strain + abs(strain))
+    slack_now = (strain < 0.0) * tension_only
+    return k * (slack_now * slack + (1 - slack_now) * 1.0)
+
+
 axial_tension_ti = ti.func(axial_tension)
+axial_stiffness_ti = ti.func(axial_stiffness)
 
 
 def spring_tensions(model, x: np.ndarray, v: np.ndarray | None = None,
@@ -72,6 +83,10 @@ class SpringForces:
         ns = max(fields.s, 1)
         self.tension = ti.Vector.field(3, real, ns)  # on the first end
         self.bar_load = ti.Vector.field(3, real, ns)  # half the bar's fluid load, each end
+        # tangent blocks (Newton): ∂(tension on the first end)/∂d and ∂(bar load on each
+        # end)/∂d, d = x_j − x_i (see :meth:`tangent`)
+        self.k_axial = ti.Matrix.field(3, 3, real, ns)
+        self.k_drag = ti.Matrix.field(3, 3, real, ns)
 
     @ti.func
     def wet_bar(self, i, j, h):
@@ -129,3 +144,67 @@ class SpringForces:
             f_total += fl.adj_sign[p] * self.tension[sp]
             f_hydro += self.bar_load[sp]
         return f_total, f_hydro
+
+    @ti.func
+    def tangent(self, X, ramp):
+        """Each spring's 3×3 tangent blocks at rest (docs/physics.md §13.7), with respect to
+        the bar vector d = x_j − x_i:
+
+        * axial: ∂(T e)/∂d = (dT/dl) e eᵀ + (T / l)(I − e eᵀ), material and geometric
+          stiffness (the slack regularisation and the quadratic law included);
+        * drag: the bar load F = s l G(e), G = C_n |V_n| V_n + C_t |V_t| V_t, s = ¼ ρ w × wet,
+          depends on the bar's length and orientation: ∂F/∂d = s (G eᵀ + ∂G/∂e (I − e eᵀ)),
+          with ∂V_t/∂e = (V·e) I + e Vᵀ = −∂V_n/∂e and ∂(|v| v)/∂v = |v| I + v vᵀ/|v|.
+          C_n(Re) adds (dC_n/d|V_n|) V_n V_nᵀ to ∂G/∂V_n. Held fixed within an iteration (a
+          quasi-Newton part): the shielding factors and the wetted fraction of the bar."""
+        f = self.f
+        u_cur = self.flow.ramped_current(ramp)
+        eye = ti.Matrix.identity(float, 3)
+        for s in range(f.s):
+            i = f.spring_i[s]
+            j = f.spring_j[s]
+            xi = X[i]
+            xj = X[j]
+            d = xj - xi
+            length = d.norm()
+            e = d / ti.max(length, 1e-12)
+            strain = length / f.l0[s] - 1.0
+            tension = axial_tension_ti(strain, 0.0, f.ea[s], f.ea2[s], f.ba[s], f.tonly[s],
+                                       self.slack, ti.static(f.has_quadratic), False)
+            dtdl = axial_stiffness_ti(strain, f.ea[s], f.ea2[s], f.tonly[s], self.slack,
+                                      ti.static(f.has_quadratic)) / f.l0[s]
+            eet = e.outer_product(e)
+            proj = eye - eet
+            self.k_axial[s] = dtdl * eet + (tension / ti.max(length, 1e-12)) * proj
+            um, eta_bar = self.flow.at_bar(i, j, u_cur)
+            wet = self.wet_bar(i, j, 0.5 * (xi.z + xj.z) - eta_bar)
+            kd = ti.Matrix.zero(float, 3, 3)
+            if f.width[s] > 0.0 and wet > 0.0:
+                vr = um
+                a = vr.dot(e)
+                vt = a * e
+                vn = vr - vt
+                vn_mag = vn.norm()
+                vt_mag = vt.norm()
+                cn = f.cn[s]
+                dcn = 0.0  # dC_n/d|V_n|: Choo & Casarella's slope, by a central difference
+                if ti.static(f.has_re):
+                    if f.use_re[s] != 0:
+                        re = vn_mag * f.dtw[s] / self.nu
+                        cn = choo_casarella_cn(re)
+                        h = 1e-6 * re + 1e-9
+                        dcn = ((choo_casarella_cn(re + h) - choo_casarella_cn(re - h))
+                               / (2.0 * h) * f.dtw[s] / self.nu)
+                ct = f.ct[s]
+                g = cn * vn_mag * vn + ct * vt_mag * vt
+                jn = vn_mag * eye
+                if vn_mag > 0.0:
+                    jn += vn.outer_product(vn) / vn_mag
+                jt = vt_mag * eye
+                if vt_mag > 0.0:
+                    jt += vt.outer_product(vt) / vt_mag
+                dvt = a * eye + e.outer_product(vr)
+                dg = (ct * jt - cn * jn - dcn * vn.outer_product(vn)) @ dvt
+                scale = 0.25 * wet * self.rho * f.width[s]
+                kd = scale * (g.outer_product(e) + dg @ proj)
+            self.k_drag[s] = kd

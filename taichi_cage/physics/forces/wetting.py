@@ -34,3 +34,25 @@ def wet_fraction(h, r):
     else:
         w = wetted(h)
     return w
+
+
+@ti.func
+def wetted_slope(z):
+    """d(wetted)/dz: −1/SURFACE_BAND_M inside the band, 0 outside."""
+    k = 0.0
+    if z > 0.0 and z < SURFACE_BAND_M:
+        k = -1.0 / SURFACE_BAND_M
+    return k
+
+
+@ti.func
+def wet_fraction_slope(h, r):
+    """d(wet_fraction)/dh: for a tube −2 sqrt(1 − q²) / (π r), q = h/r, inside |h| < r."""
+    k = 0.0
+    if r > 0.0:
+        q = h / r
+        if q > -1.0 and q < 1.0:
+            k = -2.0 * ti.sqrt(1.0 - q * q) / (math.pi * r)
+    else:
+        k = wetted_slope(h)
+    return k

@@ -1,0 +1,100 @@
+"""The tangent ∂F/∂x of the static force on the free nodes, assembled as a sparse matrix.
+
+The components write 3×3 blocks in a kernel (:meth:`Simulation.compute_tangent`: springs'
+axial and drag blocks per spring, each node's own-load and seabed block, contact pairs); here
+they are scattered into one CSR matrix over the free degrees of freedom (3 per free node,
+fixed nodes eliminated). The springs' and nodes' sparsity pattern is built once; contact pairs
+(which change as the nets move) are appended per assembly. Non-symmetric in general (drag is
+a follower load). Derivation of every block: docs/physics.md §13.7.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+
+class Tangent:
+    def __init__(self, sim):
+        self.sim = sim
+        m = sim.model
+        self.free = ~m.fixed
+        dof = -np.ones(m.n_nodes, np.int64)
+        dof[self.free] = np.arange(int(self.free.sum()))
+        self.node_dof = dof  # first DOF of each free node / 3, −1 for a fixed node
+        self.n_dof = 3 * int(self.free.sum())
+        i, j = m.springs[:, 0], m.springs[:, 1]
+        # each spring's four 3×3 blocks: (i, j), (i, i), (j, j), (j, i)
+        self._rows_sp, self._cols_sp, self._keep_sp = self._blocks(
+            np.stack([i, i, j, j], axis=1), np.stack([j, i, j, i], axis=1))
+        nodes = np.arange(m.n_nodes)
+        self._rows_nd, self._cols_nd, self._keep_nd = self._blocks(nodes[:, None],
+                                                                   nodes[:, None])
+
+    def _blocks(self, row_nodes: np.ndarray, col_nodes: np.ndarray):
+        """Row/column indices of the 9 entries of 3×3 blocks at (row_nodes, col_nodes) of
+        shape (k, b), and which entries fall on free rows and columns."""
+        r = self.node_dof[row_nodes]
+        c = self.node_dof[col_nodes]
+        keep = (r >= 0) & (c >= 0)
+        a = np.arange(3)
+        rows = (3 * r)[..., None, None] + a[:, None]
+        cols = (3 * c)[..., None, None] + a[None, :]
+        rows = np.broadcast_to(rows, r.shape + (3, 3))
+        cols = np.broadcast_to(cols, c.shape + (3, 3))
+        return rows, cols, np.broadcast_to(keep[..., None, None], rows.shape)
+
+    def matrix(self, ramp: float = 1.0) -> sp.csr_matrix:
+        """∂F/∂x at the simulation's present positions (free DOFs)."""
+        s = self.sim
+        s.compute_tangent(s.state.x, ramp)
+        ka = s.springs.k_axial.to_numpy()[: s.s]
+        kd = s.springs.k_drag.to_numpy()[: s.s]
+        # force on i: +T e + F_bar; on j: −T e + F_bar (d = x_j − x_i)
+        blocks_sp = np.stack([ka + kd, -ka - kd, -ka + kd, ka - kd], axis=1)
+        vals = [blocks_sp[self._keep_sp]]
+        rows = [self._rows_sp[self._keep_sp]]
+        cols = [self._cols_sp[self._keep_sp]]
+        kn = s.k_node.to_numpy()[:, None]
+        vals.append(kn[self._keep_nd])
+        rows.append(self._rows_nd[self._keep_nd])
+        cols.append(self._cols_nd[self._keep_nd])
+        if s.contact is not None:
+            r, c, v = self._contact_entries()
+            rows.append(r)
+            cols.append(c)
+            vals.append(v)
+        return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows),
+                                                     np.concatenate(cols))),
+                             shape=(self.n_dof, self.n_dof))
+
+    def _contact_entries(self):
+        cs = self.sim.contact
+        k = cs.pair_k.to_numpy()
+        q, slot = np.nonzero(k > 0.0)
+        if not len(q):
+            z = np.zeros(0)
+            return z.astype(np.int64), z.astype(np.int64), z
+        kq = k[q, slot]
+        n = cs.pair_n.to_numpy()[q, slot]
+        w = cs.pair_w.to_numpy()[q, slot]
+        verts = cs.tri.to_numpy()[cs.cand.to_numpy()[q, slot]]
+        nn = kq[:, None, None] * n[:, :, None] * n[:, None, :]  # k_eff n nᵀ
+        nodes = np.concatenate([q[:, None], verts], axis=1)  # (pairs, 4): q, v0, v1, v2
+        coef = np.concatenate([-np.ones((len(q), 1)), w], axis=1)  # f_q ~ −N, f_v ~ +w_v N
+        # ∂f_a/∂x_b = −c_a c_b N with c = (−1, w): (q,q) −N, (q,v) +w N, (v,u) −w w N
+        cc = -coef[:, :, None] * coef[:, None, :]
+        blocks = cc[:, :, :, None, None] * nn[:, None, None]
+        rows, cols, keep = self._blocks(np.repeat(nodes[:, :, None], 4, axis=2),
+                                        np.repeat(nodes[:, None, :], 4, axis=1))
+        return rows[keep], cols[keep], blocks[keep]
+
+    def free_vector(self, per_node: np.ndarray) -> np.ndarray:
+        """Per-node 3-vectors → the free-DOF vector."""
+        return per_node[self.free].ravel()
+
+    def node_array(self, vec: np.ndarray) -> np.ndarray:
+        """Free-DOF vector → per-node 3-vectors (zeros on fixed nodes)."""
+        out = np.zeros((self.sim.n, 3))
+        out[self.free] = vec.reshape(-1, 3)
+        return out

@@ -1,0 +1,216 @@
+"""Steady state by Newton's method with pseudo-transient continuation (``solver.kind: steady``).
+
+The static balance F(x) = 0 of the free nodes (current at full strength, structure at rest) is
+solved by backward Euler on the structure's own dynamics with one Newton step per pseudo time
+step Δτ (Baraff & Witkin 1998's cloth scheme; as pseudo-transient continuation, Kelley & Keyes
+1998, SIAM J. Numer. Anal. 35):
+
+    (K + C/Δτ + M/Δτ²) Δx = F(x) + M v / Δτ,   v ← Δx / Δτ,   x ← x + Δx
+
+with K = −∂F/∂x the tangent of every force component (:class:`~taichi_cage.physics.tangent.
+Tangent`), M the nodes' mass plus added mass and C the drag's sensitivity to velocity at the
+current speed (:func:`~taichi_cage.physics.forces.drag.drag_velocity_sensitivity`). The
+mass and damping terms keep every step regular where slack netting or touching nets make K
+singular, and limit a step where the tension-only switch makes the full Newton step overshoot;
+as Δτ grows the step tends to Newton's. Step control: Δτ × ``pseudo_dt_growth`` after a step
+that lowered ‖F‖, up to ``pseudo_dt_max_s``; a step that raises ‖F‖ more than
+``REJECT_GROWTH`` times is undone and Δτ halved; the pseudo velocity is zeroed when it stops
+doing positive work (F·v < 0). The damping is kept to the end: switching to plain Newton
+steps near the balance stalls on the slack/taut switching of netting.
+
+Stop (scale-aware): every free node's residual below ``residual_rtol`` × its own load scale
+(weight + buoyancy + the drag on it) and the last step's largest node displacement below
+``displacement_tol_m``; or, with ``solver.stop: absolute``, the largest residual below
+``residual_tol_N``. Which test stopped the run, the largest relative residual and the largest
+increment are reported.
+
+Shielding (the flow left behind the net layers, from the geometry) is held fixed during a
+solve and refreshed only from balanced shapes: the balance under the factors of the initial
+shape, then ``solver.shielding_refreshes`` times the balance under the factors of the previous
+balance. Every stage is solved to the strict stop, so the answer is a function of the inputs
+alone — not of the iteration path or of round-off, which refreshes during the iterations
+(and the relaxation's loose stop) made it. The largest change of a factor at the last refresh
+is reported (``solver_shielding_last_change``: 0 for a self-consistent state; a node that
+sits on the edge of a net's shadow can keep it finite). Derivations: docs/physics.md §13.7.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from ..physics.forces.drag import drag_velocity_sensitivity
+from ..physics.shielding import update_shielding
+from ..physics.tangent import Tangent
+from .base import SolveResult
+from .monitor import Monitor
+
+#: a pseudo step that raises ‖F‖ more than this factor is cut back along its direction by
+#: these fractions, then, if it still does, undone and Δτ halved
+REJECT_GROWTH = 3.0
+LINE_SEARCH = (1.0, 0.5, 0.25)
+#: smallest pseudo step before the solver gives up [s]
+PSEUDO_DT_MIN = 1e-8
+#: steps between time-series samples
+SAMPLE_EVERY = 10
+_DEBUG = bool(__import__('os').environ.get('TC_NEWTON_DEBUG'))
+
+
+class NewtonSolver:
+    name = "steady"
+
+    def run(self, sim, scene, monitor: Monitor) -> SolveResult:
+        cfg = scene.solver
+        model = sim.model
+        sim.set_current(sim.options.current_m_s)
+        sim.flow.waves_on[None] = 0  # the steady state is that of the current alone
+        shielded = sim.options.shielding.kind != "none"
+        if shielded:
+            update_shielding(sim)
+        self.sim, self.cfg, self.monitor = sim, cfg, monitor
+        self.tangent = Tangent(sim)
+        free = self.tangent.free
+        mass = np.repeat((model.mass_kg + model.added_mass_kg)[free], 3)
+        self.mass = np.maximum(mass, 1e-9 * max(float(mass.max(initial=0.0)), 1e-12))
+        self.damp = np.repeat(drag_velocity_sensitivity(
+            model, sim.options.water_density, sim.options.current_speed_m_s)[free], 3)
+        #: the trust region of a step: the median spring length (one virtual mesh)
+        self.max_node_step = (float(np.median(model.rest_length_m)) if model.n_springs
+                              else math.inf)
+        self.step, self.rejected = 0, 0
+        self.dtau = cfg.pseudo_dt_initial_s
+        self.rel, self.increment = math.inf, math.inf
+        f, _ = self._forces()
+        row = monitor.sample(0, 0.0, _max_residual(f), 0.0)
+        stages = 1 + (cfg.shielding_refreshes if shielded else 0)
+        change = None
+        converged, message = False, ""
+        for stage in range(stages):
+            if stage:
+                old = sim.flow.shield.to_numpy()
+                change = float(np.abs(update_shielding(sim) - old).max(initial=0.0))
+                self.dtau = max(self.dtau * 0.1, cfg.pseudo_dt_initial_s)
+            converged, message = self._solve()
+            if not converged:
+                break
+        sim.state.v.fill(0)
+        f, _ = self._forces()
+        monitor.check(self.step, float(self.step))
+        row = monitor.sample(self.step, float(self.step), _max_residual(f), 0.0)
+        monitor.progress(row, "newton", force=True)
+        if converged and shielded:
+            message += (f"; shielding refreshed {stages - 1} times from balanced shapes"
+                        + (f" (last change {change:.2g})" if change is not None else ""))
+        return SolveResult(self.name, converged, self.step, 0.0, message,
+                           residual_N=row["residual_N"], kinetic_energy_J=0.0,
+                           extra={"stop_criterion": ("absolute residual"
+                                                     if cfg.stop == "absolute" else
+                                                     "relative residual and increment")
+                                  if converged else None,
+                                  "max_relative_residual": self.rel,
+                                  "max_increment_m": self.increment,
+                                  "rejected_steps": self.rejected,
+                                  "pseudo_dt_s": self.dtau,
+                                  "shielding_last_change": change})
+
+    def _solve(self) -> tuple[bool, str]:
+        """Pseudo-transient Newton steps to the strict stop under the present shielding."""
+        sim, cfg, tangent, monitor = self.sim, self.cfg, self.tangent, self.monitor
+        x = sim.positions()
+        f, hydro = self._forces()
+        norm = float(np.linalg.norm(f))
+        v = np.zeros_like(f)
+        while self.step < cfg.max_newton_steps:
+            a = -tangent.matrix() + sp.diags(self.damp / self.dtau + self.mass / self.dtau**2)
+            try:
+                dx = _factorise(a).solve(f + self.mass * v / self.dtau)
+            except RuntimeError:  # singular even with the mass term: a smaller step
+                dx = None
+            x_new, f_new, hydro_new, norm_new, alpha = x, f, hydro, math.inf, 0.0
+            if dx is not None and np.all(np.isfinite(dx)):
+                # no node moves more than one virtual mesh in a step (beyond that the tangent
+                # of a net says little); then backtrack along the step before giving it up (a
+                # force evaluation costs a fraction of a factorisation)
+                longest = float(np.linalg.norm(dx.reshape(-1, 3), axis=1).max(initial=0.0))
+                trust = min(1.0, self.max_node_step / longest) if longest > 0 else 1.0
+                for alpha in (trust * c for c in LINE_SEARCH):
+                    x_new = x + tangent.node_array(alpha * dx)
+                    sim.set_state(x_new)
+                    f_new, hydro_new = self._forces()
+                    norm_new = float(np.linalg.norm(f_new))
+                    if math.isfinite(norm_new) and norm_new <= REJECT_GROWTH * norm:
+                        break
+            if not (math.isfinite(norm_new) and norm_new <= REJECT_GROWTH * norm):
+                sim.set_state(x)
+                self.dtau *= 0.5
+                self.rejected += 1
+                if self.dtau < PSEUDO_DT_MIN:
+                    return False, (f"pseudo step fell below {PSEUDO_DT_MIN:g} s at Newton "
+                                   f"step {self.step}")
+                continue
+            dx = alpha * dx
+            self.step += 1
+            v = dx / self.dtau
+            if float(f_new @ v) < 0.0:
+                v[:] = 0.0  # the pseudo motion stopped doing positive work
+            if norm_new < norm and alpha == 1.0:
+                self.dtau = min(self.dtau * cfg.pseudo_dt_growth, cfg.pseudo_dt_max_s)
+            elif norm_new > norm:
+                # the residual grew: shrink the pseudo step in proportion (switched evolution
+                # relaxation), so growth cannot ratchet up step after step
+                self.dtau *= max(0.5, norm / norm_new)
+            x, f, hydro, norm = x_new, f_new, hydro_new, norm_new
+            self.increment = float(np.abs(dx).max(initial=0.0))
+            scale = self._load_scale(hydro)
+            self.rel = float((np.linalg.norm(f.reshape(-1, 3), axis=1) / scale).max(
+                initial=0.0))
+            resid = _max_residual(f)
+            if _DEBUG:
+                fn = np.linalg.norm(f.reshape(-1, 3), axis=1)
+                wn = int(np.flatnonzero(self.tangent.free)[int(np.argmax(fn))])
+                print(f"DBG {self.step} dtau={self.dtau:.3g} |F|={norm:.3g} rel={self.rel:.2g}"
+                      f" dx={self.increment:.2g} a={alpha} rej={self.rejected} worst={wn}:"
+                      f"{sim.model.node_component[wn]} z={x[wn, 2]:.2f}", flush=True)
+            if self.step % SAMPLE_EVERY == 0:
+                monitor.check(self.step, float(self.step))
+                row = monitor.sample(self.step, float(self.step), resid, 0.0)
+                monitor.progress(row, "newton")
+            if cfg.stop == "absolute":
+                balanced = resid < cfg.residual_tol_N
+            else:
+                balanced = (self.rel < cfg.residual_rtol
+                            and self.increment < cfg.displacement_tol_m)
+            if balanced:
+                return True, (f"converged after {self.step} Newton steps: largest residual "
+                              f"{resid:.3g} N ({self.rel:.2g} of its node's load), last "
+                              f"increment {self.increment:.2g} m")
+        return False, f"not converged after {cfg.max_newton_steps} Newton steps"
+
+    def _forces(self) -> tuple[np.ndarray, np.ndarray]:
+        """(static force on the free DOFs, per-node fluid load) at the present positions."""
+        self.sim.evaluate_forces(1.0, 0)
+        return self.tangent.free_vector(self.sim.force.to_numpy()), self.sim.hydro.to_numpy()
+
+    def _load_scale(self, hydro: np.ndarray) -> np.ndarray:
+        """Each free node's own load scale [N]: weight + buoyancy + the drag on it (floored at
+        1e-9 of the largest so a node without loads cannot make the test unreachable)."""
+        m, o = self.sim.model, self.sim.options
+        own = o.gravity * (m.mass_kg + o.water_density * m.volume_m3)
+        scale = (own + np.linalg.norm(hydro, axis=1))[self.tangent.free]
+        return np.maximum(scale, 1e-9 * max(float(scale.max(initial=0.0)), 1e-12))
+
+
+def _max_residual(f: np.ndarray) -> float:
+    return float(np.linalg.norm(f.reshape(-1, 3), axis=1).max(initial=0.0))
+
+
+def _factorise(a: sp.spmatrix):
+    """Sparse LU of the step matrix. Its pattern is symmetric and its diagonal strengthened by
+    the pseudo-time terms, so SuperLU's symmetric mode (minimum degree on AᵀA + A, diagonal
+    pivots preferred) applies: about a third of COLAMD's fill and time on the cage's
+    pattern."""
+    return spla.splu(a.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                     options={"SymmetricMode": True})
