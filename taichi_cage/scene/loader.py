@@ -57,8 +57,10 @@ def scene_from_dict(data: Any, source: str = "scene") -> Scene:
 
 def _cross_check(scene: Scene) -> str | None:
     """Rules that join several keys (one line, naming the keys), or None."""
-    return (_check_moorings(scene) or _cage_check(scene) or _collar_check(scene)
-            or _wave_check(scene))
+    from ..build.limits import size_problem  # numpy only: estimates before any allocation
+
+    return (size_problem(scene) or _check_moorings(scene) or _cage_check(scene)
+            or _collar_check(scene) or _wave_check(scene))
 
 
 def _cage_check(scene: Scene) -> str | None:
@@ -78,6 +80,22 @@ def _collar_check(scene: Scene) -> str | None:
         if b - a < 1e-3:
             return (f"cage.upper_rim.tubes: two tubes on the same circle ({a:g} m); a free "
                     "collar's tubes need distinct circle_diameter_m")
+    tubes = sorted(rim.tubes, key=lambda t: t.circle_diameter_m)
+    d_cage = scene.cage.diameter_m
+    inner = tubes[0].circle_diameter_m
+    if abs(inner - d_cage) > COLLAR_FIT * d_cage:
+        return (f"cage.upper_rim.tubes: the inner tube's circle ({inner:g} m) does not fit the "
+                f"cage (cage.diameter_m = {d_cage:g} m): the net's top ring is laced to it, so "
+                f"it must lie within {100 * COLLAR_FIT:g} % of the cage diameter, "
+                f"{d_cage * (1 - COLLAR_FIT):g} to {d_cage * (1 + COLLAR_FIT):g} m (leave "
+                "tubes out to place 002's tubes around the cage)")
+    for a, b in zip(tubes[:-1], tubes[1:], strict=True):
+        gap = (b.circle_diameter_m - a.circle_diameter_m) / 2
+        need = (a.tube_diameter_m + b.tube_diameter_m) / 2
+        if gap < need:
+            return (f"cage.upper_rim.tubes: the tubes on the {a.circle_diameter_m:g} m and "
+                    f"{b.circle_diameter_m:g} m circles overlap (centre lines {gap:g} m apart, "
+                    f"pipes need {need:g} m)")
     d_max = max(t.tube_diameter_m for t in rim.tubes)
     if rim.lattice_size_m is not None and rim.lattice_size_m < d_max:
         return (f"cage.upper_rim.lattice_size_m: must be at least the largest pipe diameter "
@@ -86,6 +104,11 @@ def _collar_check(scene: Scene) -> str | None:
         return ("egg_net.enabled: the egg net hangs from a fixed upper rim; a free collar "
                 "(cage.upper_rim.free) does not carry it")
     return None
+
+
+#: a free collar's inner tube circle within this fraction of the cage diameter (002: 25.4 m
+#: on the 25 m cage, 1.6 %; the net's top ring is laced to it)
+COLLAR_FIT = 0.05
 
 
 def _wave_check(scene: Scene) -> str | None:
@@ -118,12 +141,26 @@ def _one_of(obj, keys: list[str], where: str) -> str | None:
     return None
 
 
+def _in_water(z: float, key: str, scene: Scene) -> str | None:
+    """A fixed point must lie in the water: between the seabed (if any) and the surface."""
+    bed = scene.water.depth_m
+    lo = f"-{bed:g}" if bed is not None else "-inf"
+    where = f"the seabed (water.depth_m = {bed:g})" if bed is not None else None
+    if z > 0:
+        return (f"{key}: z = {z:g} is above the water surface; allowed range {lo} <= z <= 0")
+    if bed is not None and z < -bed:
+        return f"{key}: z = {z:g} is below {where}; allowed range {lo} <= z <= 0"
+    return None
+
+
 def _check_attachment(att, where: str, scene: Scene) -> str | None:
     problem = _one_of(att, ["node_set", "body", "position_m"], where)
     if problem:
         return problem
     if att.body and scene.moorings.body is None:
         return f"{where}.body: there is no moorings.body to fasten the line to"
+    if att.position_m is not None:
+        return _in_water(att.position_m[2], f"{where}.position_m", scene)
     return None
 
 
@@ -166,10 +203,10 @@ def _check_moorings(scene: Scene) -> str | None:
         if (a.position_m is None or len(a.position_m) == 2) and bed is None:
             return (f"{where}.anchor: an anchor on the seabed needs water.depth_m (or give "
                     "position_m as [x, y, z])")
-        if bed is not None and a.position_m is not None and len(a.position_m) == 3 \
-                and a.position_m[2] < -bed:
-            return (f"{where}.anchor.position_m: z = {a.position_m[2]:g} is below the seabed "
-                    f"(water.depth_m = {bed:g}); allowed range -{bed:g} <= z")
+        if a.position_m is not None and len(a.position_m) == 3:
+            problem = _in_water(a.position_m[2], f"{where}.anchor.position_m", scene)
+            if problem:
+                return problem
         if (line.fairlead is None) == (line.bridle is None):
             return f"{where}: give exactly one of fairlead, bridle"
         if line.fairlead is not None:
@@ -262,5 +299,9 @@ def read_scene_yaml(path: str | Path) -> dict:
 
 
 def load_scene(path: str | Path, overrides: list[str] | None = None) -> Scene:
-    data = apply_overrides(read_scene_yaml(path), overrides)
+    data = read_scene_yaml(path)
+    if not data and not overrides:
+        raise SceneError(f"{path}: the scene file is empty; give at least its name (e.g. "
+                         "'name: default') to run the default 002 cage on purpose")
+    data = apply_overrides(data, overrides)
     return scene_from_dict(data, source=str(path))

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 
 class Strict(BaseModel):
@@ -112,6 +112,17 @@ class LacingRopes(Rope):
 
 #: standard dimension ratio D / wall of the default collar pipe (000 §3.5: 508 mm / 46.2 mm)
 SDR_DEFAULT = 11.0
+
+#: 002 Table 1's three HDPE tubes as (pipe diameter, circle diameter − cage diameter) on its
+#: 25 m cage (circles 25.4, 26.5, 27.6 m): a scene that gives no tubes gets them placed from
+#: its own ``cage.diameter_m`` with these offsets
+TUBES_002 = ((0.400, 0.4), (0.400, 1.5), (0.315, 2.6))
+
+
+def default_tubes(cage_diameter_m: float) -> list[dict]:
+    """002's tubes placed around a cage of ``cage_diameter_m`` (see :data:`TUBES_002`)."""
+    return [{"tube_diameter_m": d, "circle_diameter_m": cage_diameter_m + off}
+            for d, off in TUBES_002]
 
 
 class RimTube(Strict):
@@ -241,6 +252,23 @@ class Cage(Strict):
     #: §3.4: 16 sinkers of 0.4-0.8 kg); none on the 002 cage, whose lower rim is the weight
     lower_edge_sinkers: EdgeSinkers = Field(default_factory=EdgeSinkers)
 
+    @model_validator(mode="before")
+    @classmethod
+    def _tubes_from_diameter(cls, data):
+        """No ``upper_rim.tubes`` given: 002's tubes around this cage's diameter."""
+        if not isinstance(data, dict):
+            return data
+        rim = data.get("upper_rim")
+        if rim is None:
+            rim = {}
+        if not isinstance(rim, dict) or "tubes" in rim:
+            return data
+        diameter = data.get("diameter_m", 25.0)
+        if isinstance(diameter, bool) or not isinstance(diameter, (int, float)) \
+                or not 0 < diameter < 1000:
+            return data  # the field's own check reports it
+        return {**data, "upper_rim": {**rim, "tubes": default_tubes(float(diameter))}}
+
 
 class EggNetTwine(Twine):
     """Egg collection net fabric, 002 Table 1: PET (SG 1.47), twine 353 µm, mesh bar 818 µm.
@@ -336,6 +364,11 @@ class LineType(Strict):
       C_n = 1.2, C_t = 0.1 (PHYSICS.md §2), C_a = 1 (circular cylinder, potential flow).
     * ``model_line_001``: 001's model mooring line, Ø 1.2 mm, T = 343.83 ε² + 79.14 ε N
       (001 eq. 27); 001 gives no material: nylon, 1140 kg/m³ (Morton & Hearle), rope drag.
+
+    Strength: ``minimum_breaking_load_N`` (MBL) if given; else a studless chain's MBL from
+    its ``grade`` by the DNV-OS-E302 / ISO 1704 formula (see ``build.mooring.chain_mbl_N``);
+    a rope or 001's model line has none unless the scene gives it (its utilisation is then
+    not reported, and the summary warns).
     """
 
     preset: Literal["studless_chain", "rope", "model_line_001"] = "studless_chain"
@@ -357,6 +390,16 @@ class LineType(Strict):
     #: MoorDyn's negative BA, Hall 2015): numerical, it takes out the axial chatter of stiff,
     #: light lines in transients; 0 = none
     internal_damping_ratio: float = Field(0.0, ge=0, le=1)
+    #: minimum breaking load; None = the chain grade's (ropes: none)
+    minimum_breaking_load_N: float | None = Field(None, gt=0, lt=1e10)
+    #: studless chain grade for its MBL: offshore grades R3, R3S, R4, R4S, R5 (DNV-OS-E302
+    #: Ch.2 Sec.2 Table 1) or ISO 1704 grades 2 and 3 (ships' chain cable)
+    grade: Literal["R3", "R3S", "R4", "R4S", "R5", "2", "3"] = "R3"
+
+    @field_validator("grade", mode="before")
+    @classmethod
+    def _grade_text(cls, v):
+        return str(v) if isinstance(v, int) and not isinstance(v, bool) else v
 
 
 class Anchor(Strict):
@@ -442,6 +485,9 @@ class Moorings(Strict):
     line_types: dict[str, LineType] = Field(default_factory=dict)
     lines: list[MooringLine] = Field(default_factory=list, max_length=1000)
     body: FloatingBody | None = None
+    #: a run warns when a line's MBL / largest tension falls below this. Default 1.67: API RP
+    #: 2SK (3rd ed., Table 2) intact condition, dynamic analysis (2.0 quasi-static)
+    safety_factor: float = Field(1.67, ge=1, le=100)
 
 
 class Solver(Strict):
@@ -479,9 +525,23 @@ class Solver(Strict):
 
 
 class Output(Strict):
-    snapshots: int = Field(5, ge=0, le=100000)  # intermediate VTK snapshots (plus initial, final)
+    #: intermediate VTK snapshots (plus initial, final), spread over the whole run
+    snapshots: int = Field(5, ge=0, le=100000)
     progress_interval_s: float = Field(5.0, gt=0)  # wall seconds between progress lines
     render: bool = False
+    #: steady runs: also the statistics (max, mean) of the line tensions over the relaxation's
+    #: iterations (a path of the numerical method, not of time: off by default)
+    steady_statistics: bool = False
+
+
+class Limits(Strict):
+    """Sane bounds checked before anything is allocated (estimates from the scene's keys);
+    raise one to run a larger case on purpose (``--set limits.max_nodes=...``)."""
+
+    max_nodes: int = Field(2_000_000, ge=1)
+    max_memory_GB: float = Field(16.0, gt=0)  # estimated host memory of the model and system
+    max_steps: float = Field(1e9, gt=0)  # time steps (transient) or iterations (steady)
+    max_output_GB: float = Field(20.0, gt=0)  # estimated size of the snapshots
 
 
 class Scene(Strict):
@@ -497,3 +557,4 @@ class Scene(Strict):
     hydrodynamics: Hydrodynamics = Field(default_factory=Hydrodynamics)
     solver: Solver = Field(default_factory=Solver)
     output: Output = Field(default_factory=Output)
+    limits: Limits = Field(default_factory=Limits)
