@@ -59,6 +59,82 @@ SPHERE_CA = 0.5  # potential flow
 #: see the module doc: the rigid link's stretch under the buoyancy
 RIGID_LINK_STRETCH_M = 0.01
 
+#: minimum breaking load of studless chain, MBL = c d² (44 − 0.08 d) kN with d the nominal
+#: diameter in mm: offshore mooring chain grades after DNV-OS-E302 (Ch.2 Sec.2 Table 1;
+#: the same formula and factors in IACS UR W22 / API Spec 2F), ships' chain cable grades 2
+#: and 3 after ISO 1704 (= IACS UR W18 grades U2, U3)
+CHAIN_GRADE_FACTOR_KN = {"R3": 0.0223, "R3S": 0.0249, "R4": 0.0274, "R4S": 0.0304,
+                         "R5": 0.0320, "2": 0.0137, "3": 0.0196}
+#: a line type with no MBL (ropes unless given): strain at which a synthetic fibre rope is
+#: taken to break, for the start-geometry check only. Polyamide, polyester and polyolefin
+#: ropes break at about 15-30 % elongation (McKenna, Hearle & O'Hear, Handbook of Fibre Rope
+#: Technology, 2004, ch. 3); 20 % is a middle value
+ROPE_BREAKING_STRAIN = 0.20
+#: end-to-end distances below this are a zero-length line (fairlead on its anchor)
+ZERO_CHORD_M = 1e-3
+#: an anchor on the seabed is "lifted" when the line pulls it up by more than this fraction
+#: of the horizontal pull (about 1.1°) and at least UPLIFT_MIN_N: drag anchors take no
+#: vertical load (DNV-RP-E301 §1.4: the line must lie on the seabed at the anchor)
+UPLIFT_FRACTION = 0.02
+UPLIFT_MIN_N = 1.0
+
+
+def chain_mbl_N(diameter_m: float, grade: str = "R3") -> float:
+    """Studless chain MBL [N] of the nominal diameter [m] and grade (see
+    :data:`CHAIN_GRADE_FACTOR_KN`)."""
+    d = diameter_m * 1000.0
+    return CHAIN_GRADE_FACTOR_KN[grade] * d * d * (44.0 - 0.08 * d) * 1000.0
+
+
+def minimum_breaking_load_N(lt: LineType, props: dict) -> float | None:
+    """The line type's MBL: the scene's, a studless chain's grade formula, else None."""
+    if lt.minimum_breaking_load_N is not None:
+        return float(lt.minimum_breaking_load_N)
+    if lt.preset == "studless_chain":
+        return chain_mbl_N(props["diameter_m"], lt.grade)
+    return None
+
+
+def breaking_strain(props: dict) -> float:
+    """Strain at which the line's law T = EA ε + EA₂ ε² reaches its MBL (the fibre-rope
+    breaking strain without an MBL)."""
+    mbl = props.get("mbl_N")
+    if mbl is None:
+        return ROPE_BREAKING_STRAIN
+    ea, ea2 = props["ea_N"], props["ea2_N"]
+    if ea2 > 0:
+        return (-ea + math.sqrt(ea * ea + 4.0 * ea2 * mbl)) / (2.0 * ea2)
+    return mbl / ea
+
+
+def _line_tension(props: dict, strain: float) -> float:
+    return props["ea_N"] * strain + props["ea2_N"] * strain * strain
+
+
+def check_span(key: str, length: float, chord: float, props: dict,
+               warnings: list[str]) -> None:
+    """Refuse a zero-length line, or one whose unstretched length would have to stretch past
+    its breaking strain to reach its ends; note (in ``warnings``) one that starts taut."""
+    if chord < ZERO_CHORD_M:
+        raise SceneError(f"{key}: the line's ends coincide (end-to-end distance {chord:.3g} m): "
+                         "a zero-length line; move the fairlead or the anchor")
+    if chord <= length:
+        return
+    strain = chord / length - 1.0
+    limit = breaking_strain(props)
+    tension = _line_tension(props, strain)
+    mbl = props.get("mbl_N")
+    of_mbl = f", {tension / mbl:.3g} × its MBL {mbl:.4g} N" if mbl else ""
+    if strain > limit:
+        raise SceneError(
+            f"{key}.length_m: {length:g} m does not reach its ends {chord:.4g} m apart without "
+            f"a strain of {100 * strain:.3g} % (tension about {tension:.4g} N{of_mbl}); the "
+            f"material breaks at {100 * limit:.3g} %: allowed length_m >= "
+            f"{chord / (1.0 + limit):.4g} m")
+    warnings.append(f"{key}.length_m: taut from the start: {length:g} m between ends "
+                    f"{chord:.4g} m apart (strain {100 * strain:.3g} %, tension about "
+                    f"{tension:.4g} N{of_mbl})")
+
 
 def line_properties(lt: LineType, rho_w: float, g: float) -> dict:
     """Per-metre properties of a line type, its preset filling the unset keys."""
@@ -156,13 +232,32 @@ def _shape(a, top, n, length, props, bed_z) -> np.ndarray:
     if c > 0 and length > c:
         e = chord / c
         down = np.array([0.0, 0.0, -1.0]) - (-e[2]) * e
-        if np.linalg.norm(down) > 1e-9:
+        if np.linalg.norm(down) > 1e-6:
             down /= np.linalg.norm(down)
             f = math.sqrt(3.0 * c * (length - c) / 8.0)
             pos = pos + (4.0 * f * t * (1.0 - t))[:, None] * down
+        else:
+            pos = _vertical_shape(a, top, t, length)
     if bed_z is not None:
         pos[1:-1, 2] = np.maximum(pos[1:-1, 2], bed_z)
     return pos
+
+
+def _vertical_shape(a, top, t, length) -> np.ndarray:
+    """A slack line with one end right above the other: the lower end's excess laid out
+    horizontally (along +x) to a corner P, then straight to the upper end, the path of length
+    ``length``: with s the corner's offset, s + sqrt(s² + h²) = L, s = (L² − h²) / 2L. A
+    straight start would compress every (tension-only) segment."""
+    lo, hi = (a, top) if a[2] <= top[2] else (top, a)
+    h = float(np.linalg.norm(hi - lo))
+    s = (length * length - h * h) / (2.0 * length)
+    corner = lo + np.array([s, 0.0, 0.0])
+    d = t * length  # arc length from ``lo``
+    first = d <= s
+    pts = np.where(first[:, None], lo + np.outer(np.minimum(d, s) / max(s, 1e-300),
+                                                 corner - lo),
+                   corner + np.outer((d - s) / max(length - s, 1e-300), hi - corner))
+    return pts if lo is a else pts[::-1]
 
 
 def _add_line(b: ModelBuilder, start: int, end: int, pos: np.ndarray, length: float,
@@ -230,10 +325,17 @@ def build_moorings(scene: Scene, b: ModelBuilder) -> None:
     bed_z = -scene.water.depth_m if scene.water.depth_m is not None else None
     body_node = _add_body(b, scene)
     info = []
+    warnings = b.info.setdefault("warnings", [])
     for k, line in enumerate(m.lines):
         key = f"moorings.lines.{k}"
         name = line.name or f"line{k}"
-        props = line_properties(m.line_types[line.line_type], rho, g)
+        lt = m.line_types[line.line_type]
+        props = line_properties(lt, rho, g)
+        props["mbl_N"] = minimum_breaking_load_N(lt, props)
+        note = (f"moorings.line_types.{line.line_type}.minimum_breaking_load_N: not given "
+                f"for this {lt.preset}: the utilisation of its lines is not reported")
+        if props["mbl_N"] is None and note not in warnings:
+            warnings.append(note)
         a = anchor_position(scene, k)
         anchor = int(b.add_nodes([a], Component.MOORING, fixed=True)[0])
         legs = []
@@ -248,18 +350,28 @@ def build_moorings(scene: Scene, b: ModelBuilder) -> None:
             r = float(np.mean(np.linalg.norm(tp - c, axis=1)))
             apex_pos = c + toward * math.sqrt(max(br.leg_length_m**2 - r * r, 0.0))
             top = int(b.add_nodes([apex_pos], Component.MOORING)[0])
-            leg_props = (line_properties(m.line_types[br.line_type], rho, g)
-                         if br.line_type else props)
-            for tgt in targets:
+            if br.line_type:
+                leg_type = m.line_types[br.line_type]
+                leg_props = line_properties(leg_type, rho, g)
+                leg_props["mbl_N"] = minimum_breaking_load_N(leg_type, leg_props)
+            else:
+                leg_props = props
+            for j, tgt in enumerate(targets):
+                check_span(f"{key}.bridle.legs.{j}", br.leg_length_m * (1 + 1e-9),
+                           float(np.linalg.norm(b.positions()[tgt] - apex_pos)), leg_props,
+                           warnings)
                 pos = _shape(apex_pos, b.positions()[tgt], br.leg_segments, br.leg_length_m,
                              leg_props, None)
                 lnodes, lsprings = _add_line(b, top, tgt, pos, br.leg_length_m, leg_props)
                 legs.append(dict(spring=int(lsprings[-1]), top=int(tgt),
-                                 below=int(lnodes[-2]),
+                                 below=int(lnodes[-2]), springs=lsprings.astype(int).tolist(),
+                                 mbl_N=leg_props["mbl_N"],
                                  half_weight_N=0.5 * leg_props["weight_N_m"]
                                  * br.leg_length_m / br.leg_segments))
         else:
             top = _attachment_node(b, line.fairlead, f"{key}.fairlead", body_node)
+        check_span(key, line.length_m, float(np.linalg.norm(b.positions()[top] - a)), props,
+                   warnings)
         pos = _shape(a, b.positions()[top], line.segments, line.length_m, props, bed_z)
         nodes, springs = _add_line(b, anchor, top, pos, line.length_m, props)
         seg = line.length_m / line.segments
@@ -279,7 +391,8 @@ def build_moorings(scene: Scene, b: ModelBuilder) -> None:
                          top_spring=int(springs[-1]), half_weight_N=half,
                          anchor_on_seabed=bed_z is not None and abs(a[2] - bed_z) < 1e-6,
                          legs=legs, length_m=line.length_m, weight_N_m=props["weight_N_m"],
-                         ea_N=props["ea_N"]))
+                         ea_N=props["ea_N"], mbl_N=props["mbl_N"],
+                         springs=springs.astype(int).tolist()))
     b.info["moorings"] = info
 
 
@@ -328,6 +441,82 @@ def end_tensions(model, x: np.ndarray, slack: float = 0.0) -> dict:
     return out
 
 
+def anchor_uplifts(model, x: np.ndarray, slack: float = 0.0) -> dict:
+    """Vertical pull of every seabed anchor's line on it at positions ``x``, upward positive
+    and 0 when the line lies on the seabed there: ``{"anchor_uplift_<name>_N": ...}``."""
+    out = {}
+    for ln in model.info.get("moorings", []):
+        if not ln["anchor_on_seabed"]:
+            continue
+        t, _ = _spring_tension(model, x, ln["anchor_spring"], slack)
+        e = x[ln["anchor_next"]] - x[ln["anchor"]]
+        fa = t * e / max(np.linalg.norm(e), 1e-300)
+        lift = float(fa[2] - ln["half_weight_N"])
+        horizontal = float(np.hypot(fa[0], fa[1]))
+        lifted = lift > max(UPLIFT_FRACTION * horizontal, UPLIFT_MIN_N)
+        out[f"anchor_uplift_{ln['name']}_N"] = lift if lifted else 0.0
+    return out
+
+
+def _tensions(model, x: np.ndarray, slack: float) -> np.ndarray:
+    """Axial force of every spring (as ``solvers.base.spring_tensions``, numpy only)."""
+    if not model.n_springs:
+        return np.zeros(0)
+    d = x[model.springs[:, 1]] - x[model.springs[:, 0]]
+    eps = np.linalg.norm(d, axis=1) / model.rest_length_m - 1.0
+    t = model.axial_stiffness_N * eps + model.quadratic_stiffness_N * eps * np.maximum(eps, 0)
+    return np.where(model.tension_only & (eps < 0), t * slack, t)
+
+
+def _strength(tension: float, mbl: float | None) -> dict:
+    out = {"max_tension_N": tension, "mbl_N": mbl}
+    if mbl is not None:
+        out["utilisation"] = tension / mbl
+        out["safety_factor"] = mbl / tension if tension > 0 else None
+    return out
+
+
+def line_strength(model, x: np.ndarray, slack: float = 0.0,
+                  series_max: dict | None = None) -> dict:
+    """Per line (and bridle leg ``<name>_leg<j>``): the largest tension — over the line's
+    segments at ``x`` and the largest end tension of ``series_max`` (time-series maxima,
+    keys as :func:`end_tensions`) — its MBL, utilisation (tension / MBL) and safety factor
+    (MBL / tension); no utilisation where the line type has no MBL."""
+    tensions = _tensions(model, x, slack)
+    ends = end_tensions(model, x, slack)
+    series_max = series_max or {}
+    out = {}
+    for ln in model.info.get("moorings", []):
+        name = ln["name"]
+        keys = [f"fairlead_tension_{name}_N", f"anchor_tension_{name}_N"]
+        t = max([float(tensions[ln["springs"]].max())]
+                + [ends[k] for k in keys] + [series_max[k] for k in keys if k in series_max])
+        out[name] = _strength(t, ln["mbl_N"])
+        for j, leg in enumerate(ln["legs"]):
+            key = f"leg_tension_{name}_{j}_N"
+            t = max([float(tensions[leg["springs"]].max()), ends[key]]
+                    + ([series_max[key]] if key in series_max else []))
+            out[f"{name}_leg{j}"] = _strength(t, leg["mbl_N"])
+    return out
+
+
+def strength_warnings(strength: dict, safety_factor: float) -> list[str]:
+    """One line for each line above its MBL or below the chosen safety factor."""
+    out = []
+    for name, s in strength.items():
+        if s.get("utilisation") is None:
+            continue
+        if s["utilisation"] > 1.0:
+            out.append(f"line {name}: largest tension {s['max_tension_N']:.4g} N exceeds its "
+                       f"minimum breaking load {s['mbl_N']:.4g} N (utilisation "
+                       f"{s['utilisation']:.3g})")
+        elif s["safety_factor"] is not None and s["safety_factor"] < safety_factor:
+            out.append(f"line {name}: safety factor {s['safety_factor']:.3g} (MBL "
+                       f"{s['mbl_N']:.4g} N / largest tension {s['max_tension_N']:.4g} N) is "
+                       f"below moorings.safety_factor = {safety_factor:g}")
+    return out
+
+
 def body_columns(model, x: np.ndarray) -> dict:
     """Position of the floating body (surge, sway, heave read from it)."""
     nodes = model.node_sets.get("moorings.body")
@@ -338,4 +527,5 @@ def body_columns(model, x: np.ndarray) -> dict:
 
 
 __all__ = ["build_moorings", "line_properties", "end_tensions", "body_columns",
-           "anchor_position"]
+           "anchor_position", "anchor_uplifts", "line_strength", "strength_warnings",
+           "chain_mbl_N"]
