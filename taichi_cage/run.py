@@ -14,6 +14,7 @@ import io
 import json
 import math
 import platform
+import sys
 import time
 from pathlib import Path
 
@@ -40,8 +41,26 @@ def _json_default(o):
     raise TypeError(type(o).__name__)
 
 
+def strict_json(o):
+    """``o`` with numpy values as Python ones and every NaN or infinity as None, so that the
+    file is strict JSON (RFC 8259 has no NaN): ``null`` for a value that does not exist."""
+    if isinstance(o, dict):
+        return {str(k): strict_json(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [strict_json(v) for v in o]
+    if isinstance(o, np.ndarray):
+        return strict_json(o.tolist())
+    if isinstance(o, (np.floating, np.integer, np.bool_)):
+        o = o.item()
+    if isinstance(o, float) and not math.isfinite(o):
+        return None
+    return o
+
+
 def write_json(path: Path, data: dict) -> None:
-    atomic_write_text(path, json.dumps(data, indent=2, default=_json_default) + "\n")
+    """``data`` as strict JSON (NaN and infinities written as ``null``), atomically."""
+    atomic_write_text(path, json.dumps(strict_json(data), indent=2, default=_json_default,
+                                       allow_nan=False) + "\n")
 
 
 def write_csv(path: Path, rows: list[dict], digits: int = 10) -> None:
@@ -96,9 +115,27 @@ def collar_motions(model, x: np.ndarray, scene: Scene) -> dict:
     d = motion_direction(scene)
     slope = float(_plane_slopes(xn) @ d)
     slope0 = float(_plane_slopes(x0) @ d)
-    return {"collar_heave_m": float(mean[2]), "collar_surge_m": float(mean[0]),
-            "collar_sway_m": float(mean[1]),
-            "collar_pitch_deg": math.degrees(math.atan(slope) - math.atan(slope0))}
+    out = {"collar_heave_m": float(mean[2]), "collar_surge_m": float(mean[0]),
+           "collar_sway_m": float(mean[1]),
+           "collar_pitch_deg": math.degrees(math.atan(slope) - math.atan(slope0))}
+    board = collar_freeboard(model, x, scene)
+    if board is not None:
+        out["collar_freeboard_min_m"] = board
+    return out
+
+
+def collar_freeboard(model, x: np.ndarray, scene: Scene) -> float | None:
+    """Smallest height of a collar pipe's top above the still-water surface (centre-line
+    node z + pipe radius), over every tube; negative: that pipe is under water."""
+    tubes = scene.cage.upper_rim.tubes
+    board = None
+    for t, tube in enumerate(tubes):
+        nodes = model.node_sets.get(f"collar.tube{t}")
+        if nodes is None or not len(nodes):
+            continue
+        b = float(x[nodes, 2].min()) + tube.tube_diameter_m / 2
+        board = b if board is None else min(board, b)
+    return board
 
 
 def metrics(model, x: np.ndarray, scene: Scene) -> dict:
@@ -194,13 +231,18 @@ def run_scene(scene: Scene, out_dir: str | Path, *, render: bool | None = None,
     Raises :class:`RunFailed` (after writing the last good state and a summary with
     ``converged: false``) when the run diverges or the time step is unstable.
     """
+    from .build.limits import time_step_problem
     from .physics import runtime
+    from .scene import SceneError
 
+    t_wall = time.perf_counter()
     sea = sea_for(scene)  # input errors before anything is built or compiled
+    model = build_structure(scene)
+    problem = time_step_problem(model, scene)  # the explicit solvers' limit, before compiling
+    if problem:
+        raise SceneError(problem)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    t_wall = time.perf_counter()
-    model = build_structure(scene)
     n_threads = threads or scene.solver.threads or runtime.default_threads(model.n_nodes)
     runtime.init(arch=arch, threads=n_threads)
 
@@ -217,13 +259,25 @@ def run_scene(scene: Scene, out_dir: str | Path, *, render: bool | None = None,
     solver = make_solver(scene.solver.kind)
     n_snap = scene.output.snapshots
 
-    written = []
+    written: list[tuple[int, Path]] = []
+    steady = scene.solver.kind == "steady"
 
     def hook(step, time_s, x):
-        if len(written) < n_snap:
-            path = out / "snapshots" / f"step_{step:08d}.vtu"
-            _snapshot(model, x, path, time_s)
-            written.append(path)
+        if not steady and len(written) >= n_snap:
+            return
+        path = out / "snapshots" / f"step_{step:08d}.vtu"
+        _snapshot(model, x, path, time_s)
+        written.append((step, path))
+        if steady and len(written) > n_snap:
+            # a relaxation's length is not known in advance: keep every other snapshot and
+            # double the spacing, so that n_snap/2 to n_snap of them span the whole run
+            spacing = int(monitor.snapshot_every) * 2
+            for k, p in written:
+                if k % spacing:
+                    p.unlink(missing_ok=True)
+            written[:] = [(k, p) for k, p in written if k % spacing == 0]
+            monitor.snapshot_every = spacing
+            monitor._next_snapshot = (step // spacing + 1) * spacing
 
     monitor = make_monitor(system, scene, snapshot_hook=hook if n_snap else None, quiet=quiet)
     monitor.snapshot_every = _snapshot_spacing(scene, n_snap)
@@ -251,7 +305,10 @@ def run_scene(scene: Scene, out_dir: str | Path, *, render: bool | None = None,
                        n_threads, scene_path, failure)
     if interrupted:
         summary.update(diverged=False, interrupted=True)
-    write_csv(out / "timeseries.csv", monitor.rows)
+    for w in summary.get("warnings", []):
+        print(f"warning: {w}", file=sys.stderr, flush=True)
+    write_csv(out / "timeseries.csv", timeseries_rows(monitor.rows, steady,
+                                                      bool(model.volume_rings.size)))
     _snapshot(model, x, out / "snapshots" / ("last_good.vtu" if failure else "final.vtu"),
               summary["sim_time_s"])
     write_json(out / "summary.json", summary)
@@ -263,11 +320,50 @@ def run_scene(scene: Scene, out_dir: str | Path, *, render: bool | None = None,
         summary["renders"] = [str(p) for p in render_run(out)]
         write_json(out / "summary.json", summary)
     if not quiet:
-        print(f"{'converged' if summary['converged'] else 'NOT converged'}: "
-              f"volume ratio {summary['volume_ratio']:.4f}, drag {summary['drag_N'][0]:.1f} N, "
+        state = ("completed" if summary.get("completed") else "NOT completed") if not steady \
+            else ("converged" if summary.get("converged") else "NOT converged")
+        volume = (f"volume ratio {summary['volume_ratio']:.4f}, "
+                  if summary.get("volume_ratio") is not None else "")
+        print(f"{state}: {volume}drag {summary['drag_N'][0]:.1f} N, "
               f"max tension {summary['max_tension_N']:.1f} N, wall {wall:.1f} s -> {out}",
               flush=True)
     return summary
+
+
+def timeseries_rows(rows: list[dict], steady: bool, has_volume: bool = True) -> list[dict]:
+    """The time series as written: a steady run's rows are indexed by ``iteration`` (its
+    ``step``; the relaxation has no time), a transient's by ``step`` and ``time_s``; no
+    ``volume_m3`` column without a cage."""
+    drop = ({"step", "time_s"} if steady else {"residual_N"}) \
+        | (set() if has_volume else {"volume_m3"})
+    return [({"iteration": r["step"]} if steady else {})
+            | {k: v for k, v in r.items() if k not in drop} for r in rows]
+
+
+def result_columns(summary: dict) -> dict:
+    """Flat columns of a run for a results table (steady and transient alike): whether it
+    converged (steady) or completed (transient), every line's final fairlead and anchor
+    tension, its largest tension, utilisation and safety factor, and the number of
+    warnings."""
+    out: dict = {}
+    for key in ("converged", "completed"):
+        if key in summary:
+            out[key] = summary[key]
+    lines = (summary.get("moorings") or {}).get("lines") or {}
+    strength = (summary.get("moorings") or {}).get("strength") or {}
+    for name, entry in lines.items():
+        for end in ("fairlead", "anchor"):
+            if f"{end}_tension_N" in entry:
+                out[f"{end}_tension_{name}_N"] = entry[f"{end}_tension_N"]
+    for name, st in strength.items():
+        out[f"max_tension_{name}_N"] = st["max_tension_N"]
+        if st.get("utilisation") is not None:
+            out[f"utilisation_{name}"] = st["utilisation"]
+    used = [st["utilisation"] for st in strength.values() if st.get("utilisation") is not None]
+    if used:
+        out["max_utilisation"] = max(used)
+    out["warnings"] = len(summary.get("warnings", []))
+    return out
 
 
 def make_monitor(system, scene, **kwargs):
@@ -282,7 +378,7 @@ def make_monitor(system, scene, **kwargs):
     moorings = model.info.get("moorings") is not None
     if not (collar or moorings):
         return Monitor(system, scene, **kwargs)
-    from .build.mooring import body_columns, end_tensions
+    from .build.mooring import anchor_uplifts, body_columns, end_tensions
 
     class _SceneMonitor(Monitor):
         def sample(self, step, time_s, residual, ke):
@@ -292,6 +388,7 @@ def make_monitor(system, scene, **kwargs):
                 row.update(collar_motions(model, x, self.scene))
             if moorings:
                 row.update(end_tensions(model, x, self.system.slack))
+                row.update(anchor_uplifts(model, x, self.system.slack))
                 row.update(body_columns(model, x))
             return row
 
@@ -299,36 +396,57 @@ def make_monitor(system, scene, **kwargs):
 
 
 def mooring_summary(model, x: np.ndarray, rows: list[dict], slack: float,
-                    discard_s: float | None) -> dict:
-    """Per line: the final fairlead/anchor tension and, over the sampled rows (transients:
-    after ``discard_s``, the ramp-up), their max and mean; the body's final position."""
-    from .build.mooring import body_columns, end_tensions
+                    discard_s: float | None, statistics: bool = True) -> dict:
+    """Per line: the final fairlead/anchor tension and, with ``statistics``, their max and
+    mean over the sampled rows (transients: after ``discard_s``, the ramp-up; a steady run's
+    rows are the relaxation's iterations, so only when asked); the body's final position;
+    ``strength``: every line's largest tension (the final state's segments and, for
+    transients, the time series' maxima), MBL, utilisation and safety factor; ``anchor_uplift_N``
+    of every seabed anchor (largest over the kept rows, or final)."""
+    from .build.mooring import anchor_uplifts, body_columns, end_tensions, line_strength
 
     final = end_tensions(model, x, slack)
     kept = rows if discard_s is None else [r for r in rows if r.get("time_s", 0.0) > discard_s]
     lines: dict = {}
+    series_max: dict = {}
     for key, value in final.items():
         kind, _, rest = key.partition("_tension_")
         name = rest[:-2]  # strip "_N"
         series = np.array([r[key] for r in kept if key in r], float)
         entry = lines.setdefault(name, {})
         entry[f"{kind}_tension_N"] = value
-        if len(series):
+        if len(series) and discard_s is not None:
+            series_max[key] = float(series.max())
+        if len(series) and statistics:
             entry[f"{kind}_tension_max_N"] = float(series.max())
             entry[f"{kind}_tension_mean_N"] = float(series.mean())
-    return {"lines": lines, **body_columns(model, x)}
+    uplift = anchor_uplifts(model, x, slack)
+    for key in list(uplift):
+        if discard_s is not None:
+            uplift[key] = max([uplift[key]] + [r[key] for r in kept if key in r])
+    out = {"lines": lines, **body_columns(model, x),
+           "strength": line_strength(model, x, slack, series_max)}
+    if uplift:
+        out["anchor_uplift_N"] = {k[len("anchor_uplift_"):-2]: v for k, v in uplift.items()}
+    return out
 
 
 def _snapshot_spacing(scene: Scene, n_snap: int) -> float:
     if n_snap <= 0:
         return math.inf
     if scene.solver.kind == "steady":
-        return 2000.0  # iterations: relaxation paths are short; the count caps the files
+        # iterations: the first snapshots one check interval apart, then thinned and spaced
+        # further (run_scene's hook) so that they span the whole relaxation
+        return float(scene.solver.check_interval)
     return scene.solver.t_end_s / (n_snap + 1)
 
 
 def _summary(scene, model, system, monitor, result, x, volume_initial, wall, threads,
              scene_path, failure) -> dict:
+    """The run's ``summary.json``: only the fields that apply to this scene and solver
+    (no volume without a cage, no rim load without a fixed rim, no residual for a transient;
+    a steady run says ``converged``, a transient ``completed``: reached ``t_end_s``)."""
+    from .build.mooring import strength_warnings
     from .physics import runtime
     from .solvers.base import spring_tensions
 
@@ -342,11 +460,13 @@ def _summary(scene, model, system, monitor, result, x, volume_initial, wall, thr
     hydro = system.hydro.to_numpy().sum(axis=0)
     tensions = spring_tensions(model, x, system.slack)
     fixed = model.fixed
-    summary = {
-        "scene": scene.name,
-        "scene_file": scene_path,
-        "solver": scene.solver.kind,
-        "converged": bool(result.converged) if result else False,
+    has_volume = bool(model.volume_rings.size)
+    summary = {"scene": scene.name, "scene_file": scene_path, "solver": scene.solver.kind}
+    if transient:
+        summary["completed"] = bool(result is not None and result.converged)
+    else:
+        summary["converged"] = bool(result.converged) if result else False
+    summary.update({
         "diverged": failure is not None,
         "message": failure if failure else result.message,
         "sim_time_s": float(result.sim_time_s) if result else float(monitor.last_good_time),
@@ -356,13 +476,17 @@ def _summary(scene, model, system, monitor, result, x, volume_initial, wall, thr
         "n_springs": model.n_springs,
         "current_speed_m_s": scene.current.speed_m_s,
         "current_velocity_m_s": list(system.current[None].to_numpy()),
-        "volume_initial_m3": volume_initial,
-        "volume_m3": volume,
-        "volume_ratio": volume / volume_initial if volume_initial else math.nan,
-        "drag_N": [float(c) for c in hydro],
-        "rim_load_N": [float(c) for c in force[fixed].sum(axis=0)],
-        "max_tension_N": float(tensions.max()) if len(tensions) else 0.0,
-        "residual_N": float(last.get("residual_N", math.nan)),
+    })
+    if has_volume:
+        summary.update({"volume_initial_m3": volume_initial, "volume_m3": volume,
+                        "volume_ratio": volume / volume_initial if volume_initial else None})
+    summary["drag_N"] = [float(c) for c in hydro]
+    if scene.cage.enabled and not scene.cage.upper_rim.free and np.any(fixed):
+        summary["rim_load_N"] = [float(c) for c in force[fixed].sum(axis=0)]
+    summary["max_tension_N"] = float(tensions.max()) if len(tensions) else 0.0
+    if not transient:
+        summary["residual_N"] = float(last.get("residual_N", math.nan))
+    summary.update({
         "max_tension_by_component_N": {
             Component(c).name.lower(): float(tensions[model.spring_component == c].max())
             for c in np.unique(model.spring_component)
@@ -372,26 +496,45 @@ def _summary(scene, model, system, monitor, result, x, volume_initial, wall, thr
         "machine": {"node": platform.node(), "cpu": platform.processor() or platform.machine(),
                     "threads": threads, "precision": runtime.current().get("precision"),
                     "arch": runtime.current().get("arch")},
-    }
+    })
     if result:
         summary.update({f"solver_{k}": v for k, v in result.extra.items()})
     if transient:
         summary["statistics"] = time_statistics(monitor.rows, scene.solver.ramp_s,
-                                                volume_initial)
+                                                volume_initial if has_volume else None)
+    warnings = list(model.info.get("warnings", []))
     if model.info.get("moorings") is not None:
-        summary["moorings"] = mooring_summary(model, x, monitor.rows, system.slack,
-                                              scene.solver.ramp_s if transient else None)
+        moor = mooring_summary(model, x, monitor.rows, system.slack,
+                               scene.solver.ramp_s if transient else None,
+                               statistics=transient or scene.output.steady_statistics)
+        summary["moorings"] = moor
+        warnings += strength_warnings(moor["strength"], scene.moorings.safety_factor)
+        for name, lift in (moor.get("anchor_uplift_N") or {}).items():
+            if lift > 0:
+                warnings.append(f"line {name}: the anchor is lifted ({lift:.4g} N upward"
+                                f"{' at its largest' if transient else ''}): a drag anchor "
+                                "takes no vertical load; lengthen the line or add weight")
+    board = summary.get("collar_freeboard_min_m")
+    if transient and isinstance(summary.get("statistics", {}).get("collar_freeboard_min_m"),
+                                dict):
+        board = summary["statistics"]["collar_freeboard_min_m"]["min"]
+    if board is not None and board < 0:
+        warnings.append(f"the collar goes under water: a pipe's top reaches {-board:.3g} m "
+                        "below the surface (collar_freeboard_min_m)")
+    summary["warnings"] = warnings
     return summary
 
 
 #: time-series columns summarised by :func:`time_statistics`, and the prefixes of the columns
 #: that some scenes add (mooring tensions, the floating body's position)
 STATISTIC_COLUMNS = ("volume_m3", "drag_x_N", "drag_z_N", "max_tension_N", "collar_heave_m",
-                     "collar_surge_m", "collar_sway_m", "collar_pitch_deg")
-STATISTIC_PREFIXES = ("fairlead_tension_", "anchor_tension_", "leg_tension_", "body_")
+                     "collar_surge_m", "collar_sway_m", "collar_pitch_deg",
+                     "collar_freeboard_min_m")
+STATISTIC_PREFIXES = ("fairlead_tension_", "anchor_tension_", "leg_tension_", "body_",
+                      "anchor_uplift_")
 
 
-def time_statistics(rows: list[dict], discard_s: float, volume_initial: float) -> dict:
+def time_statistics(rows: list[dict], discard_s: float, volume_initial: float | None) -> dict:
     """Mean, min, max and standard deviation of the sampled series after the ramp-up
     (``time_s > discard_s``), with the volume also as a ratio of the initial volume."""
     kept = [r for r in rows if r.get("time_s", 0.0) > discard_s]
@@ -400,6 +543,8 @@ def time_statistics(rows: list[dict], discard_s: float, volume_initial: float) -
         return out
     extra = [k for k in kept[0] if k.startswith(STATISTIC_PREFIXES)]
     for key in (*STATISTIC_COLUMNS, *extra):
+        if key == "volume_m3" and not volume_initial:
+            continue  # no cage: no volume
         v = np.array([r[key] for r in kept if key in r], float)
         if len(v):
             out[key] = {"mean": float(v.mean()), "min": float(v.min()),
