@@ -1,7 +1,11 @@
 """``taichi-cage`` command line: thin wrappers around the library.
 
-Exit codes: 0 success; 2 bad input (one line naming the key); 3 the run failed (diverged,
-unstable time step: the last good state is kept); 4 the renderer could not start.
+Exit codes: 0 success; 2 unusable input, found before anything runs (one ``error:`` line
+naming the scene key, file, folder or flag: a bad or impossible scene, a time step above the
+stability limit, an output folder holding another run, a folder with nothing to render or
+plot); 3 the run failed (diverged, interrupted: the last good state is kept); 4 the renderer
+could not start. Warnings (an overloaded line, a lifted anchor, a submerged collar, a line
+that starts taut) are ``warning:`` lines on stderr and in ``summary.json``.
 """
 
 from __future__ import annotations
@@ -19,16 +23,81 @@ def _scene_args(p: argparse.ArgumentParser) -> None:
                    metavar="dotted.key=value", help="override a scene value (repeatable)")
 
 
-def _cmd_validate(args) -> int:
+class UsageError(ValueError):
+    """Unusable command-line input (a missing file, a wrong folder, a flag that does not
+    apply): printed as one ``error:`` line, exit code 2."""
+
+
+def _check_scene(scene):
+    """Build ``scene``'s model and run every check ``run`` makes before compiling: the scene's
+    own (in the loader), the geometry of its lines (in the builders) and the explicit time
+    step limit. Returns (model, warnings)."""
     from .build import build_structure
+    from .build.limits import time_step_problem
+    from .scene import SceneError
+
+    model = build_structure(scene)
+    problem = time_step_problem(model, scene)
+    if problem:
+        raise SceneError(problem)
+    return model, list(model.info.get("warnings", []))
+
+
+def _cmd_validate(args) -> int:
     from .scene import load_scene
 
     scene = load_scene(args.scene, args.overrides)
-    model = build_structure(scene)
-    print(f"ok: {args.scene}: scene '{scene.name}', {model.n_nodes} nodes, "
-          f"{model.n_springs} springs, {len(model.triangles)} net panels, solver "
-          f"{scene.solver.kind}")
+    model, warnings = _check_scene(scene)
+    if args.resolved:
+        import yaml
+
+        print(yaml.safe_dump(scene.model_dump(mode="json"), sort_keys=False,
+                             default_flow_style=None, width=100), end="")
+    for w in warnings:
+        print(f"warning: {w}", file=sys.stderr)
+    msg = (f"ok: {args.scene}: scene '{scene.name}', {model.n_nodes} nodes, "
+           f"{model.n_springs} springs, {len(model.triangles)} net panels, solver "
+           f"{scene.solver.kind}")
+    if scene.solver.kind != "steady":
+        from .build.limits import max_dt
+
+        msg += f" (dt {scene.solver.dt_s:g} s, stable up to {max_dt(model, scene):.3g} s)"
+    print(msg, file=sys.stderr if args.resolved else sys.stdout)
     return 0
+
+
+#: what marks a folder as holding a run (``run_scene``'s outputs)
+RUN_FILES = ("summary.json", "timeseries.csv", "snapshots", "renders", "without_egg_net")
+
+
+def _prepare_out(out: Path, overwrite: bool) -> None:
+    """Refuse an output folder that cannot take a run (a file, not writable) or holds
+    another run (unless ``overwrite``: then that run's files are removed first)."""
+    import os
+    import shutil
+
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {out}: is a file, not a folder")
+    probe = out
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir() or not os.access(probe, os.W_OK | os.X_OK):
+        raise UsageError(f"--out {out}: {probe} is not writable")
+    if not out.is_dir():
+        return
+    held = [name for name in RUN_FILES if (out / name).exists()]
+    if held and not overwrite:
+        raise UsageError(f"--out {out}: holds another run ({', '.join(held)}); give "
+                         "--overwrite to replace it, or another folder")
+    for name in held:
+        path = out / name
+        try:
+            if path.is_dir() and not path.is_symlink():
+                shutil.rmtree(path)
+            else:
+                path.unlink()
+        except OSError as exc:
+            raise UsageError(f"--out {out}: cannot clear {path} ({exc.strerror})") from None
 
 
 def _cmd_run(args) -> int:
@@ -37,21 +106,24 @@ def _cmd_run(args) -> int:
 
     scene = load_scene(args.scene, args.overrides)
     if args.compare_without_egg_net and not scene.egg_net.enabled:
-        raise SystemExit("error: --compare-without-egg-net: the scene has no egg net "
+        raise UsageError("--compare-without-egg-net: the scene has no egg net "
                          "(egg_net.enabled is false)")
-    summary = run_scene(scene, args.out, render=True if args.render else None,
+    _check_scene(scene)  # every input error before the output folder is touched
+    out = Path(args.out)
+    _prepare_out(out, args.overwrite)
+    summary = run_scene(scene, out, render=True if args.render else None,
                         quiet=args.quiet, arch=args.arch, threads=args.threads,
                         scene_path=str(args.scene))
     if args.compare_without_egg_net:
         from .run import write_json
 
         bare = load_scene(args.scene, args.overrides + ["egg_net.enabled=false"])
-        ref = run_scene(bare, Path(args.out) / "without_egg_net", render=False,
+        ref = run_scene(bare, out / "without_egg_net", render=False,
                         quiet=args.quiet, arch=args.arch, threads=args.threads,
                         scene_path=str(args.scene))
         summary["volume_ratio_without_egg_net"] = ref["volume_ratio"]
         summary["volume_ratio_loss_pp"] = 100 * (ref["volume_ratio"] - summary["volume_ratio"])
-        write_json(Path(args.out) / "summary.json", summary)
+        write_json(out / "summary.json", summary)
         if not args.quiet:
             print(f"volume ratio {summary['volume_ratio']:.4f} with the egg net, "
                   f"{ref['volume_ratio']:.4f} without: loss "
@@ -69,27 +141,42 @@ def _cmd_sweep(args) -> int:
         try:
             _import_ray()
         except RayUnavailable as exc:
-            raise SystemExit(f"error: --backend ray: {exc}") from None
+            raise UsageError(f"--backend ray: {exc}") from None
         ray_options = dict(address=args.address, task_cpus=args.task_cpus,
                            task_gpus=args.task_gpus, max_retries=args.max_retries)
     elif args.address:
-        raise SystemExit("error: --address needs --backend ray")
+        raise UsageError("--address needs --backend ray")
     rows = run_sweep(args.sweep, args.out, workers=args.workers, quiet=args.quiet,
                      backend=args.backend, keep=args.keep, **ray_options)
-    bad = [r for r in rows if r.get("converged") is not True]
-    print(f"{len(rows)} runs, {len(rows) - len(bad)} converged -> {Path(args.out) / 'results.csv'}")
+    # a steady run that did not converge, or any run that failed (a transient says
+    # ``completed`` and has no ``converged``)
+    bad = [r for r in rows if r.get("converged") is False or r.get("completed") is False
+           or r.get("error")]
+    print(f"{len(rows)} runs, {len(rows) - len(bad)} converged or completed -> "
+          f"{Path(args.out) / 'results.csv'}")
     return 0 if not bad else 3
 
 
 def _cmd_plot(args) -> int:
-    from .output.plots import plot_results
+    from .output.plots import PlotInputError, plot_results, read_results
 
+    paths = []
     for run in args.sweeps:
         path = Path(run)
         csv_path = path / "results.csv" if path.is_dir() else path
         if not csv_path.is_file():
-            raise SystemExit(f"error: {csv_path}: no results.csv (run taichi-cage sweep first)")
-        for p in plot_results(csv_path, args.out):
+            raise UsageError(f"{csv_path}: no results.csv (run taichi-cage sweep first)")
+        try:
+            read_results(csv_path)
+        except PlotInputError as exc:
+            raise UsageError(str(exc)) from None
+        paths.append(csv_path)
+    for csv_path in paths:
+        try:
+            written = plot_results(csv_path, args.out)
+        except PlotInputError as exc:
+            raise UsageError(str(exc)) from None
+        for p in written:
             print(p)
     return 0
 
@@ -103,31 +190,78 @@ def _cmd_bench(args) -> int:
     return subprocess.call([sys.executable, str(script), *args.bench_args])
 
 
+def _snapshot_or_error(run: Path, which: str) -> None:
+    """A one-line error when ``run`` has no ``snapshots/<which>.vtu`` to render."""
+    snap = run / "snapshots" / f"{which}.vtu"
+    if not run.is_dir():
+        raise UsageError(f"{run}: no such run folder")
+    if snap.is_file():
+        return
+    hint = ""
+    if (run / "snapshots" / "last_good.vtu").is_file():
+        hint = (" (the run stopped early: its last good state is snapshots/last_good.vtu, "
+                "--which last_good)")
+    elif not (run / "summary.json").is_file():
+        hint = " (not a run folder: taichi-cage run writes one)"
+    raise UsageError(f"{run}: no snapshots/{which}.vtu to render{hint}")
+
+
+def _grid_or_error(sweep: Path, group: str, rows: str, cols: str) -> None:
+    """A one-line error when ``sweep`` has no ``group`` of runs named by ``rows``/``cols``
+    (the grid is the egg-net study's; run folders are named ``key=value,key=value``)."""
+    group_dir = sweep / group
+    if not group_dir.is_dir():
+        raise UsageError(f"--grid {sweep}: no group folder {group!r} (--group; the grid "
+                         "is made for the egg-net study's sweep)")
+    for run in group_dir.iterdir():
+        tags = dict(part.partition("=")[::2] for part in run.name.split(",") if "=" in part)
+        if rows in tags and cols in tags and (run / "snapshots" / "final.vtu").is_file():
+            try:
+                float(tags[rows]), float(tags[cols])
+            except ValueError:
+                continue
+            return
+    raise UsageError(f"--grid {sweep}: no finished runs in {group!r} named by {rows} and "
+                     f"{cols} (--rows, --cols)")
+
+
 def _cmd_render(args) -> int:
+    views = args.view or ["side", "iso"]
+    runs = [Path(r) for r in args.runs]
+    if args.grid:
+        for run in runs:
+            _grid_or_error(run, args.group, args.rows, args.cols)
+    elif args.overlay:
+        if len(runs) < 2:
+            raise UsageError("--overlay needs two or more run folders")
+        for run in runs:
+            _snapshot_or_error(run, "final")
+    else:
+        for run in runs:
+            _snapshot_or_error(run, "final" if args.which == "compare" else args.which)
+            if args.which == "compare":
+                _snapshot_or_error(run, "initial")
     from .output import render as r
 
-    views = args.view or ["side", "iso"]
     if args.grid:
-        for run in args.runs:
+        for run in runs:
             for view in views:
-                out = Path(run) / "renders" / f"grid_{args.group}_{view}.png"
+                out = run / "renders" / f"grid_{args.group}_{view}.png"
                 r.render_sweep_grid(run, out, group=args.group, row_key=args.rows,
                                     col_key=args.cols, view=view)
                 print(out)
         return 0
     if args.overlay:
-        if len(args.runs) < 2:
-            raise SystemExit("error: --overlay needs two or more run folders")
         for view in views:
-            out = Path(args.runs[0]) / "renders" / f"overlay_{view}.png"
-            r.render_overlay(args.runs, out, view)
+            out = runs[0] / "renders" / f"overlay_{view}.png"
+            r.render_overlay(runs, out, view)
             print(out)
         return 0
-    for run in args.runs:
+    for run in runs:
         for p in r.render_run(run, views=tuple(views), which=args.which):
             print(p)
         if args.timelapse:
-            out = Path(run) / "renders" / f"timelapse_{views[0]}.gif"
+            out = run / "renders" / f"timelapse_{views[0]}.gif"
             r.render_timelapse(run, out, views[0])
             print(out)
     return 0
@@ -136,15 +270,23 @@ def _cmd_render(args) -> int:
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="taichi-cage",
                                 description="Mass-spring simulation of fish cages in currents.")
+    from . import __version__
+
+    p.add_argument("--version", action="version", version=f"taichi-cage {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
 
-    v = sub.add_parser("validate", help="check a scene (and build its model) without running")
+    v = sub.add_parser("validate", help="run every check of a scene (and build its model) "
+                                        "without running it")
     _scene_args(v)
+    v.add_argument("--resolved", action="store_true",
+                   help="print the fully resolved scene (every key with its default) as YAML")
     v.set_defaults(func=_cmd_validate)
 
     r = sub.add_parser("run", help="run a scene to its result files")
     _scene_args(r)
     r.add_argument("--out", required=True, help="output folder")
+    r.add_argument("--overwrite", action="store_true",
+                   help="replace the run already in --out (its files are removed first)")
     r.add_argument("--render", action="store_true", help="render the final shape (PNG)")
     r.add_argument("--quiet", action="store_true", help="no progress lines")
     r.add_argument("--compare-without-egg-net", action="store_true",
@@ -191,7 +333,8 @@ def build_parser() -> argparse.ArgumentParser:
     d = sub.add_parser("render", help="render snapshots of finished runs (PNG, GIF)")
     d.add_argument("runs", nargs="+", help="run folders (sweep folders with --grid)")
     d.add_argument("--view", action="append", choices=["side", "iso", "top"])
-    d.add_argument("--which", default="final", choices=["final", "initial"])
+    d.add_argument("--which", default="final",
+                   choices=["final", "initial", "last_good", "compare"])
     d.add_argument("--overlay", action="store_true", help="superimpose the runs' final shapes")
     d.add_argument("--timelapse", action="store_true", help="animated GIF of the snapshots")
     d.add_argument("--grid", action="store_true",
@@ -220,7 +363,7 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         return args.func(args)
-    except SceneError as exc:
+    except (SceneError, UsageError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except Exception as exc:  # noqa: BLE001 - turn known failures into one-line messages

@@ -48,9 +48,24 @@ def _float(v):
         return None
 
 
+class PlotInputError(ValueError):
+    """The table cannot be plotted (not a sweep's results.csv, nothing converged); the message
+    is one line naming the file."""
+
+
 def read_results(path: str | Path) -> list[dict]:
-    with open(path, newline="") as fh:
-        rows = list(csv.DictReader(fh))
+    try:
+        with open(path, newline="") as fh:
+            reader = csv.DictReader(fh)
+            header = reader.fieldnames or []
+            rows = list(reader)
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise PlotInputError(f"{path}: cannot read it as a CSV table ({exc})") from None
+    if "converged" not in header:
+        what = ("a run's time series" if {"step", "iteration"} & set(header)
+                else "not a sweep's results table")
+        raise PlotInputError(f"{path}: {what} (no 'converged' column); plot takes a sweep "
+                             "folder or its results.csv (taichi-cage sweep)")
     for r in rows:
         for k, v in list(r.items()):
             f = _float(v)
@@ -98,7 +113,7 @@ def plot_results(results_csv: str | Path, out_dir: str | Path | None = None) -> 
     rows = read_results(results_csv)
     written: list[Path] = []
     if not rows:
-        raise ValueError(f"{results_csv}: no converged runs to plot")
+        raise PlotInputError(f"{results_csv}: no converged runs to plot")
 
     # volume ratio vs speed (Fig. 11a)
     fig, ax = plt.subplots(figsize=(6, 4))
