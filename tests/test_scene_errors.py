@@ -211,3 +211,106 @@ COLLAR_ERRORS = [
 def test_bad_collar_input_names_key(capsys, tmp_path, no_taichi, text, key, why):
     path = write(tmp_path, text)
     assert_bad_input(*run_cli(capsys, tmp_path, path), key, why)
+
+
+# ---------------------------------------------------------------- impossible and absurd input
+COARSE_YAML = ("cage:\n  meshes_around: 12\n  meshes_deep: 4\n  bottom_meshes_radial: 4\n"
+               "output:\n  snapshots: 0\n")
+
+FIT_ERRORS = [
+    ("40 m cage on the 25 m cage's tubes",
+     "cage:\n  diameter_m: 40\n  upper_rim:\n    free: true\n    tubes:\n"
+     "      - {tube_diameter_m: 0.4, circle_diameter_m: 25.4}\n"
+     "      - {tube_diameter_m: 0.4, circle_diameter_m: 26.5}\n",
+     "cage.upper_rim.tubes", "does not fit the cage (cage.diameter_m = 40 m)"),
+    ("overlapping tubes",
+     "cage:\n  upper_rim:\n    free: true\n    tubes:\n"
+     "      - {tube_diameter_m: 0.4, circle_diameter_m: 25.4}\n"
+     "      - {tube_diameter_m: 0.4, circle_diameter_m: 25.9}\n",
+     "cage.upper_rim.tubes", "overlap"),
+    ("5000 meshes in every direction",
+     "cage:\n  meshes_around: 5000\n  meshes_deep: 5000\n  bottom_meshes_radial: 5000\n",
+     "limits.max_nodes", "about 50,035,001 nodes"),
+    ("a billion billion steps", "solver:\n  kind: rk4\n  t_end_s: 9.9e5\n  dt_s: 1.0e-9\n",
+     "solver.t_end_s/solver.dt_s", "9.9e+14 steps, above limits.max_steps"),
+    ("100,000 snapshots", "output:\n  snapshots: 100000\n", "output.snapshots",
+     "above limits.max_output_GB"),
+    ("memory above the limit", "limits:\n  max_memory_GB: 0.001\n", "limits.max_memory_GB",
+     "GB of memory for 2,305 nodes"),
+    ("time step above the stability limit",
+     "solver:\n  kind: rk4\n  dt_s: 1.0e-3\n", "solver.dt_s",
+     "above the stability limit"),
+]
+
+
+@pytest.mark.parametrize("text,key,why", [c[1:] for c in FIT_ERRORS],
+                         ids=[c[0] for c in FIT_ERRORS])
+@pytest.mark.parametrize("command", ["run", "validate"])
+def test_impossible_or_absurd_scene_is_refused(capsys, tmp_path, no_taichi, monkeypatch,
+                                               command, text, key, why):
+    """Refused with one line and exit 2 by run and validate alike; a size limit before the
+    model is built (building is made an error for those)."""
+    import taichi_cage.build as build_pkg
+
+    if "limits." in key:
+        def no_build(*a, **k):
+            raise AssertionError("built before the size check")
+
+        monkeypatch.setattr(build_pkg, "build_structure", no_build)
+    path = write(tmp_path, text)
+    if command == "run":
+        assert_bad_input(*run_cli(capsys, tmp_path, path), key, why)
+    else:
+        code = main(["validate", str(path)])
+        captured = capsys.readouterr()
+        assert code == 2 and captured.out == ""
+        err = captured.err.strip()
+        assert "\n" not in err and key in err and why in err, err
+
+
+def test_raised_limit_lets_a_large_run_through(capsys, tmp_path, no_taichi):
+    path = write(tmp_path, "output:\n  snapshots: 100000\n")
+    assert main(["validate", str(path)]) == 2
+    capsys.readouterr()
+    assert main(["validate", str(path), "--set", "limits.max_output_GB=1000"]) == 0
+
+
+def test_collar_tubes_placed_from_the_cage_diameter(capsys, tmp_path, no_taichi):
+    """A 40 m cage with a free collar and no tubes given gets 002's three tubes around its
+    own diameter (40.4, 41.5, 42.6 m), and validates."""
+    from taichi_cage.scene import load_scene
+
+    path = write(tmp_path, "cage:\n  diameter_m: 40\n  meshes_around: 12\n  meshes_deep: 4\n"
+                           "  bottom_meshes_radial: 4\n  upper_rim:\n    free: true\n")
+    tubes = load_scene(path).cage.upper_rim.tubes
+    assert [t.circle_diameter_m for t in tubes] == pytest.approx([40.4, 41.5, 42.6])
+    assert [t.tube_diameter_m for t in tubes] == [0.4, 0.4, 0.315]
+    assert [t.circle_diameter_m for t in load_scene(
+        path, ["cage.diameter_m=25"]).cage.upper_rim.tubes] == pytest.approx([25.4, 26.5, 27.6])
+    assert main(["validate", str(path)]) == 0
+
+
+def test_empty_scene_file_is_refused(capsys, tmp_path, no_taichi):
+    for text in ("", "# only a comment\n"):
+        path = write(tmp_path, text)
+        assert_bad_input(*run_cli(capsys, tmp_path, path), "scene file is empty")
+    code = main(["validate", str(path), "--set", "name=default"])  # the defaults on purpose
+    assert code == 0, capsys.readouterr().err
+
+
+def test_validate_resolved_prints_every_default(capsys, tmp_path, no_taichi):
+    """``validate --resolved`` prints the whole scene with its defaults as YAML (the ok line
+    on stderr): read back, it is the same scene, and it names keys the file never gave."""
+    import yaml
+
+    from taichi_cage.scene import load_scene, scene_from_dict
+
+    path = write(tmp_path, "name: small\n" + COARSE_YAML)
+    assert main(["validate", str(path), "--resolved", "--set", "current.speed_m_s=0.3"]) == 0
+    captured = capsys.readouterr()
+    data = yaml.safe_load(captured.out)
+    assert data["solver"]["residual_tol_N"] == 1.0 and data["current"]["speed_m_s"] == 0.3
+    assert data["moorings"]["safety_factor"] == 1.67 and "limits" in data
+    assert len(data["cage"]["upper_rim"]["tubes"]) == 3
+    assert scene_from_dict(data) == load_scene(path, ["current.speed_m_s=0.3"])
+    assert captured.err.startswith("ok: ")

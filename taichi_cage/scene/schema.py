@@ -541,7 +541,7 @@ class Limits(Strict):
     max_nodes: int = Field(2_000_000, ge=1)
     max_memory_GB: float = Field(16.0, gt=0)  # estimated host memory of the model and system
     max_steps: float = Field(1e9, gt=0)  # time steps (transient) or iterations (steady)
-    max_output_GB: float = Field(20.0, gt=0)  # estimated size of the snapshots
+    max_output_GB: float = Field(5.0, gt=0)  # estimated size of the snapshots
 
 
 class Scene(Strict):
