@@ -124,6 +124,15 @@ def collar_motions(model, x: np.ndarray, scene: Scene) -> dict:
     return out
 
 
+def collar_warnings(board: float | None) -> list[str]:
+    """A warning when the collar's smallest freeboard (:func:`collar_freeboard`) is negative:
+    a pipe's top under water (a floating collar that sinks has lost its reserve buoyancy)."""
+    if board is None or board >= 0:
+        return []
+    return [f"the collar goes under water: a pipe's top reaches {-board:.3g} m below the "
+            "surface (collar_freeboard_min_m)"]
+
+
 def collar_freeboard(model, x: np.ndarray, scene: Scene) -> float | None:
     """Smallest height of a collar pipe's top above the still-water surface (centre-line
     node z + pipe radius), over every tube; negative: that pipe is under water."""
@@ -518,9 +527,7 @@ def _summary(scene, model, system, monitor, result, x, volume_initial, wall, thr
     if transient and isinstance(summary.get("statistics", {}).get("collar_freeboard_min_m"),
                                 dict):
         board = summary["statistics"]["collar_freeboard_min_m"]["min"]
-    if board is not None and board < 0:
-        warnings.append(f"the collar goes under water: a pipe's top reaches {-board:.3g} m "
-                        "below the surface (collar_freeboard_min_m)")
+    warnings += collar_warnings(board)
     summary["warnings"] = warnings
     return summary
 

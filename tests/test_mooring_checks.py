@@ -199,3 +199,22 @@ def test_anchor_uplift_is_the_vertical_pull_on_a_seabed_anchor():
     assert lift == pytest.approx(t * 0.5 - ln["half_weight_N"], rel=1e-9)
     x[ln["anchor_next"]] = a + 1.01 * seg * np.array([1.0, 0, 0])
     assert anchor_uplifts(model, x)["anchor_uplift_L0_N"] == 0.0
+
+
+@pytest.mark.parametrize("patch,needles", [
+    ({"moorings": {"body": {"position_m": [0.0, 0.0, -30.0], "mass_kg": 1e3,
+                            "volume_m3": 1.0}}},
+     ["moorings.body.position_m", "below the seabed"]),
+    ({"moorings": {"body": {"position_m": [0.0, 0.0, 2.0], "mass_kg": 1e3, "volume_m3": 1.0}}},
+     ["moorings.body.position_m", "above the water surface"]),
+    ({"cage": {"enabled": True, "depth_m": 25.0}},
+     ["cage.depth_m", "below the seabed (water.depth_m = 20)"]),
+], ids=["body below the seabed", "body above the surface", "cage deeper than the water"])
+def test_structure_out_of_the_water_is_refused(capsys, tmp_path, no_taichi, patch, needles):
+    data = copy.deepcopy(LINE)
+    for key, value in patch.items():
+        data[key] = {**data[key], **value}
+    code, err, out = cli(capsys, tmp_path, data, "validate")
+    assert code == 2 and "\n" not in err, err
+    for needle in needles:
+        assert needle in err, err

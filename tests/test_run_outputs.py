@@ -201,3 +201,22 @@ def test_numpy_stable_dt_is_the_systems(overrides):
                         sc.water.gravity_m_s2, sc.solver.slack_stiffness_fraction,
                         contact=contact_settings(sc, model), seabed=seabed_for(sc))
     assert stable_dt(model, sc) == pytest.approx(system.stable_dt(), rel=1e-12)
+
+
+def test_collar_under_water_is_flagged():
+    """The free collar's freeboard is its pipes' smallest top height above the surface: the
+    built collar (centre lines at z = 0) has its smallest pipe's radius; pulled 1 m down it
+    is under water, and that is a warning."""
+    from taichi_cage.run import collar_freeboard, collar_warnings
+
+    sc = scene_from_dict({"cage": {"meshes_around": 12, "meshes_deep": 4,
+                                   "bottom_meshes_radial": 4, "upper_rim": {"free": True}}})
+    model = build_structure(sc)
+    x = model.position_m.copy()
+    z0 = float(x[model.node_sets["collar.centreline"], 2].min())
+    board = collar_freeboard(model, x, sc)
+    assert board == pytest.approx(z0 + 0.315 / 2)
+    assert collar_warnings(board) == []
+    x[:, 2] -= 1.0
+    (w,) = collar_warnings(collar_freeboard(model, x, sc))
+    assert "the collar goes under water" in w and f"{1.0 - board:.3g} m below" in w

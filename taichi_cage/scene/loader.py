@@ -66,6 +66,10 @@ def _cross_check(scene: Scene) -> str | None:
 def _cage_check(scene: Scene) -> str | None:
     if scene.egg_net.enabled and not scene.cage.enabled:
         return "egg_net.enabled: the egg net hangs from the cage; set cage.enabled: true"
+    bed = scene.water.depth_m
+    if scene.cage.enabled and bed is not None and scene.cage.depth_m >= bed:
+        return (f"cage.depth_m: the net ({scene.cage.depth_m:g} m deep) would start on or "
+                f"below the seabed (water.depth_m = {bed:g}); allowed cage.depth_m < {bed:g}")
     return None
 
 
@@ -185,6 +189,10 @@ def _check_moorings(scene: Scene) -> str | None:
         return ("moorings.body.position_m: must lie below the surface (z < 0) with "
                 "waterplane_area_m2 (the float sits at z = 0 above it)")
     bed = scene.water.depth_m
+    if m.body is not None:
+        problem = _in_water(m.body.position_m[2], "moorings.body.position_m", scene)
+        if problem:
+            return problem
     names = set()
     for k, line in enumerate(m.lines):
         where = f"moorings.lines.{k}"
