@@ -178,20 +178,22 @@ def test_write_json_is_strict(tmp_path):
     assert strict_json({"x": (np.bool_(True),)}) == {"x": [True]}
 
 
-@pytest.mark.parametrize("overrides", [
-    {},  # the 002 cage
-    {"water": {"depth_m": 30.0, "seabed": {"friction_coefficient": 0.7}}},
-])
-def test_numpy_stable_dt_is_the_systems(overrides):
+@pytest.mark.parametrize("overrides,damping", [
+    ({}, 0.0),  # the coarse 002 cage with its egg net (contact)
+    ({"water": {"depth_m": 20.0}}, 0.0),  # a line on the seabed (its stiffness)
+    ({"water": {"depth_m": 30.0, "seabed": {"friction_coefficient": 0.7}}}, 0.5),
+], ids=["cage with contact", "line on the seabed", "friction and line damping"])
+def test_numpy_stable_dt_is_the_systems(overrides, damping):
     """build.limits.stable_dt (used by validate) equals CageSystem.stable_dt, the run's own
-    limit, for a cage and for a moored line on a seabed with friction."""
+    limit, for a cage with contact, a line on the seabed, and one with friction and
+    structural damping."""
     from taichi_cage.physics.system import CageSystem
     from taichi_cage.run import contact_settings, seabed_for
 
     if overrides:
         data = copy.deepcopy(LINE)
         data.update(overrides)
-        data["moorings"]["line_types"]["chain"]["internal_damping_ratio"] = 0.5
+        data["moorings"]["line_types"]["chain"]["internal_damping_ratio"] = damping
     else:
         data = {"cage": {"meshes_around": 12, "meshes_deep": 4, "bottom_meshes_radial": 4},
                 "egg_net": {"enabled": True}}
