@@ -276,18 +276,27 @@ def test_raised_limit_lets_a_large_run_through(capsys, tmp_path, no_taichi):
 
 
 def test_collar_tubes_placed_from_the_cage_diameter(capsys, tmp_path, no_taichi):
-    """A 40 m cage with a free collar and no tubes given gets 002's three tubes around its
-    own diameter (40.4, 41.5, 42.6 m), and validates."""
+    """A 40 m cage with a free collar and no tubes given gets 002's three tubes scaled by
+    40 / 25 (circles 40.64, 42.4, 44.16 m; pipes 0.64, 0.64, 0.504 m), and validates; the
+    25 m cage gets 002's own."""
     from taichi_cage.scene import load_scene
 
     path = write(tmp_path, "cage:\n  diameter_m: 40\n  meshes_around: 12\n  meshes_deep: 4\n"
                            "  bottom_meshes_radial: 4\n  upper_rim:\n    free: true\n")
     tubes = load_scene(path).cage.upper_rim.tubes
-    assert [t.circle_diameter_m for t in tubes] == pytest.approx([40.4, 41.5, 42.6])
-    assert [t.tube_diameter_m for t in tubes] == [0.4, 0.4, 0.315]
-    assert [t.circle_diameter_m for t in load_scene(
-        path, ["cage.diameter_m=25"]).cage.upper_rim.tubes] == pytest.approx([25.4, 26.5, 27.6])
+    assert [t.circle_diameter_m for t in tubes] == pytest.approx([40.64, 42.4, 44.16])
+    assert [t.tube_diameter_m for t in tubes] == pytest.approx([0.64, 0.64, 0.504])
+    tubes = load_scene(path, ["cage.diameter_m=25"]).cage.upper_rim.tubes
+    assert [t.circle_diameter_m for t in tubes] == pytest.approx([25.4, 26.5, 27.6])
+    assert [t.tube_diameter_m for t in tubes] == pytest.approx([0.4, 0.4, 0.315])
     assert main(["validate", str(path)]) == 0
+
+
+def test_fixed_rim_tubes_must_fit_the_cage_too(capsys, tmp_path, no_taichi):
+    path = write(tmp_path, "cage:\n  diameter_m: 40\n  upper_rim:\n    tubes:\n"
+                           "      - {tube_diameter_m: 0.4, circle_diameter_m: 25.4}\n")
+    assert_bad_input(*run_cli(capsys, tmp_path, path), "cage.upper_rim.tubes",
+                     "does not fit the cage")
 
 
 def test_empty_scene_file_is_refused(capsys, tmp_path, no_taichi):

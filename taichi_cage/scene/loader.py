@@ -75,8 +75,10 @@ def _cage_check(scene: Scene) -> str | None:
 
 def _collar_check(scene: Scene) -> str | None:
     rim = scene.cage.upper_rim
-    if not rim.free:
+    if not scene.cage.enabled:
         return None
+    if not rim.free:
+        return _tubes_fit(scene) if rim.tubes else None
     if not rim.tubes:
         return "cage.upper_rim.tubes: a free collar (cage.upper_rim.free) needs at least one tube"
     circles = sorted(t.circle_diameter_m for t in rim.tubes)
@@ -84,7 +86,23 @@ def _collar_check(scene: Scene) -> str | None:
         if b - a < 1e-3:
             return (f"cage.upper_rim.tubes: two tubes on the same circle ({a:g} m); a free "
                     "collar's tubes need distinct circle_diameter_m")
-    tubes = sorted(rim.tubes, key=lambda t: t.circle_diameter_m)
+    problem = _tubes_fit(scene)
+    if problem:
+        return problem
+    d_max = max(t.tube_diameter_m for t in rim.tubes)
+    if rim.lattice_size_m is not None and rim.lattice_size_m < d_max:
+        return (f"cage.upper_rim.lattice_size_m: must be at least the largest pipe diameter "
+                f"{d_max:g} m (the cuboids circumscribe the pipe, 000 §2.1.1)")
+    if scene.egg_net.enabled:
+        return ("egg_net.enabled: the egg net hangs from a fixed upper rim; a free collar "
+                "(cage.upper_rim.free) does not carry it")
+    return None
+
+
+def _tubes_fit(scene: Scene) -> str | None:
+    """The upper rim's tubes around the cage: the inner one on the net's top ring (within
+    COLLAR_FIT of the cage diameter), none overlapping the next."""
+    tubes = sorted(scene.cage.upper_rim.tubes, key=lambda t: t.circle_diameter_m)
     d_cage = scene.cage.diameter_m
     inner = tubes[0].circle_diameter_m
     if abs(inner - d_cage) > COLLAR_FIT * d_cage:
@@ -100,13 +118,6 @@ def _collar_check(scene: Scene) -> str | None:
             return (f"cage.upper_rim.tubes: the tubes on the {a.circle_diameter_m:g} m and "
                     f"{b.circle_diameter_m:g} m circles overlap (centre lines {gap:g} m apart, "
                     f"pipes need {need:g} m)")
-    d_max = max(t.tube_diameter_m for t in rim.tubes)
-    if rim.lattice_size_m is not None and rim.lattice_size_m < d_max:
-        return (f"cage.upper_rim.lattice_size_m: must be at least the largest pipe diameter "
-                f"{d_max:g} m (the cuboids circumscribe the pipe, 000 §2.1.1)")
-    if scene.egg_net.enabled:
-        return ("egg_net.enabled: the egg net hangs from a fixed upper rim; a free collar "
-                "(cage.upper_rim.free) does not carry it")
     return None
 
 

@@ -113,16 +113,17 @@ class LacingRopes(Rope):
 #: standard dimension ratio D / wall of the default collar pipe (000 §3.5: 508 mm / 46.2 mm)
 SDR_DEFAULT = 11.0
 
-#: 002 Table 1's three HDPE tubes as (pipe diameter, circle diameter − cage diameter) on its
-#: 25 m cage (circles 25.4, 26.5, 27.6 m): a scene that gives no tubes gets them placed from
-#: its own ``cage.diameter_m`` with these offsets
-TUBES_002 = ((0.400, 0.4), (0.400, 1.5), (0.315, 2.6))
+#: 002 Table 1's three HDPE tubes (pipe diameter, circle diameter) on its 25 m cage
+TUBES_002 = ((0.400, 25.4), (0.400, 26.5), (0.315, 27.6))
+CAGE_002_DIAMETER_M = 25.0
 
 
 def default_tubes(cage_diameter_m: float) -> list[dict]:
-    """002's tubes placed around a cage of ``cage_diameter_m`` (see :data:`TUBES_002`)."""
-    return [{"tube_diameter_m": d, "circle_diameter_m": cage_diameter_m + off}
-            for d, off in TUBES_002]
+    """002's tubes for a cage of ``cage_diameter_m``: 002's collar scaled by the diameter
+    ratio (geometric similarity: circles and pipes × D / 25 m), so that they fit any cage
+    (the 25 m cage gets 002's own). A scene with another collar gives its tubes."""
+    k = cage_diameter_m / CAGE_002_DIAMETER_M
+    return [{"tube_diameter_m": d * k, "circle_diameter_m": c * k} for d, c in TUBES_002]
 
 
 class RimTube(Strict):
@@ -255,7 +256,7 @@ class Cage(Strict):
     @model_validator(mode="before")
     @classmethod
     def _tubes_from_diameter(cls, data):
-        """No ``upper_rim.tubes`` given: 002's tubes around this cage's diameter."""
+        """No ``upper_rim.tubes`` given: 002's tubes scaled to this cage's diameter."""
         if not isinstance(data, dict):
             return data
         rim = data.get("upper_rim")
