@@ -218,3 +218,12 @@ def test_structure_out_of_the_water_is_refused(capsys, tmp_path, no_taichi, patc
     assert code == 2 and "\n" not in err, err
     for needle in needles:
         assert needle in err, err
+
+
+def test_size_limit_names_the_lines_when_they_make_the_nodes(capsys, tmp_path, no_taichi):
+    data = line_scene(segments=500)
+    data["limits"] = {"max_nodes": 400}
+    code, err, _ = cli(capsys, tmp_path, data, "validate")
+    assert code == 2, err
+    assert err.endswith("moorings.lines.*.segments: about 501 nodes, above limits.max_nodes = "
+                        "400 (raise it to run this on purpose)"), err

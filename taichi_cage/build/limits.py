@@ -30,6 +30,17 @@ def estimated_nodes(scene) -> int:
     """Node count of the scene's structure, from its mesh counts (exact for the cage parts
     the builders make: side net, bottom net, lower rim lattice, collar lattice, egg net;
     mooring lines by their segments)."""
+    return _cage_nodes(scene) + _mooring_nodes(scene)
+
+
+def _size_keys(scene) -> str:
+    """The keys that set the node count: the cage's mesh counts or the lines' segments."""
+    if _mooring_nodes(scene) > _cage_nodes(scene):
+        return "moorings.lines.*.segments"
+    return "cage.meshes_around/meshes_deep/bottom_meshes_radial"
+
+
+def _cage_nodes(scene) -> int:
     c = scene.cage
     n = 0
     if c.enabled:
@@ -43,6 +54,11 @@ def estimated_nodes(scene) -> int:
             n += 4 * ma * len(c.upper_rim.tubes)
         if scene.egg_net.enabled:
             n += ma * (scene.egg_net.meshes_deep + 1)
+    return n
+
+
+def _mooring_nodes(scene) -> int:
+    n = 0
     m = scene.moorings
     for line in m.lines:
         n += line.segments + 1
@@ -69,14 +85,13 @@ def size_problem(scene) -> str | None:
     lim = scene.limits
     nodes = estimated_nodes(scene)
     if nodes > lim.max_nodes:
-        return (f"cage.meshes_around/meshes_deep/bottom_meshes_radial: about {nodes:,} nodes, "
-                f"above limits.max_nodes = {lim.max_nodes:,} (raise it to run this on "
-                "purpose)")
+        return (f"{_size_keys(scene)}: about {nodes:,} nodes, above limits.max_nodes = "
+                f"{lim.max_nodes:,} (raise it to run this on purpose)")
     memory = nodes * BYTES_PER_NODE / 1e9
     if memory > lim.max_memory_GB:
-        return (f"cage.meshes_around/meshes_deep/bottom_meshes_radial: about {memory:.3g} GB "
-                f"of memory for {nodes:,} nodes, above limits.max_memory_GB = "
-                f"{lim.max_memory_GB:g} (raise it to run this on purpose)")
+        return (f"{_size_keys(scene)}: about {memory:.3g} GB of memory for {nodes:,} nodes, "
+                f"above limits.max_memory_GB = {lim.max_memory_GB:g} (raise it to run this "
+                "on purpose)")
     steps = estimated_steps(scene)
     if steps > lim.max_steps:
         key = "solver.max_iterations" if scene.solver.kind == "steady" else \
