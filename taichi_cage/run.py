@@ -237,8 +237,10 @@ def run_scene(scene: Scene, out_dir: str | Path, *, render: bool | None = None,
               scene_path: str | None = None) -> dict:
     """Run ``scene`` and write its results into ``out_dir``; returns the summary dict.
 
-    Raises :class:`RunFailed` (after writing the last good state and a summary with
-    ``converged: false``) when the run diverges or the time step is unstable.
+    Raises :class:`~taichi_cage.scene.SceneError` before anything is compiled or written for
+    a time step above the explicit solvers' stability limit, and :class:`RunFailed` (after
+    writing the last good state and a summary with ``converged: false`` or, for a transient,
+    ``completed: false``) when the run diverges or is interrupted.
     """
     from .build.limits import time_step_problem
     from .physics import runtime
@@ -490,8 +492,9 @@ def _summary(scene, model, system, monitor, result, x, volume_initial, wall, thr
         summary.update({"volume_initial_m3": volume_initial, "volume_m3": volume,
                         "volume_ratio": volume / volume_initial if volume_initial else None})
     summary["drag_N"] = [float(c) for c in hydro]
-    if scene.cage.enabled and not scene.cage.upper_rim.free and np.any(fixed):
-        summary["rim_load_N"] = [float(c) for c in force[fixed].sum(axis=0)]
+    rim = fixed & (model.node_component != int(Component.MOORING))  # not the anchors
+    if scene.cage.enabled and not scene.cage.upper_rim.free and np.any(rim):
+        summary["rim_load_N"] = [float(c) for c in force[rim].sum(axis=0)]
     summary["max_tension_N"] = float(tensions.max()) if len(tensions) else 0.0
     if not transient:
         summary["residual_N"] = float(last.get("residual_N", math.nan))
