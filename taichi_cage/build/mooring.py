@@ -60,21 +60,22 @@ SPHERE_CA = 0.5  # potential flow
 RIGID_LINK_STRETCH_M = 0.01
 
 #: minimum breaking load of studless chain, MBL = c d² (44 − 0.08 d) kN with d the nominal
-#: diameter in mm: offshore mooring chain grades after DNV-OS-E302 (Ch.2 Sec.2 Table 1;
-#: the same formula and factors in IACS UR W22 / API Spec 2F), ships' chain cable grades 2
-#: and 3 after ISO 1704 (= IACS UR W18 grades U2, U3)
+#: diameter in mm: offshore mooring chain grades after DNV-OS-E302 Ch.2 Sec.2 (the same
+#: formula and factors in IACS UR W22), ships' chain cable grades 2 and 3 after ISO 1704
+#: (IACS UR W18 grades U2, U3)
 CHAIN_GRADE_FACTOR_KN = {"R3": 0.0223, "R3S": 0.0249, "R4": 0.0274, "R4S": 0.0304,
                          "R5": 0.0320, "2": 0.0137, "3": 0.0196}
 #: a line type with no MBL (ropes unless given): strain at which a synthetic fibre rope is
 #: taken to break, for the start-geometry check only. Polyamide, polyester and polyolefin
 #: ropes break at about 15-30 % elongation (McKenna, Hearle & O'Hear, Handbook of Fibre Rope
-#: Technology, 2004, ch. 3); 20 % is a middle value
+#: Technology, 2004); 20 % is a middle value
 ROPE_BREAKING_STRAIN = 0.20
 #: end-to-end distances below this are a zero-length line (fairlead on its anchor)
 ZERO_CHORD_M = 1e-3
 #: an anchor on the seabed is "lifted" when the line pulls it up by more than this fraction
 #: of the horizontal pull (about 1.1°) and at least UPLIFT_MIN_N: drag anchors take no
-#: vertical load (DNV-RP-E301 §1.4: the line must lie on the seabed at the anchor)
+#: vertical load (DNV-RP-E301, fluke anchors: designed for a horizontal pull, the line lying
+#: on the seabed at the anchor)
 UPLIFT_FRACTION = 0.02
 UPLIFT_MIN_N = 1.0
 

@@ -394,7 +394,7 @@ class LineType(Strict):
     #: minimum breaking load; None = the chain grade's (ropes: none)
     minimum_breaking_load_N: float | None = Field(None, gt=0, lt=1e10)
     #: studless chain grade for its MBL: offshore grades R3, R3S, R4, R4S, R5 (DNV-OS-E302
-    #: Ch.2 Sec.2 Table 1) or ISO 1704 grades 2 and 3 (ships' chain cable)
+    #: Ch.2 Sec.2) or ISO 1704 grades 2 and 3 (ships' chain cable)
     grade: Literal["R3", "R3S", "R4", "R4S", "R5", "2", "3"] = "R3"
 
     @field_validator("grade", mode="before")
@@ -487,7 +487,8 @@ class Moorings(Strict):
     lines: list[MooringLine] = Field(default_factory=list, max_length=1000)
     body: FloatingBody | None = None
     #: a run warns when a line's MBL / largest tension falls below this. Default 1.67: API RP
-    #: 2SK (3rd ed., Table 2) intact condition, dynamic analysis (2.0 quasi-static)
+    #: 2SK (3rd ed.) intact condition, dynamic analysis (tension limit 60 % of MBL; 2.0 for a
+    #: quasi-static analysis)
     safety_factor: float = Field(1.67, ge=1, le=100)
 
 
