@@ -182,7 +182,10 @@ def test_write_json_is_strict(tmp_path):
     ({}, 0.0),  # the coarse 002 cage with its egg net (contact)
     ({"water": {"depth_m": 20.0}}, 0.0),  # a line on the seabed (its stiffness)
     ({"water": {"depth_m": 30.0, "seabed": {"friction_coefficient": 0.7}}}, 0.5),
-], ids=["cage with contact", "line on the seabed", "friction and line damping"])
+    ({"water": {"depth_m": 20.0, "seabed": {"friction_coefficient": 0.7,
+                                            "friction_velocity_m_s": 1e-4}}}, 0.0),
+], ids=["cage with contact", "line on the seabed", "friction and line damping",
+        "friction binding"])
 def test_numpy_stable_dt_is_the_systems(overrides, damping):
     """build.limits.stable_dt (used by validate) equals CageSystem.stable_dt, the run's own
     limit, for a cage with contact, a line on the seabed, and one with friction and
@@ -222,3 +225,35 @@ def test_collar_under_water_is_flagged():
     x[:, 2] -= 1.0
     (w,) = collar_warnings(collar_freeboard(model, x, sc))
     assert "the collar goes under water" in w and f"{1.0 - board:.3g} m below" in w
+
+
+def test_rim_load_is_the_rims_not_the_anchors(tmp_path):
+    """A coarse model cage in still water with a chain from its fixed rim to an anchor on the
+    seabed: the rim carries the cage (as without the line) plus the line's pull at the
+    fairlead; the anchor's reaction is not in rim_load_N."""
+    from taichi_cage.build.mooring import _end_force
+    from taichi_cage.scene import load_scene
+
+    root = __import__("pathlib").Path(__file__).resolve().parents[1]
+    coarse = ["cage.meshes_around=12", "cage.meshes_deep=4", "cage.bottom_meshes_radial=3",
+              "output.snapshots=0", "water.depth_m=3.0", "hydrodynamics.shielding=none"]
+    bare = load_scene(root / "scenes" / "model_cage.yaml", coarse)
+    s0 = run_scene(bare, tmp_path / "bare", quiet=True, threads=1)
+    line = {"line_types": {"c": {"preset": "studless_chain", "diameter_m": 0.01}},
+            "lines": [{"name": "M", "line_type": "c", "length_m": 7.0, "segments": 14,
+                       "anchor": {"position_m": [6.0, 0.0]},
+                       "fairlead": {"node_set": "cage_net.top_ring", "angle_deg": 0.0}}]}
+    moored = load_scene(root / "scenes" / "model_cage.yaml",
+                        coarse + [f"moorings={json.dumps(line)}"])
+    s1 = run_scene(moored, tmp_path / "moored", quiet=True, threads=1)
+    assert s0["converged"] and s1["converged"], (s0["message"], s1["message"])
+    model = build_structure(moored)
+    from taichi_cage.output.snapshots import read_snapshot
+
+    x = read_snapshot(tmp_path / "moored" / "snapshots" / "final.vtu").points
+    ln = model.info["moorings"][0]
+    pull = _end_force(model, x, ln["top_spring"], ln["top"], ln["top_below"],
+                      ln["half_weight_N"], 0.0)
+    expected = np.array(s0["rim_load_N"]) + pull
+    assert np.abs(pull).max() > 10.0  # a line that matters
+    assert np.allclose(s1["rim_load_N"], expected, atol=0.01 * np.abs(pull).max())
