@@ -4,8 +4,6 @@ Made from a built :class:`~taichi_cage.build.model.Model` (numpy) by
 :func:`taichi_cage.physics.system.make_simulation`; the force components read them, nothing
 writes them after the upload. Fields use the runtime's float type (``runtime.real``).
 
-Also here, in numpy: each node's axial stiffness Σ EA/l0 (plus what contact and the seabed
-add), which sets the explicit stability limit and the relaxation's fictitious masses.
 """
 
 from __future__ import annotations
@@ -15,52 +13,6 @@ import taichi as ti
 
 from ..build.model import Model
 from . import runtime
-from .options import PhysicsOptions
-
-#: ``stiffness: auto``: penalty stiffness as a fraction of the contacting node's Σ EA/l
-CONTACT_AUTO_FRACTION = 0.25
-
-
-def spring_node_stiffness(model: Model) -> np.ndarray:
-    """Σ EA/l0 over each node's springs [N/m]."""
-    k = model.axial_stiffness_N / model.rest_length_m
-    stiff = np.zeros(model.n_nodes)
-    np.add.at(stiff, model.springs[:, 0], k)
-    np.add.at(stiff, model.springs[:, 1], k)
-    return stiff
-
-
-def seabed_contact_area(model: Model) -> np.ndarray:
-    """The seabed contact area a node stands for: diameter × length of the bars it carries
-    (half of each), as in MoorDyn (docs/physics.md §7)."""
-    area = np.zeros(model.n_nodes)
-    if model.n_springs:
-        share = 0.5 * model.drag_width_m * model.rest_length_m
-        np.add.at(area, model.springs[:, 0], share)
-        np.add.at(area, model.springs[:, 1], share)
-    return area
-
-
-def contact_node_stiffness(model: Model, options: PhysicsOptions) -> np.ndarray | None:
-    """Per-node penalty stiffness of the contact (None without contact)."""
-    c = options.contact
-    if c is None or not np.any(model.contact_side != 0):
-        return None
-    if c.stiffness == "auto":
-        return CONTACT_AUTO_FRACTION * spring_node_stiffness(model)
-    return np.full(model.n_nodes, float(c.stiffness))
-
-
-def node_stiffness(model: Model, options: PhysicsOptions) -> np.ndarray:
-    """Each node's stiffness bound: its springs' Σ EA/l0, plus up to twice its contact
-    stiffness (on the node and on a panel's vertices) and the seabed's k × area."""
-    stiff = spring_node_stiffness(model)
-    k_contact = contact_node_stiffness(model, options)
-    if k_contact is not None:
-        stiff = stiff + 2.0 * k_contact * (model.contact_side != 0)
-    if options.seabed is not None:
-        stiff = stiff + options.seabed.stiffness_Pa_m * seabed_contact_area(model)
-    return stiff
 
 
 @ti.data_oriented

@@ -14,14 +14,13 @@ velocity times ``use_vel`` (1 in transients, 0 for a load at rest).
 """
 
 
-import math
 
 import numpy as np
 import taichi as ti
 
 from ..build.model import Model
 from . import runtime
-from .fields import ModelFields, contact_node_stiffness, node_stiffness, seabed_contact_area
+from .fields import ModelFields
 from .forces.contact import ContactSet
 from .forces.external import ExternalLoads
 from .forces.flow import Flow
@@ -30,6 +29,7 @@ from .forces.seabed import Seabed
 from .forces.springs import SpringForces
 from .options import PhysicsOptions
 from .state import State
+from .stiffness import contact_node_stiffness, node_stiffness, seabed_contact_area, stable_time_step
 from .volume import VolumeKernel
 
 
@@ -110,29 +110,9 @@ class Simulation:
         return self.volume.of(self.state.x)
 
     def stable_dt(self) -> float:
-        """Largest explicit step (symplectic Euler) by Gershgorin: ω² ≤ 2 K_i / m_i, so
-        dt ≤ min_i sqrt(2 m_i / K_i) with K_i the node's stiffness bound
-        (:func:`~taichi_cage.physics.fields.node_stiffness`); for a chain of equal segments
-        that is sqrt(m/k). Damping and seabed friction add their own limits."""
-        m = self.model.mass_kg + self.model.added_mass_kg
-        free = ~self.model.fixed & (self.node_stiffness > 0)
-        if not np.any(free):
-            return math.inf
-        dt = float(np.min(np.sqrt(2 * m[free] / self.node_stiffness[free])))
-        if self.fields.has_damping:
-            # a damper c = BA / l0 between two nodes: explicit steps need dt · Σc / m < 1
-            c = self.model.axial_damping_Ns / self.model.rest_length_m
-            csum = np.zeros(self.n)
-            np.add.at(csum, self.model.springs[:, 0], c)
-            np.add.at(csum, self.model.springs[:, 1], c)
-            damped = free & (csum > 0)
-            if np.any(damped):
-                dt = min(dt, float(np.min(m[damped] / csum[damped])))
-        if self.has_friction:
-            # the regularised friction is a damper μN / v_reg with N up to the node's weight:
-            # explicit steps need dt · μ g / v_reg < 2
-            dt = min(dt, 2.0 * self.seabed.v_reg / (self.seabed.mu * self.g))
-        return dt
+        """Largest stable explicit step (:func:`~taichi_cage.physics.stiffness.
+        stable_time_step`)."""
+        return stable_time_step(self.model, self.options)
 
     # ------------------------------------------------------------- physics
     @ti.func

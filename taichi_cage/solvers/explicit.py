@@ -18,11 +18,9 @@ from ..physics import runtime
 from ..physics.forces.flow import ramp_factor, ramp_factor_ti
 from ..physics.shielding import update_shielding
 from ..physics.state import State
+from ..physics.stiffness import RK4_STABILITY_RATIO
 from .base import SolveResult
 from .monitor import Monitor
-
-#: ratio of RK4's to symplectic Euler's stability limit for an undamped oscillator (2√2 / 2)
-RK4_STABILITY_RATIO = math.sqrt(2.0)
 
 #: RK4's stages: (time of the stage as a fraction of dt, fraction of dt to the next stage's
 #: state, weight of the stage's slope, first stage, last stage)

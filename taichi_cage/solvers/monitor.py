@@ -15,10 +15,8 @@ import numpy as np
 from ..components import Component
 from ..physics.forces.flow import ramp_factor
 from ..physics.forces.springs import spring_tensions
+from ..scene.schema import TRANSIENT_KINDS
 from .base import Diverged
-
-#: solver kinds whose clock is physical time
-TRANSIENT_KINDS = ("rk4", "symplectic_euler")
 
 
 class Monitor:
