@@ -25,7 +25,9 @@ hydrodynamics:
   twine_drag: reynolds
   shielding: kim2009
 solver:
-  kind: steady
+  # dynamic relaxation: the Newton steady solver does not yet converge where the two nets
+  # touch (the contact's switch on and off at the layer's edge makes its steps chatter)
+  kind: relaxation
 output:
   snapshots: 5
   render: true

@@ -71,7 +71,7 @@ class Tangent:
     def _contact_entries(self):
         cs = self.sim.contact
         k = cs.pair_k.to_numpy()
-        q, slot = np.nonzero(k > 0.0)
+        q, slot = np.nonzero(k != 0.0)
         if not len(q):
             z = np.zeros(0)
             return z.astype(np.int64), z.astype(np.int64), z

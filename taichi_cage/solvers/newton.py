@@ -56,7 +56,6 @@ LINE_SEARCH = (1.0, 0.5, 0.25)
 PSEUDO_DT_MIN = 1e-8
 #: steps between time-series samples
 SAMPLE_EVERY = 10
-_DEBUG = bool(__import__('os').environ.get('TC_NEWTON_DEBUG'))
 
 
 class NewtonSolver:
@@ -80,6 +79,16 @@ class NewtonSolver:
         #: the trust region of a step: the median spring length (one virtual mesh)
         self.max_node_step = (float(np.median(model.rest_length_m)) if model.n_springs
                               else math.inf)
+        #: nodes that touch the other net move at most half the contact's search depth in a
+        #: step: a node then cannot pass through a panel in one step (the penalty holds a
+        #: node that crossed only while it is within that depth behind the panel)
+        self.contact_step = None
+        if sim.contact is not None:
+            tagged = np.zeros(sim.n, bool)
+            tagged[sim.contact.contact_nodes] = True
+            tagged |= model.contact_side != 0
+            self.contact_nodes = tagged[free]
+            self.contact_step = 0.5 * sim.contact.depth
         self.step, self.rejected = 0, 0
         self.dtau = cfg.pseudo_dt_initial_s
         self.rel, self.increment = math.inf, math.inf
@@ -134,6 +143,7 @@ class NewtonSolver:
                 # no node moves more than one virtual mesh in a step (beyond that the tangent
                 # of a net says little); then backtrack along the step before giving it up (a
                 # force evaluation costs a fraction of a factorisation)
+                dx = self._contact_filter(dx)
                 longest = float(np.linalg.norm(dx.reshape(-1, 3), axis=1).max(initial=0.0))
                 trust = min(1.0, self.max_node_step / longest) if longest > 0 else 1.0
                 for alpha in (trust * c for c in LINE_SEARCH):
@@ -168,12 +178,6 @@ class NewtonSolver:
             self.rel = float((np.linalg.norm(f.reshape(-1, 3), axis=1) / scale).max(
                 initial=0.0))
             resid = _max_residual(f)
-            if _DEBUG:
-                fn = np.linalg.norm(f.reshape(-1, 3), axis=1)
-                wn = int(np.flatnonzero(self.tangent.free)[int(np.argmax(fn))])
-                print(f"DBG {self.step} dtau={self.dtau:.3g} |F|={norm:.3g} rel={self.rel:.2g}"
-                      f" dx={self.increment:.2g} a={alpha} rej={self.rejected} worst={wn}:"
-                      f"{sim.model.node_component[wn]} z={x[wn, 2]:.2f}", flush=True)
             if self.step % SAMPLE_EVERY == 0:
                 monitor.check(self.step, float(self.step))
                 row = monitor.sample(self.step, float(self.step), resid, 0.0)
@@ -188,6 +192,16 @@ class NewtonSolver:
                               f"{resid:.3g} N ({self.rel:.2g} of its node's load), last "
                               f"increment {self.increment:.2g} m")
         return False, f"not converged after {cfg.max_newton_steps} Newton steps"
+
+    def _contact_filter(self, dx: np.ndarray) -> np.ndarray:
+        """Shorten the step of each contact node to at most ``contact_step``."""
+        if self.contact_step is None:
+            return dx
+        d = dx.reshape(-1, 3).copy()
+        length = np.linalg.norm(d, axis=1)
+        cut = self.contact_nodes & (length > self.contact_step)
+        d[cut] *= (self.contact_step / length[cut])[:, None]
+        return d.ravel()
 
     def _forces(self) -> tuple[np.ndarray, np.ndarray]:
         """(static force on the free DOFs, per-node fluid load) at the present positions."""

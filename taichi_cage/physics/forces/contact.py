@@ -33,6 +33,9 @@ def vec3(a, b, c):
 
 MAX_CANDIDATES = 24  # panels a node may be near at once
 EDGE_BLEND = 0.25  # barycentric distance over which a panel's contact fades at its edges
+#: fraction of the search depth over which the push on a node that crossed a panel fades out
+#: at the depth's end (a force that stops dead there is a jump Newton can stall on)
+DEPTH_FADE = 0.5
 
 
 def hertz_alpha(r_i, e_i, nu_i, r_j, e_j, nu_j) -> float:
@@ -78,7 +81,7 @@ class ContactSet:
             ext = (x[tris].max(axis=1) - x[tris].min(axis=1)).max()
         else:
             ext = 1.0
-        self.cell = float(1.25 * ext + 2 * depth)
+        self.cell = float((1.25 + 2 * EDGE_BLEND) * ext + 2 * depth)
         self.table = _hash_table_size(8 * nt)
         # node → contact panel CSR with the node's vertex slot (0, 1, 2)
         ends = tris.ravel()
@@ -145,9 +148,14 @@ class ContactSet:
         a = X[self.tri[t][0]]
         b = X[self.tri[t][1]]
         c = X[self.tri[t][2]]
-        lo = ti.min(a, ti.min(b, c)) - self.depth
-        hi = ti.max(a, ti.max(b, c)) + self.depth
-        return lo, hi
+        lo = ti.min(a, ti.min(b, c))
+        hi = ti.max(a, ti.max(b, c))
+        # room for the search depth behind the panel and the edge-blend fringe beyond its
+        # edges (EDGE_BLEND in barycentric units is at most that fraction of its extent): a
+        # node that the panel pushes is always among its candidates, so the force has no
+        # jump where a node enters the box
+        pad = self.depth + EDGE_BLEND * (hi - lo).max()
+        return lo - pad, hi + pad
 
     @ti.kernel
     def build(self, X: ti.template()):
@@ -260,9 +268,16 @@ class ContactSet:
                     t3 = self.tri[t]
                     k = ti.min(self.k[q], ti.min(self.k[t3[0]], ti.min(self.k[t3[1]],
                                                                         self.k[t3[2]])))
-                    f = k * (self.thickness - dq) * self.side[q] * n_out
+                    # the side memory ends at the search depth: there the push fades out
+                    # linearly from half the depth, so the force stays continuous
+                    fade = ti.min(1.0, (dq + self.depth) / (DEPTH_FADE * self.depth))
+                    pen = self.thickness - dq
+                    f = k * pen * fade * self.side[q] * n_out
                     d = dq
-                    k_pair = k
+                    # −∂(push)/∂d: k inside the layer, less where the push fades
+                    k_pair = k * fade
+                    if fade < 1.0:
+                        k_pair -= k * pen / (DEPTH_FADE * self.depth)
                     normal = n_out
         return f, w, s, d, k_pair, normal
 
@@ -314,9 +329,9 @@ class ContactSet:
     @ti.func
     def tangent(self, X):
         """Per candidate pair at state X (after :meth:`prepass`): the effective stiffness
-        k s / blend of an active pair, its panel's normal and vertex weights. With the normal
-        and the blend held fixed (docs/physics.md §11), the penalty force f_q = k_eff
-        (thickness − d) n on node q and −w_v f_q on the panel's vertices have
+        k_eff = −∂(push)/∂d × s / blend of an active pair, its panel's normal and vertex
+        weights. With the normal and the blend held fixed (docs/physics.md §11), the penalty
+        force f_q on node q and −w_v f_q on the panel's vertices have
         ∂f_q/∂x_q = −k_eff n nᵀ, ∂f_q/∂x_v = ∂f_v/∂x_q = w_v k_eff n nᵀ and
         ∂f_v/∂x_u = −w_v w_u k_eff n nᵀ (assembled by the Newton solver)."""
         for q in range(self.n):
@@ -325,7 +340,7 @@ class ContactSet:
             if self.group[q] > 0:
                 for k in range(self.cand_n[q]):
                     f, w, s, d, kp, nrm = self._raw(q, self.cand[q, k], X)
-                    if s > 0.0:
+                    if s > 0.0 and d < 1e29:
                         self.pair_k[q, k] = kp * s / self.blend[q]
                         self.pair_n[q, k] = nrm
                         self.pair_w[q, k] = w
@@ -349,13 +364,14 @@ class ContactSet:
 
     def brute_force_pairs(self, x: np.ndarray) -> set[tuple[int, int]]:
         """Reference for the hash (tests, benchmark): every (node, panel) pair an all-pairs
-        search finds — other net, node not a vertex, node inside the panel's box inflated by
-        the search depth. O(nodes × panels)."""
+        search finds — other net, node not a vertex, node inside the panel's box grown by the
+        search depth and the edge-blend fringe (see ``box``). O(nodes × panels)."""
         tris = self.tri.to_numpy()
         tgroup = self.tri_group.to_numpy()
         group = self.group.to_numpy()
-        lo = x[tris].min(axis=1) - self.depth
-        hi = x[tris].max(axis=1) + self.depth
+        lo, hi = x[tris].min(axis=1), x[tris].max(axis=1)
+        pad = self.depth + EDGE_BLEND * (hi - lo).max(axis=1, keepdims=True)
+        lo, hi = lo - pad, hi + pad
         pairs = set()
         for node in np.flatnonzero(group > 0):
             inside = np.all((x[node] >= lo) & (x[node] <= hi), axis=1)
