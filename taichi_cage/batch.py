@@ -1,10 +1,24 @@
 """Run many scenes in parallel worker processes (one Taichi runtime per worker).
 
-Each job is a scene file plus ``--set`` overrides and an output folder. A job whose folder
-already holds a finished ``summary.json`` is not run again, so an interrupted batch resumes.
-Workers are separate processes started with ``spawn``: Taichi keeps one runtime per process and
-compiles kernels from module source, so each worker imports the library and initialises Taichi
-once (one thread each: at cage sizes one process per core beats threads within a process).
+Each job is a scene file plus ``--set`` overrides and an output folder. Every run's
+``summary.json`` records its inputs (:func:`scene_inputs`: the overrides, a SHA-256 of the
+resolved scene and the package version, and one hash of both); a job is not run again only
+when its folder holds a summary with the same inputs hash that finished cleanly
+(:func:`reusable`: not interrupted, not diverged, no error). Anything else is run again, so an
+interrupted batch resumes and a changed input is never answered with an old result.
+
+Workers are separate processes started with ``spawn``: Taichi keeps one runtime per process
+and compiles kernels from module source, so each worker imports the library and initialises
+Taichi once (one thread each: at cage sizes one process per core beats threads within a
+process). The driver hands each worker one job at a time, so:
+
+- a worker that dies (killed, out of memory) is replaced; its run is tried again up to
+  ``max_retries`` times, then recorded as failed with the reason; queued runs go on;
+- on Ctrl-C or SIGTERM to the driver (SIGINT reaching the whole process group from a
+  terminal included: workers ignore SIGINT and stop only when the driver tells them), no
+  further run starts, the running ones are stopped (SIGTERM: the run writes its state and a
+  summary with ``interrupted: true``) and :class:`Interrupted` is raised with every result so
+  far.
 
 ``keep``: ``"snapshots"`` keeps each run's whole folder (snapshots, renders); ``"summaries"``
 runs in a scratch folder and keeps only ``summary.json`` and ``timeseries.csv``, so a large
@@ -13,17 +27,26 @@ sweep does not fill the disk. The Ray backend for clusters is :mod:`taichi_cage.
 
 from __future__ import annotations
 
+import contextlib
+import hashlib
 import json
 import multiprocessing as mp
 import os
 import shutil
+import signal
 import tempfile
-from collections.abc import Callable, Iterable
-from concurrent.futures import ProcessPoolExecutor, as_completed
+import threading
+import time
+from collections import deque
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
+from multiprocessing.connection import wait as wait_ready
 from pathlib import Path
 
-from .output.files import copy_file
+from .output.files import copy_file, write_text
+
+#: seconds a stopped run has to write its files before its worker is killed
+STOP_GRACE_S = 30.0
 
 
 @dataclass
@@ -32,6 +55,46 @@ class Job:
     out_dir: str
     overrides: list[str] = field(default_factory=list)
     label: dict = field(default_factory=dict)  # parameters to report beside the results
+    #: :func:`scene_inputs` of the resolved scene (computed when the job is checked if empty)
+    inputs: dict = field(default_factory=dict)
+
+
+class Interrupted(Exception):
+    """The batch was stopped by a signal; ``results`` holds what finished or was stopped."""
+
+    def __init__(self, signum: int, results: dict[int, dict]):
+        super().__init__(f"stopped by {signal.Signals(signum).name}")
+        self.signum = signum
+        self.results = results
+
+
+def package_version() -> str:
+    from . import __version__
+
+    return __version__
+
+
+def scene_inputs(scene, overrides: list[str]) -> dict:
+    """What a run's result depends on: the resolved scene (every value after the base file
+    and the overrides) and the package version; ``sha256`` identifies the pair."""
+    scene_sha = hashlib.sha256(scene.model_dump_json().encode()).hexdigest()
+    version = package_version()
+    both = hashlib.sha256(f"{scene_sha}\n{version}".encode()).hexdigest()
+    return {"overrides": list(overrides), "scene_sha256": scene_sha,
+            "package_version": version, "sha256": both}
+
+
+def job_inputs(job: Job) -> dict:
+    """``job.inputs``, computed from its scene file and overrides when the job has none (a
+    scene that does not load gives inputs without a hash: never reused)."""
+    if not job.inputs:
+        from .scene import SceneError, load_scene
+
+        try:
+            job.inputs = scene_inputs(load_scene(job.scene_path, job.overrides), job.overrides)
+        except SceneError:
+            return {"overrides": list(job.overrides)}
+    return job.inputs
 
 
 def finished_summary(out_dir: str | Path) -> dict | None:
@@ -39,9 +102,26 @@ def finished_summary(out_dir: str | Path) -> dict | None:
     if not p.is_file():
         return None
     try:
-        return json.loads(p.read_text())
-    except (OSError, json.JSONDecodeError):
+        data = json.loads(p.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
         return None
+    return data if isinstance(data, dict) else None
+
+
+def finished_cleanly(summary: dict) -> bool:
+    """The run ended on its own (converged, or at its iteration/time limit): not interrupted,
+    not diverged, no error."""
+    return ("converged" in summary and not summary.get("interrupted")
+            and not summary.get("diverged") and not summary.get("error"))
+
+
+def reusable(job: Job, summary: dict | None) -> bool:
+    """``summary`` (from the job's folder) is this job's result: same inputs hash, clean."""
+    if summary is None or not finished_cleanly(summary):
+        return False
+    want = job_inputs(job).get("sha256")
+    have = summary.get("inputs")
+    return want is not None and isinstance(have, dict) and have.get("sha256") == want
 
 
 KEEP_CHOICES = ("snapshots", "summaries")
@@ -49,9 +129,17 @@ KEEP_CHOICES = ("snapshots", "summaries")
 SUMMARY_FILES = ("timeseries.csv", "summary.json")  # summary last: it marks the run finished
 
 
+def write_summary(path: Path, data: dict) -> None:
+    from .run import _json_default
+
+    write_text(path, json.dumps(data, indent=2, default=_json_default) + "\n")
+
+
 def run_job(job: Job, keep: str = "snapshots", arch: str = "cpu") -> dict:
-    """Run one job in this process (one thread); returns its summary. A failed run (diverged,
-    bad scene) returns ``converged: False`` and ``error``; other exceptions propagate."""
+    """Run one job in this process (one thread); returns its summary, which (also on disk)
+    carries the job's ``inputs``. A failed run (diverged, bad scene) returns ``converged:
+    False`` and ``error``; a stopped one also ``interrupted: True``; other exceptions
+    propagate."""
     from .run import RunFailed, run_scene
     from .scene import SceneError, load_scene
 
@@ -60,6 +148,7 @@ def run_job(job: Job, keep: str = "snapshots", arch: str = "cpu") -> dict:
     out = Path(job.out_dir)
     work = out if keep == "snapshots" else Path(tempfile.mkdtemp(prefix="taichi-cage-run-"))
     try:
+        inputs = job_inputs(job)
         try:
             scene = load_scene(job.scene_path, job.overrides)
             summary = run_scene(scene, work, quiet=True, threads=1, arch=arch,
@@ -68,6 +157,9 @@ def run_job(job: Job, keep: str = "snapshots", arch: str = "cpu") -> dict:
         except (RunFailed, SceneError) as exc:
             summary = finished_summary(work) or {}
             summary.update(converged=False, error=str(exc))
+        summary["inputs"] = inputs
+        summary["worker_pid"] = os.getpid()
+        write_summary(work / "summary.json", summary)  # inputs (and error) beside the results
         if work != out:
             out.mkdir(parents=True, exist_ok=True)
             for name in SUMMARY_FILES:
@@ -81,12 +173,13 @@ def run_job(job: Job, keep: str = "snapshots", arch: str = "cpu") -> dict:
 
 def pending_jobs(jobs: list[Job], results: dict[int, dict],
                  on_result: Callable[[Job, dict, bool], None] | None) -> list[int]:
-    """Indices of the jobs still to run; finished ones (a ``summary.json`` without an error)
-    go into ``results`` and are reported as skipped."""
+    """Indices of the jobs still to run; those whose folder holds a :func:`reusable` summary
+    go into ``results`` (marked ``reused: True``) and are reported as skipped."""
     todo = []
     for k, job in enumerate(jobs):
         done = finished_summary(job.out_dir)
-        if done is not None and "error" not in done:
+        if reusable(job, done):
+            done["reused"] = True
             results[k] = done
             if on_result:
                 on_result(job, done, True)
@@ -95,26 +188,227 @@ def pending_jobs(jobs: list[Job], results: dict[int, dict],
     return todo
 
 
+# --- stopping on signals ------------------------------------------------------------------
+
+class StopSignals:
+    """While active (in the main thread), SIGINT and SIGTERM only record that a stop was
+    asked (``signum``); the previous handlers come back on exit."""
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+        self._old: dict = {}
+
+    def _handler(self, signum, frame) -> None:
+        if self.signum is None:
+            self.signum = signum
+
+    def __enter__(self) -> StopSignals:
+        if threading.current_thread() is threading.main_thread():
+            for s in (signal.SIGINT, signal.SIGTERM):
+                self._old[s] = signal.signal(s, self._handler)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for s, h in self._old.items():
+            signal.signal(s, h)
+
+
+@contextlib.contextmanager
+def _sigint_ignored() -> Iterator[None]:
+    """Children spawned inside inherit SIGINT ignored (Python keeps an inherited SIG_IGN), so
+    a terminal's Ctrl-C reaches only the driver, which stops them in order."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
+# --- the worker processes -----------------------------------------------------------------
+
+_running = False
+
+
+def _worker_sigterm(signum, frame) -> None:
+    if _running:  # stop the run (run_scene keeps its state, marks it interrupted)
+        raise KeyboardInterrupt
+    raise SystemExit(0)
+
+
+def _worker_main(conn, keep: str) -> None:
+    global _running
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _worker_sigterm)
+    while True:
+        try:
+            msg = conn.recv()
+        except (EOFError, OSError, SystemExit):
+            return
+        if msg is None:
+            return
+        k, job = msg
+        _running = True
+        try:
+            summary = run_job(job, keep)
+        except KeyboardInterrupt:
+            summary = {"converged": False, "interrupted": True,
+                       "error": "interrupted before the solver started"}
+        except Exception as exc:  # noqa: BLE001 - reported as the run's failure
+            summary = {"converged": False, "error": f"{type(exc).__name__}: {exc}"}
+        finally:
+            _running = False
+        if summary.get("interrupted") and "error" not in summary:
+            summary["error"] = "interrupted"
+        summary.setdefault("worker_pid", os.getpid())
+        try:
+            conn.send((k, summary))
+        except (OSError, SystemExit):
+            return
+
+
+class _Worker:
+    def __init__(self, ctx, keep: str):
+        self.conn, child = ctx.Pipe()
+        self.proc = ctx.Process(target=_worker_main, args=(child, keep), daemon=True)
+        with _sigint_ignored():
+            self.proc.start()
+        child.close()
+        self.job: int | None = None
+
+    def give(self, k: int, job: Job) -> None:
+        self.job = k
+        self.conn.send((k, job))
+
+    def close(self, timeout: float = 5.0) -> None:
+        with contextlib.suppress(OSError):
+            if self.proc.is_alive():
+                self.conn.send(None)
+        self.proc.join(timeout)
+        if self.proc.is_alive():
+            self.proc.kill()
+            self.proc.join()
+        self.conn.close()
+
+
 def run_jobs(jobs: Iterable[Job], workers: int | None = None,
              on_result: Callable[[Job, dict, bool], None] | None = None,
-             keep: str = "snapshots") -> list[dict]:
-    """Run every job (skipping finished ones) in a local process pool; returns summaries in
-    job order. ``on_result(job, summary, skipped)`` is called as each job finishes."""
+             keep: str = "snapshots", max_retries: int = 2) -> list[dict]:
+    """Run every job (skipping reusable ones) in local worker processes; returns summaries in
+    job order. ``on_result(job, summary, skipped)`` is called as each job finishes. Raises
+    :class:`Interrupted` on SIGINT/SIGTERM after the running jobs were stopped."""
     jobs = list(jobs)
     results: dict[int, dict] = {}
-    todo = pending_jobs(jobs, results, on_result)
-    workers = max(1, min(workers or os.cpu_count() or 1, len(todo) or 1))
-    if todo:
-        ctx = mp.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-            futures = {pool.submit(run_job, jobs[k], keep): k for k in todo}
-            for fut in as_completed(futures):
-                k = futures[fut]
-                try:
-                    summary = fut.result()
-                except Exception as exc:  # noqa: BLE001 - a crashed worker is a failed row
-                    summary = {"converged": False, "error": f"{type(exc).__name__}: {exc}"}
-                results[k] = summary
-                if on_result:
-                    on_result(jobs[k], summary, False)
+    todo = deque(pending_jobs(jobs, results, on_result))
+    n_workers = max(1, min(workers or os.cpu_count() or 1, len(todo) or 1))
+    attempts = dict.fromkeys(todo, 0)
+
+    def finish(k: int, summary: dict) -> None:
+        results[k] = summary
+        if on_result:
+            on_result(jobs[k], summary, False)
+
+    if not todo:
+        return [results[k] for k in range(len(jobs))]
+    ctx = mp.get_context("spawn")
+    pool: list[_Worker] = []
+    with StopSignals() as stop:
+        try:
+            while (todo or any(w.job is not None for w in pool)) and stop.signum is None:
+                while len(pool) < n_workers and stop.signum is None:
+                    pool.append(_Worker(ctx, keep))
+                _dispatch(pool, todo, jobs)
+                _collect(pool, jobs, attempts, max_retries, todo, finish, timeout=0.5)
+            if stop.signum is not None:
+                _stop_running(pool, jobs, finish, stop.signum)
+                raise Interrupted(stop.signum, results)
+        finally:
+            for w in pool:
+                w.close()
     return [results[k] for k in range(len(jobs))]
+
+
+def _dispatch(pool: list[_Worker], todo: deque, jobs: list[Job]) -> None:
+    for w in pool:
+        if w.job is None and todo:
+            k = todo.popleft()
+            try:
+                w.give(k, jobs[k])
+            except OSError:  # died while idle: the collector replaces it
+                todo.appendleft(k)
+                w.job = None
+
+
+def _collect(pool: list[_Worker], jobs: list[Job], attempts: dict, max_retries: int,
+             todo: deque, finish, timeout: float) -> None:
+    """Wait up to ``timeout`` for results or dead workers; a dead worker is replaced and its
+    run queued again (first in line) or, after ``max_retries`` retries, failed."""
+    busy = [w for w in pool if w.job is not None]
+    dead_idle = [w for w in pool if w.job is None and not w.proc.is_alive()]
+    if busy:
+        wait_ready([w.conn for w in busy] + [w.proc.sentinel for w in busy], timeout)
+    for w in busy:
+        got = None
+        try:
+            if w.conn.poll():
+                got = w.conn.recv()
+        except (EOFError, OSError):
+            got = None
+        if got is not None:
+            k, summary = got
+            w.job = None
+            finish(k, summary)
+        elif not w.proc.is_alive():
+            k, w.job = w.job, None
+            attempts[k] = attempts.get(k, 0) + 1
+            code = w.proc.exitcode
+            reason = (f"signal {signal.Signals(-code).name}" if code is not None and code < 0
+                      else f"exit code {code}")
+            if attempts[k] <= max_retries:
+                todo.appendleft(k)
+            else:
+                finish(k, {"converged": False,
+                           "error": f"worker died {attempts[k]} times ({reason})"})
+            dead_idle.append(w)
+    for w in dead_idle:
+        pool.remove(w)
+        w.close(timeout=0)
+
+
+def _stop_running(pool: list[_Worker], jobs: list[Job], finish, signum: int) -> None:
+    """SIGTERM to every worker with a run; wait up to :data:`STOP_GRACE_S` for their
+    (interrupted) summaries; a worker that does not answer is killed and its run recorded as
+    interrupted."""
+    busy = [w for w in pool if w.job is not None]
+    for w in busy:
+        with contextlib.suppress(OSError):
+            os.kill(w.proc.pid, signal.SIGTERM)
+    deadline = time.monotonic() + STOP_GRACE_S
+    while busy and time.monotonic() < deadline:
+        wait_ready([w.conn for w in busy] + [w.proc.sentinel for w in busy],
+                   max(0.0, deadline - time.monotonic()))
+        for w in list(busy):
+            got = None
+            try:
+                if w.conn.poll():
+                    got = w.conn.recv()
+            except (EOFError, OSError):
+                got = None
+            if got is not None:
+                k, summary = got  # interrupted, or finished just before the signal
+                finish(k, summary)
+                w.job = None
+                busy.remove(w)
+            elif not w.proc.is_alive():
+                busy.remove(w)
+    name = signal.Signals(signum).name
+    for w in busy + [w for w in pool if w.job is not None and w not in busy]:
+        if w.job is None:
+            continue
+        k, w.job = w.job, None
+        if w.proc.is_alive():
+            w.proc.kill()
+        finish(k, {"converged": False, "interrupted": True,
+                   "error": f"stopped by {name}: no summary within {STOP_GRACE_S:g} s"})

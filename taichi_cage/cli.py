@@ -1,7 +1,9 @@
 """``taichi-cage`` command line: thin wrappers around the library.
 
 Exit codes: 0 success; 2 bad input (one line naming the key); 3 the run failed (diverged,
-unstable time step: the last good state is kept); 4 the renderer could not start.
+unstable time step: the last good state is kept); 4 the renderer could not start; ``sweep``
+stopped by Ctrl-C or SIGTERM: 128 + the signal's number (130 SIGINT, 143 SIGTERM), after the
+running runs were stopped and ``results.csv`` written with every combination.
 """
 
 from __future__ import annotations
@@ -60,7 +62,7 @@ def _cmd_run(args) -> int:
 
 
 def _cmd_sweep(args) -> int:
-    from .sweep import run_sweep
+    from .sweep import SweepInterrupted, run_sweep
 
     ray_options = {}
     if args.backend == "ray":
@@ -71,11 +73,19 @@ def _cmd_sweep(args) -> int:
         except RayUnavailable as exc:
             raise SystemExit(f"error: --backend ray: {exc}") from None
         ray_options = dict(address=args.address, task_cpus=args.task_cpus,
-                           task_gpus=args.task_gpus, max_retries=args.max_retries)
+                           task_gpus=args.task_gpus)
     elif args.address:
         raise SystemExit("error: --address needs --backend ray")
-    rows = run_sweep(args.sweep, args.out, workers=args.workers, quiet=args.quiet,
-                     backend=args.backend, keep=args.keep, **ray_options)
+    try:
+        rows = run_sweep(args.sweep, args.out, workers=args.workers, quiet=args.quiet,
+                         backend=args.backend, keep=args.keep, confirm=args.yes,
+                         max_retries=args.max_retries, **ray_options)
+    except SweepInterrupted as exc:
+        print(f"interrupted: {exc}", file=sys.stderr)
+        return 128 + exc.signum
+    except KeyboardInterrupt:  # before the first run started (checking the sweep)
+        print("interrupted: no run was started", file=sys.stderr)
+        return 130
     bad = [r for r in rows if r.get("converged") is not True]
     print(f"{len(rows)} runs, {len(rows) - len(bad)} converged -> {Path(args.out) / 'results.csv'}")
     return 0 if not bad else 3
@@ -173,7 +183,9 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--task-gpus", type=float, default=0.0,
                    help="Ray: GPUs per run (0; > 0 runs on Taichi's GPU backend)")
     w.add_argument("--max-retries", type=int, default=2,
-                   help="Ray: retries of a run whose worker died (2)")
+                   help="retries of a run whose worker process died (2)")
+    w.add_argument("--yes", action="store_true",
+                   help="run a sweep above the size bound (1000 runs or 1e12 node-steps)")
     w.add_argument("--quiet", action="store_true")
     w.set_defaults(func=_cmd_sweep)
 

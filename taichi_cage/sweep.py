@@ -11,27 +11,78 @@
         vary:
           current.speed_m_s: [0.2, 0.3, 0.4, 0.5, 0.6]
 
-Runs go to ``OUT/<group>/<key=value,...>/`` in worker processes (default one per core);
-finished runs are skipped, so an interrupted sweep resumes. ``OUT/results.csv`` (one row per
-run: group, parameters, converged, metrics, wall time; for transient runs also the maxima and
-minima of :data:`STATISTIC_EXTREMES` and every mooring tension, :func:`statistic_columns`) is
-rewritten, whole and atomically, as each run finishes.
+Before the first run the whole sweep is checked: group names (:data:`GROUP_NAME`), keys
+(:data:`KEY`), every combination loaded as a scene (a typo in a key is one error, not one
+failed run per combination), and a size estimate (runs × nodes × steps) printed; above
+:data:`MAX_RUNS` runs or :data:`MAX_NODE_STEPS` node-steps the sweep needs ``confirm=True``
+(``--yes``).
+
+Runs go to ``OUT/<group>/<tag>/``: the tag is ``key=value,...`` (the last part of each varied
+key, the full key where two varied keys share it) with every value written exactly as its YAML
+text and percent-encoded outside ``[A-Za-z0-9._+-]`` (:func:`run_tag`), so distinct values give
+distinct folders (0.2000001 and 0.2000004, 1 and 1.0); long tags are cut and end in a hash.
+Every folder is resolved and refused unless inside ``OUT``; two combinations with one folder
+are refused. A run is reused on a resume only when its ``summary.json`` records the same
+inputs hash and a clean finish (:func:`taichi_cage.batch.reusable`); anything else runs again.
+
+``OUT/results.csv`` has one row per run (group, parameters, ``status``: ``ran``, ``reused``,
+``failed``, ``interrupted`` or ``not started``; converged, metrics, wall time; for transient
+runs also the maxima and minima of :data:`STATISTIC_EXTREMES` and every mooring tension,
+:func:`statistic_columns`). It is rewritten atomically at most every
+:data:`TABLE_INTERVAL_S` seconds while runs finish, and when the sweep ends or is stopped
+(then with a row for every combination). Text cells that a spreadsheet would read as a
+formula are prefixed with ``'``.
 """
 
 from __future__ import annotations
 
+import csv
+import hashlib
+import io
 import itertools
 import math
+import re
+import signal
 import sys
 import time
 from pathlib import Path
 
 import yaml
 
-from .batch import Job, run_jobs
-from .run import write_csv
-from .scene import SceneError
+from .batch import Interrupted, Job, finished_cleanly, run_jobs, scene_inputs
+from .output.files import write_text
+from .scene import SceneError, apply_overrides, scene_from_dict
 from .scene.loader import read_scene_yaml
+
+#: group names: letters, digits, ``_ . -``, starting with a letter or digit (so never ``..``
+#: or an absolute path), at most 64 characters
+GROUP_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")
+#: ``set`` and ``vary`` keys: dotted names (list indices are digits)
+KEY = re.compile(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z0-9_]+)*")
+#: characters kept as they are in a run folder's tag; every other byte is ``%XX``
+TAG_SAFE = frozenset("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789._+-")
+#: longer tags are cut and end in ``~`` and 16 hex digits of their SHA-256
+MAX_TAG = 120
+#: sweeps larger than these need ``confirm=True`` (``taichi-cage sweep --yes``)
+MAX_RUNS = 1000
+MAX_NODE_STEPS = 1e12
+#: seconds between rewrites of results.csv while runs finish
+TABLE_INTERVAL_S = 10.0
+#: Scene sections that do not change the model's node count (size estimate)
+_NOT_STRUCTURE = {"name", "description", "water", "current", "waves", "contact",
+                  "hydrodynamics", "solver", "output"}
+
+
+class SweepInterrupted(Exception):
+    """The sweep was stopped by SIGINT or SIGTERM; ``results.csv`` holds every combination
+    (``counts``: rows by status)."""
+
+    def __init__(self, signum: int, counts: dict[str, int], table: Path):
+        self.signum, self.counts, self.table = signum, counts, table
+        name = signal.Signals(signum).name
+        done = ", ".join(f"{n} {k}" for k, n in counts.items() if n)
+        super().__init__(f"stopped by {name}: {done}; table written to {table}; the same "
+                         "command resumes (finished runs are reused)")
 
 #: summary keys copied into results.csv (when present)
 METRICS = [
@@ -40,6 +91,7 @@ METRICS = [
     "egg_net_bottom_depth_downstream_m", "contacts", "max_penetration_m",
     "contact_thickness_m", "bottom_centre_depth_m", "error",
 ]
+STATUSES = ("ran", "reused", "failed", "interrupted", "not started")
 
 
 #: transient runs: maxima and minima of these ``summary["statistics"]`` series (after the
@@ -74,8 +126,34 @@ def statistic_columns(summary: dict) -> dict:
     return out
 
 
-def _fmt(v) -> str:
-    return f"{v:g}" if isinstance(v, float) else str(v)
+def _yaml_value(v) -> str:
+    return yaml.safe_dump(v, default_flow_style=True).strip().removesuffix("...").strip()
+
+
+def _encode(text: str) -> str:
+    return "".join(c if c in TAG_SAFE else "".join(f"%{b:02X}" for b in c.encode())
+                   for c in text)
+
+
+def run_tag(params: dict) -> str:
+    """The run folder name of one combination: ``key=value`` joined by ``,``, each value its
+    exact YAML text percent-encoded (injective: no two values share a text, and ``%`` itself
+    is encoded); keys are the last part of the dotted key unless two varied keys share it."""
+    if not params:
+        return "run"
+    last = [k.split(".")[-1] for k in params]
+    names = [short if last.count(short) == 1 else key for key, short in zip(params, last,
+                                                                              strict=True)]
+    tag = ",".join(f"{n}={_encode(_yaml_value(v))}" for n, v in zip(names, params.values(),
+                                                                      strict=True))
+    if len(tag) > MAX_TAG:
+        tag = tag[:MAX_TAG - 17] + "~" + hashlib.sha256(tag.encode()).hexdigest()[:16]
+    return tag
+
+
+def _check_key(path: Path, where: str, key) -> None:
+    if not isinstance(key, str) or not KEY.fullmatch(key):
+        raise SceneError(f"{path}: {where}: {key!r} is not a dotted key (letters, digits, _)")
 
 
 def load_sweep(path: str | Path) -> tuple[Path, list[dict]]:
@@ -84,52 +162,163 @@ def load_sweep(path: str | Path) -> tuple[Path, list[dict]]:
         raise SceneError(f"{path}: no such sweep file")
     try:
         data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError:
+    except (yaml.YAMLError, UnicodeDecodeError):
         raise SceneError(f"{path}: not valid YAML") from None
     if not isinstance(data, dict) or "base" not in data or "groups" not in data:
         raise SceneError(f"{path}: a sweep needs 'base' (scene file) and 'groups' (list)")
     unknown = set(data) - {"base", "groups", "description"}
     if unknown:
         raise SceneError(f"{path}: {sorted(unknown)[0]}: unknown key (base, groups, description)")
+    if not isinstance(data["base"], str):
+        raise SceneError(f"{path}: base: must be the path of a scene file")
     base = (path.parent / data["base"]).resolve()
     read_scene_yaml(base)  # fails early on a missing or broken base scene
     groups = data["groups"]
     if not isinstance(groups, list) or not groups:
         raise SceneError(f"{path}: groups: must be a non-empty list")
+    names: dict[str, int] = {}
     for k, g in enumerate(groups):
         if not isinstance(g, dict) or "name" not in g:
             raise SceneError(f"{path}: groups.{k}: needs a 'name'")
         bad = set(g) - {"name", "set", "vary"}
         if bad:
             raise SceneError(f"{path}: groups.{k}.{sorted(bad)[0]}: unknown key (name, set, vary)")
+        name = g["name"]
+        if not isinstance(name, str) or not GROUP_NAME.fullmatch(name):
+            raise SceneError(f"{path}: groups.{k}.name: {name!r}: use letters, digits, _ . - "
+                             "(starting with a letter or digit, at most 64)")
+        if name in names:
+            raise SceneError(f"{path}: groups.{k}.name: {name!r} is also groups.{names[name]}")
+        names[name] = k
+        for part in ("set", "vary"):
+            if g.get(part) is not None and not isinstance(g[part], dict):
+                raise SceneError(f"{path}: groups.{k}.{part}: must be a mapping of keys")
+        for key in g.get("set") or {}:
+            _check_key(path, f"groups.{k}.set", key)
         for key, values in (g.get("vary") or {}).items():
+            _check_key(path, f"groups.{k}.vary", key)
             if not isinstance(values, list) or not values:
                 raise SceneError(f"{path}: groups.{k}.vary.{key}: must be a non-empty list")
     return base, groups
 
 
-def expand(sweep_path: str | Path, out_dir: str | Path) -> list[Job]:
+def count_runs(groups: list[dict]) -> int:
+    return sum(math.prod(len(v) for v in (g.get("vary") or {}).values()) for g in groups)
+
+
+def _inside(root: Path, path: Path) -> bool:
+    return path != root and path.is_relative_to(root)
+
+
+def _steps(scene) -> int:
+    s = scene.solver
+    if s.kind == "steady":
+        return s.max_iterations
+    return math.ceil(s.t_end_s / s.dt_s) + (s.max_iterations if s.start_from == "steady" else 0)
+
+
+def _plan(sweep_path: str | Path, out_dir: str | Path, confirm: bool = False,
+          quiet: bool = True) -> tuple[list[Job], list[tuple[str, int]], dict]:
+    """Jobs of the sweep, every combination checked; also (structure key, steps) per job and
+    one scene per structure key (for :func:`size_estimate`)."""
+    sweep_path = Path(sweep_path)
     base, groups = load_sweep(sweep_path)
-    jobs = []
-    for g in groups:
+    n = count_runs(groups)
+    if n > MAX_RUNS and not confirm:
+        sizes = "; ".join(f"{g['name']}: " + " x ".join(str(len(v)) for v in
+                                                        (g.get("vary") or {}).values())
+                          for g in groups)
+        raise SceneError(f"{sweep_path}: {n} runs ({sizes}), more than {MAX_RUNS}: pass --yes "
+                         "(confirm=True) to run them")
+    if not quiet and n > 100:
+        print(f"checking {n} combinations ...", file=sys.stderr, flush=True)
+    data = read_scene_yaml(base)
+    root = Path(out_dir).resolve()
+    jobs: list[Job] = []
+    work: list[tuple[str, int]] = []
+    structures: dict = {}
+    folders: dict[Path, str] = {}
+    for gi, g in enumerate(groups):
         fixed = [f"{k}={_yaml_value(v)}" for k, v in (g.get("set") or {}).items()]
         vary = g.get("vary") or {}
         keys = list(vary)
+        group_dir = (root / g["name"]).resolve()
+        if not _inside(root, group_dir):
+            raise SceneError(f"{sweep_path}: groups.{gi}.name: {g['name']!r}: its folder "
+                             f"{group_dir} is not inside {root}")
         for combo in itertools.product(*(vary[k] for k in keys)):
             params = dict(zip(keys, combo, strict=True))
-            tag = ",".join(f"{k.split('.')[-1]}={_fmt(v)}" for k, v in params.items()) or "run"
-            jobs.append(Job(str(base), str(Path(out_dir) / g["name"] / tag),
-                            fixed + [f"{k}={_yaml_value(v)}" for k, v in params.items()]
-                            + ["output.render=false"],
-                            {"group": g["name"], **params}))
-    return jobs
+            where = f"groups.{gi} ({g['name']})" + (
+                " " + ", ".join(f"{k}={_yaml_value(v)}" for k, v in params.items())
+                if params else "")
+            folder = (group_dir / run_tag(params)).resolve()
+            if not _inside(group_dir, folder):
+                raise SceneError(f"{sweep_path}: {where}: its folder {folder} is not inside "
+                                 f"{group_dir}")
+            if folder in folders:
+                raise SceneError(f"{sweep_path}: {where}: same run folder as {folders[folder]} "
+                                 f"({folder.relative_to(root)}): remove the duplicate")
+            folders[folder] = where
+            overrides = (fixed + [f"{k}={_yaml_value(v)}" for k, v in params.items()]
+                         + ["output.render=false"])
+            try:
+                scene = scene_from_dict(apply_overrides(data, overrides), source=str(base))
+            except SceneError as exc:
+                raise SceneError(f"{sweep_path}: {where}: {exc}") from None
+            key = scene.model_dump_json(exclude=_NOT_STRUCTURE)
+            if key not in structures and len(structures) < _MAX_BUILDS:
+                structures[key] = scene
+            work.append((key, _steps(scene)))
+            jobs.append(Job(str(base), str(folder), overrides, {"group": g["name"], **params},
+                            scene_inputs(scene, overrides)))
+    return jobs, work, structures
 
 
-def _yaml_value(v) -> str:
-    return yaml.safe_dump(v, default_flow_style=True).strip().removesuffix("...").strip()
+def expand(sweep_path: str | Path, out_dir: str | Path, confirm: bool = False) -> list[Job]:
+    """Every run of the sweep, checked (see the module notes); raises :class:`SceneError`
+    with one line naming the group, the combination and the key."""
+    return _plan(sweep_path, out_dir, confirm)[0]
 
 
-def results_rows(jobs: list[Job], summaries: dict[int, dict]) -> list[dict]:
+#: at most this many distinct models are built for the size estimate (the rest are counted
+#: with the largest node count seen)
+_MAX_BUILDS = 50
+
+
+def size_estimate(work: list[tuple[str, int]], structures: dict) -> dict:
+    from .build import build_structure
+
+    nodes: dict[str, int] = {}
+    for key, scene in list(structures.items())[:_MAX_BUILDS]:
+        nodes[key] = build_structure(scene).n_nodes
+    biggest = max(nodes.values())
+    per_run = [(nodes.get(key, biggest), steps) for key, steps in work]
+    return {"runs": len(work), "nodes_min": min(n for n, _ in per_run),
+            "nodes_max": max(n for n, _ in per_run), "steps_max": max(s for _, s in per_run),
+            "node_steps": float(sum(n * s for n, s in per_run))}
+
+
+def describe_size(size: dict) -> str:
+    nodes = (f"{size['nodes_max']}" if size["nodes_min"] == size["nodes_max"]
+             else f"{size['nodes_min']}-{size['nodes_max']}")
+    return (f"{size['runs']} runs x {nodes} nodes x at most {size['steps_max']} steps: at most "
+            f"{size['node_steps']:.2g} node-steps")
+
+
+def row_status(summary: dict | None) -> str:
+    if summary is None:
+        return "not started"
+    if summary.get("reused"):
+        return "reused"
+    if summary.get("interrupted"):
+        return "interrupted"
+    return "ran" if finished_cleanly(summary) else "failed"
+
+
+def results_rows(jobs: list[Job], summaries: dict[int, dict],
+                 every_job: bool = False) -> list[dict]:
+    """One row per finished job (``every_job``: per job, ``status`` "not started" where none
+    finished)."""
     param_keys: list[str] = []
     for j in jobs:
         for k in j.label:
@@ -137,13 +326,15 @@ def results_rows(jobs: list[Job], summaries: dict[int, dict]) -> list[dict]:
                 param_keys.append(k)
     rows = []
     for k, job in enumerate(jobs):
-        if k not in summaries:
+        if k not in summaries and not every_job:
             continue
-        s = summaries[k]
+        s = summaries.get(k)
         row = {p: job.label.get(p, "") for p in param_keys}
+        row["status"] = row_status(s)
+        s = s or {}
         for m in METRICS:
             if m == "drag_x_N":
-                row[m] = (s.get("drag_N") or [math.nan])[0]
+                row[m] = (s.get("drag_N") or [math.nan])[0] if s else ""
             else:
                 row[m] = s.get(m, "")
         row.update(statistic_columns(s))
@@ -152,8 +343,12 @@ def results_rows(jobs: list[Job], summaries: dict[int, dict]) -> list[dict]:
     # rows of steady and transient runs (or of different moorings) have different statistic
     # columns: every row gets all of them, in first-seen order, empty where a run has none
     keys: list[str] = []
+    seen: set[str] = set()
     for r in rows:
-        keys += [k for k in r if k not in keys]
+        for k in r:
+            if k not in seen:
+                seen.add(k)
+                keys.append(k)
     return [{k: r.get(k, "") for k in keys} for r in rows]
 
 
@@ -169,42 +364,113 @@ def _add_volume_differences(rows: list[dict]) -> None:
                                      and r.get("group") != "cage_only" else "")
 
 
+#: first characters that make a spreadsheet read a text cell as a formula
+_FORMULA_START = ("=", "+", "-", "@", "\t", "\r", "\n")
+
+
+def csv_cell(v, digits: int = 8) -> str:
+    """A value as a CSV cell: floats to ``digits`` significant digits; text that a spreadsheet
+    would take for a formula (starting with ``= + - @``, a tab or a line break) prefixed with
+    ``'``; numbers are left as they are."""
+    if isinstance(v, bool) or v is None:
+        return "" if v is None else str(v)
+    if isinstance(v, float):
+        return f"{v:.{digits}g}"
+    if isinstance(v, int):
+        return str(v)
+    text = v if isinstance(v, str) else _yaml_value(v)
+    if text.startswith(_FORMULA_START):
+        try:
+            float(text)
+        except ValueError:
+            return "'" + text
+    return text
+
+
 def write_results(path: Path, rows: list[dict]) -> None:
-    write_csv(path, rows, digits=8)
+    """``rows`` as CSV (:func:`csv_cell`), written atomically."""
+    buf = io.StringIO()
+    if rows:
+        w = csv.writer(buf, lineterminator="\r\n")
+        keys = list(rows[0])
+        w.writerow([csv_cell(k) for k in keys])
+        for r in rows:
+            w.writerow([csv_cell(r.get(k, "")) for k in keys])
+    write_text(path, buf.getvalue())
+
+
+class ResultsTable:
+    """``results.csv`` of a running sweep: rewritten (atomically) when a result comes in and
+    :data:`TABLE_INTERVAL_S` passed since the last write, and by :meth:`write` at the end."""
+
+    def __init__(self, path: Path, jobs: list[Job], interval_s: float = TABLE_INTERVAL_S):
+        self.path, self.jobs, self.interval_s = path, jobs, interval_s
+        self.summaries: dict[int, dict] = {}
+        self.last = -math.inf
+        self.writes = 0
+
+    def add(self, k: int, summary: dict) -> None:
+        self.summaries[k] = summary
+        if time.monotonic() - self.last >= self.interval_s:
+            self.write()
+
+    def write(self, every_job: bool = False) -> list[dict]:
+        rows = results_rows(self.jobs, self.summaries, every_job)
+        write_results(self.path, rows)
+        self.last = time.monotonic()
+        self.writes += 1
+        return rows
 
 
 def run_sweep(sweep_path: str | Path, out_dir: str | Path, workers: int | None = None,
               quiet: bool = False, backend: str = "pool", keep: str = "snapshots",
-              **ray_options) -> list[dict]:
+              confirm: bool = False, max_retries: int = 2, **ray_options) -> list[dict]:
     """Run a sweep on the local process pool (``backend="pool"``) or on Ray (``"ray"``,
     ``ray_options`` for :func:`taichi_cage.cluster.run_jobs_ray`: address, task_cpus,
-    task_gpus, max_retries). Both give the same table."""
+    task_gpus). Both give the same table. The sweep is checked whole first (raises
+    :class:`SceneError`); on SIGINT/SIGTERM the running runs are stopped, the table written
+    with every combination, and :class:`SweepInterrupted` raised."""
+    if backend not in ("pool", "ray"):
+        raise ValueError(f"unknown backend {backend!r} (pool or ray)")
     out = Path(out_dir)
-    jobs = expand(sweep_path, out)
-    summaries: dict[int, dict] = {}
+    jobs, work, structures = _plan(sweep_path, out, confirm, quiet)
+    size = size_estimate(work, structures)
+    if not quiet:
+        print(f"sweep: {describe_size(size)}", file=sys.stderr, flush=True)
+    if size["node_steps"] > MAX_NODE_STEPS and not confirm:
+        raise SceneError(f"{sweep_path}: {describe_size(size)}, more than "
+                         f"{MAX_NODE_STEPS:.0e}: pass --yes (confirm=True) to run it")
+    table = ResultsTable(out / "results.csv", jobs)
     index = {id(j): k for k, j in enumerate(jobs)}
     t0 = time.perf_counter()
     done = [0]
 
     def on_result(job: Job, summary: dict, skipped: bool) -> None:
-        summaries[index[id(job)]] = summary
+        table.add(index[id(job)], summary)
         done[0] += 1
-        write_results(out / "results.csv", results_rows(jobs, summaries))
         if not quiet:
             n = len(jobs)
             bar = "#" * int(30 * done[0] / n)
-            state = ("cached" if skipped else
-                     ("ok" if summary.get("converged") else
-                      f"NOT converged {summary.get('error', '')}".strip()))
+            state = row_status(summary)
+            if state == "ran" and not summary.get("converged"):
+                state = "NOT converged"
+            if summary.get("error") and not skipped:
+                state += f" {summary['error']}"
             print(f"[{bar:<30}] {done[0]:>3}/{n} {job.label} {state} "
                   f"({time.perf_counter() - t0:.0f} s)", file=sys.stderr, flush=True)
 
-    if backend == "ray":
-        from .cluster import run_jobs_ray
+    try:
+        if backend == "ray":
+            from .cluster import run_jobs_ray
 
-        run_jobs_ray(jobs, workers=workers, keep=keep, on_result=on_result, **ray_options)
-    elif backend == "pool":
-        run_jobs(jobs, workers, on_result, keep=keep)
-    else:
-        raise ValueError(f"unknown backend {backend!r} (pool or ray)")
-    return results_rows(jobs, summaries)
+            run_jobs_ray(jobs, workers=workers, keep=keep, on_result=on_result,
+                         max_retries=max_retries, **ray_options)
+        else:
+            run_jobs(jobs, workers, on_result, keep=keep, max_retries=max_retries)
+    except Interrupted as exc:
+        for k, summary in exc.results.items():
+            table.summaries.setdefault(k, summary)
+        rows = table.write(every_job=True)
+        counts = {st: sum(r["status"] == st for r in rows) for st in STATUSES}
+        raise SweepInterrupted(exc.signum, counts, table.path) from None
+    return table.write(every_job=True)
