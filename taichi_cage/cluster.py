@@ -6,23 +6,46 @@ call with the same settings) and runs every job it is given in that runtime. Eac
 for ``task_cpus`` CPUs (and ``task_gpus`` GPUs; with a GPU the run uses Taichi's GPU backend).
 
 Results stream back with :func:`ray.wait` as they finish and go to the caller's ``on_result``
-(the sweep rewrites ``results.csv`` atomically each time). A task whose worker process dies
+(the sweep's ``results.csv``). A task whose worker process dies
 (killed, out of memory) is retried by Ray on another worker up to ``max_retries`` times; after
 that the run is recorded as failed with the reason, and the other results stand. The driver
-writes the run's ``summary.json`` itself, so a sweep resumes (finished runs are skipped) even
-when the workers' disks are not the driver's. On a real cluster the run folders of
-``keep="snapshots"`` are written by the workers: give them a shared filesystem or keep only
-summaries.
+writes the run's ``summary.json`` itself, so a sweep resumes (runs with the same inputs that
+finished cleanly are reused) even when the workers' disks are not the driver's. On a real
+cluster the run folders of ``keep="snapshots"`` are written by the workers: give them a shared
+filesystem or keep only summaries.
+
+Security. A local Ray (no ``address``) is bound to the loopback interface: its node address is
+127.0.0.1, so the GCS, the raylet, the object store and every worker listen on 127.0.0.1 only
+(Ray binds its servers to loopback exactly when the node address is loopback); no dashboard or
+Jobs API is started; and token authentication is on (``RAY_AUTH_MODE=token`` with a random
+token kept in this process's environment, which Ray's processes inherit; needs Ray >= 2.52,
+the pinned minimum). Joining a cluster (``address``) uses the cluster's own settings: see the
+README, "Sweeps on a cluster", for a private network, a firewall and a token. On SIGINT or
+SIGTERM, no further task starts, queued and running tasks are cancelled (a running run gets
+KeyboardInterrupt, keeps its state and is marked interrupted) and
+:class:`taichi_cage.batch.Interrupted` is raised.
 """
 
 from __future__ import annotations
 
 import os
+import secrets
+import sys
+import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
-from .batch import Job, finished_summary, pending_jobs, run_job
-from .run import write_json
+from .batch import (
+    STOP_GRACE_S,
+    Interrupted,
+    Job,
+    StopSignals,
+    finished_summary,
+    job_inputs,
+    pending_jobs,
+    run_job,
+    write_summary,
+)
 
 #: Ray's exceptions that mean the worker, not the run, failed (retried by Ray first)
 _WORKER_FAILURES = ("WorkerCrashedError", "OutOfMemoryError", "NodeDiedError",
@@ -40,6 +63,43 @@ def _import_ray():
         raise RayUnavailable("the Ray backend needs Ray: pip install 'taichi-cage[cluster]'") \
             from exc
     return ray
+
+
+#: loopback address a local Ray is bound to
+LOCAL_ADDRESS = "127.0.0.1"
+
+
+_TOKEN: list[str] = []  # one token per process (Ray's token loader keeps the first it reads)
+
+
+def _auth_env() -> dict[str, str]:
+    """Environment for a local Ray with token authentication: the user's RAY_AUTH_* settings
+    if any, else token mode and one random token for this process."""
+    if os.environ.get("RAY_AUTH_MODE") or os.environ.get("RAY_AUTH_TOKEN") or \
+            os.environ.get("RAY_AUTH_TOKEN_PATH"):
+        return {}
+    if not _TOKEN:
+        _TOKEN.append(secrets.token_hex(32))
+    return {"RAY_AUTH_MODE": "token", "RAY_AUTH_TOKEN": _TOKEN[0]}
+
+
+def start_local_ray(ray, num_cpus: int) -> dict[str, str]:
+    """``ray.init`` of a one-machine Ray bound to 127.0.0.1 with token authentication;
+    returns the environment variables it set (for :func:`_restore_env` after shutdown)."""
+    from ray._private import ray_constants
+
+    added = _auth_env()
+    os.environ.update(added)  # before init: Ray's processes inherit it
+    # With ENABLE_RAY_CLUSTER false Ray keeps a loopback node address instead of replacing it
+    # by the machine's outward address; its gRPC servers then listen on loopback only.
+    before = ray_constants.ENABLE_RAY_CLUSTER
+    ray_constants.ENABLE_RAY_CLUSTER = False
+    try:
+        ray.init(num_cpus=num_cpus, include_dashboard=False, log_to_driver=False,
+                 object_store_memory=100 * 1024**2, _node_ip_address=LOCAL_ADDRESS)
+    finally:
+        ray_constants.ENABLE_RAY_CLUSTER = before
+    return added
 
 
 def _task(job: Job, keep: str, arch: str) -> dict:
@@ -63,36 +123,76 @@ def run_jobs_ray(jobs: Iterable[Job], *, address: str | None = None,
     if not todo:
         return [results[k] for k in range(len(jobs))]
     started_here = not ray.is_initialized()
+    added_env: dict[str, str] = {}
     if started_here:
         if address:
+            if address.startswith("ray://"):
+                print("note: ray:// sends unencrypted pickles: use it on a private network or "
+                      "through an SSH tunnel (README, Sweeps on a cluster)", file=sys.stderr)
             ray.init(address=address, log_to_driver=False)
         else:
-            ray.init(num_cpus=workers or os.cpu_count() or 1, include_dashboard=False,
-                     log_to_driver=False, object_store_memory=100 * 1024**2)
+            added_env = start_local_ray(ray, workers or os.cpu_count() or 1)
+
+    def finish(k: int, summary: dict) -> None:
+        results[k] = summary
+        if on_result:
+            on_result(jobs[k], summary, False)
+
     try:
         remote = ray.remote(_task).options(num_cpus=task_cpus, num_gpus=task_gpus,
                                            max_retries=max_retries, retry_exceptions=False)
         arch = "gpu" if task_gpus > 0 else "cpu"
-        pending = {remote.remote(jobs[k], keep, arch): k for k in todo}
-        while pending:
-            ready, _ = ray.wait(list(pending), num_returns=1)
-            ref = ready[0]
-            k = pending.pop(ref)
-            try:
-                summary = ray.get(ref)
-            except Exception as exc:  # noqa: BLE001 - a failed task is a failed row
-                summary = {"converged": False, "error": _failure_reason(exc, max_retries)}
-            else:
-                # the driver's copy marks the run finished for a resume
-                if "error" not in summary and finished_summary(jobs[k].out_dir) is None:
-                    write_json(Path(jobs[k].out_dir) / "summary.json", summary)
-            results[k] = summary
-            if on_result:
-                on_result(jobs[k], summary, False)
+        with StopSignals() as stop:
+            pending = {}
+            for k in todo:
+                job_inputs(jobs[k])  # the task records them in its summary
+                pending[remote.remote(jobs[k], keep, arch)] = k
+            while pending and stop.signum is None:
+                ready, _ = ray.wait(list(pending), num_returns=1, timeout=0.5)
+                for ref in ready:
+                    k = pending.pop(ref)
+                    finish(k, _result(ray, ref, jobs[k], max_retries))
+            if stop.signum is not None:
+                for ref in pending:
+                    ray.cancel(ref)  # queued: dropped; running: KeyboardInterrupt in the run
+                deadline = time.monotonic() + STOP_GRACE_S
+                while pending and time.monotonic() < deadline:
+                    ready, _ = ray.wait(list(pending), num_returns=1, timeout=0.5)
+                    for ref in ready:
+                        k = pending.pop(ref)
+                        finish(k, _result(ray, ref, jobs[k], max_retries, cancelled=True))
+                for k in pending.values():
+                    results.setdefault(k, _cancelled(jobs[k]))
+                raise Interrupted(stop.signum, results)
     finally:
         if started_here:
             ray.shutdown()
+            for name in added_env:
+                os.environ.pop(name, None)
     return [results[k] for k in range(len(jobs))]
+
+
+def _cancelled(job: Job) -> dict | None:
+    """A cancelled task: the interrupted summary its run left (same inputs), if any."""
+    on_disk = finished_summary(job.out_dir)
+    if on_disk and on_disk.get("interrupted") and \
+            (on_disk.get("inputs") or {}).get("sha256") == job.inputs.get("sha256"):
+        on_disk.setdefault("error", "interrupted")
+        return on_disk
+    return {"converged": False, "interrupted": True, "error": "cancelled"}
+
+
+def _result(ray, ref, job: Job, max_retries: int, cancelled: bool = False) -> dict:
+    try:
+        summary = ray.get(ref)
+    except Exception as exc:  # noqa: BLE001 - a failed task is a failed row
+        if cancelled and "Cancel" in type(exc).__name__:
+            return _cancelled(job)
+        return {"converged": False, "error": _failure_reason(exc, max_retries)}
+    # the driver's copy (inputs included) marks the run for a resume, also where the
+    # workers' disks are not this one
+    write_summary(Path(job.out_dir) / "summary.json", summary)
+    return summary
 
 
 def _failure_reason(exc: Exception, max_retries: int) -> str:

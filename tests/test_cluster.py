@@ -1,5 +1,7 @@
 """Sweeps on Ray (issue: sweeps on a cluster): same table as the process pool, a killed
-worker's run retried on another worker, a sweep that resumes without repeating runs."""
+worker's run retried on another worker, a sweep that resumes without repeating runs; a local
+Ray listens on loopback only, with token authentication (issue 17). Only processes these tests
+started are signalled."""
 
 from __future__ import annotations
 
@@ -8,6 +10,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -36,11 +39,12 @@ groups:
     return p
 
 
-def _table(out: Path) -> list[dict]:
-    """results.csv without the wall times (the only column that may differ)."""
+def _table(out: Path, drop: tuple[str, ...] = ("wall_time_s",)) -> list[dict]:
+    """results.csv without the wall times (the only column that may differ between runs of
+    the same inputs; ``status`` too after a resume)."""
     with open(out / "results.csv", newline="") as f:
         rows = list(csv.DictReader(f))
-    return sorted(({k: v for k, v in r.items() if k != "wall_time_s"} for r in rows),
+    return sorted(({k: v for k, v in r.items() if k not in drop} for r in rows),
                   key=lambda r: float(r["current.speed_m_s"]))
 
 
@@ -52,19 +56,69 @@ def pool_sweep(tmp_path_factory):
     return sweep, tmp / "out"
 
 
-def _ray_tasks() -> list[int]:
-    """PIDs of Ray workers now executing a run (Ray titles them ray::<function>), from
-    /proc (no procps needed)."""
-    pids = []
+def _descendants(root: int) -> list[int]:
+    """``root`` and every process below it, from /proc (no procps needed)."""
+    kids: dict[int, list[int]] = {}
     for d in Path("/proc").iterdir():
         if d.name.isdigit():
             try:
-                cmd = (d / "cmdline").read_bytes()
+                stat = (d / "stat").read_text()
             except OSError:
                 continue
-            if cmd.startswith(b"ray::_task"):
-                pids.append(int(d.name))
+            kids.setdefault(int(stat.rsplit(")", 1)[1].split()[1]), []).append(int(d.name))
+    out, todo = [], [root]
+    while todo:
+        pid = todo.pop()
+        out.append(pid)
+        todo += kids.get(pid, [])
+    return out
+
+
+def _ray_tasks(driver: int) -> list[int]:
+    """PIDs of the Ray workers below ``driver`` now executing a run (Ray titles them
+    ray::<function>): never another user's Ray on a shared machine."""
+    pids = []
+    for pid in _descendants(driver):
+        try:
+            cmd = Path(f"/proc/{pid}/cmdline").read_bytes()
+        except OSError:
+            continue
+        if cmd.startswith(b"ray::_task"):
+            pids.append(pid)
     return sorted(pids)
+
+
+def _listening(pids: list[int]) -> set[tuple[str, int]]:
+    """(address, port) of the TCP sockets in LISTEN state held by ``pids``."""
+    import socket
+
+    inodes = set()
+    for pid in pids:
+        try:
+            fds = list(Path(f"/proc/{pid}/fd").iterdir())
+        except OSError:
+            continue
+        for fd in fds:
+            try:
+                target = os.readlink(fd)
+            except OSError:
+                continue
+            if target.startswith("socket:["):
+                inodes.add(target[8:-1])
+    found = set()
+    for name, family in (("tcp", socket.AF_INET), ("tcp6", socket.AF_INET6)):
+        for line in Path(f"/proc/net/{name}").read_text().splitlines()[1:]:
+            f = line.split()
+            if f[3] != "0A" or f[9] not in inodes:  # 0A: LISTEN
+                continue
+            hexip, port = f[1].split(":")
+            raw = bytes.fromhex(hexip)
+            raw = b"".join(raw[i:i + 4][::-1] for i in range(0, len(raw), 4))
+            found.add((socket.inet_ntop(family, raw), int(port, 16)))
+    return found
+
+
+LOOPBACK = {"127.0.0.1", "::1", "::ffff:127.0.0.1"}
 
 
 def _sweep_cli(sweep: Path, out: Path, *extra: str) -> subprocess.Popen:
@@ -76,7 +130,7 @@ def _sweep_cli(sweep: Path, out: Path, *extra: str) -> subprocess.Popen:
 def _kill_first_running_task(proc: subprocess.Popen, timeout: float = 300) -> int:
     t0 = time.monotonic()
     while time.monotonic() - t0 < timeout and proc.poll() is None:
-        pids = _ray_tasks()
+        pids = _ray_tasks(proc.pid)
         if pids:
             time.sleep(0.5)  # let it get into the run (Taichi compiling, relaxing)
             try:
@@ -91,9 +145,38 @@ def _kill_first_running_task(proc: subprocess.Popen, timeout: float = 300) -> in
 def test_ray_table_matches_the_pool_and_resumes(pool_sweep, tmp_path):
     sweep, pool_out = pool_sweep
     out = tmp_path / "ray"
-    rows = run_sweep(sweep, out, workers=2, quiet=True, backend="ray", keep="summaries")
+    # while the sweep runs: every socket that this process and the Ray it starts listen on,
+    # and the environment of those processes
+    seen_sockets: set = set()
+    auth_modes: set = set()
+    done = threading.Event()
+
+    def watch():
+        while not done.is_set():
+            pids = _descendants(os.getpid())
+            seen_sockets.update(_listening(pids))
+            for pid in pids[1:]:
+                try:
+                    env = Path(f"/proc/{pid}/environ").read_bytes().split(b"\0")
+                except OSError:
+                    continue
+                auth_modes.update(e for e in env if e.startswith(b"RAY_AUTH_MODE="))
+            time.sleep(0.5)
+
+    watcher = threading.Thread(target=watch, daemon=True)
+    watcher.start()
+    try:
+        rows = run_sweep(sweep, out, workers=2, quiet=True, backend="ray", keep="summaries")
+    finally:
+        done.set()
+        watcher.join()
     assert len(rows) == len(SPEEDS) and all(r["converged"] is True for r in rows)
     assert _table(out) == _table(pool_out)
+    # a local Ray is bound to loopback (GCS, raylet, object manager, workers, this driver) and
+    # started with token authentication
+    assert len(seen_sockets) >= 3, seen_sockets
+    assert {addr for addr, _ in seen_sockets} <= LOOPBACK, seen_sockets
+    assert auth_modes == {b"RAY_AUTH_MODE=token"}, auth_modes
     # keep=summaries: only the summary and the time series stay in a run folder
     for run in (out / "model").iterdir():
         assert sorted(p.name for p in run.iterdir()) == ["summary.json", "timeseries.csv"]
@@ -136,7 +219,10 @@ def test_run_whose_worker_dies_is_a_failed_row_then_resumed(pool_sweep, tmp_path
     proc = _sweep_cli(sweep, out)
     log, _ = proc.communicate(timeout=600)
     assert proc.returncode == 0, log
-    assert _table(out) == _table(pool_out)
+    assert _table(out, ("wall_time_s", "status")) == _table(pool_out, ("wall_time_s", "status"))
+    status = {r["current.speed_m_s"]: r["status"] for r in _table(out)}
+    assert status == {s: ("ran" if s == failed[0]["current.speed_m_s"] else "reused")
+                      for s in status}
     for p, t in stamps.items():
         assert p.stat().st_mtime_ns == t  # finished runs were not repeated
     assert len(stamps) == len(good)
