@@ -173,13 +173,14 @@ def run_jobs_ray(jobs: Iterable[Job], *, address: str | None = None,
 
 
 def _cancelled(job: Job) -> dict | None:
-    """A cancelled task: the interrupted summary its run left (same inputs), if any."""
+    """A cancelled task: the interrupted summary its run left (same inputs), else a task that
+    had not started (or whose worker's disk is not this one)."""
     on_disk = finished_summary(job.out_dir)
     if on_disk and on_disk.get("interrupted") and \
             (on_disk.get("inputs") or {}).get("sha256") == job.inputs.get("sha256"):
         on_disk.setdefault("error", "interrupted")
         return on_disk
-    return {"converged": False, "interrupted": True, "error": "cancelled"}
+    return {"converged": False, "cancelled": True, "error": "cancelled before it started"}
 
 
 def _result(ray, ref, job: Job, max_retries: int, cancelled: bool = False) -> dict:

@@ -306,7 +306,7 @@ def describe_size(size: dict) -> str:
 
 
 def row_status(summary: dict | None) -> str:
-    if summary is None:
+    if summary is None or summary.get("cancelled"):
         return "not started"
     if summary.get("reused"):
         return "reused"

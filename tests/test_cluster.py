@@ -226,3 +226,30 @@ def test_run_whose_worker_dies_is_a_failed_row_then_resumed(pool_sweep, tmp_path
     for p, t in stamps.items():
         assert p.stat().st_mtime_ns == t  # finished runs were not repeated
     assert len(stamps) == len(good)
+
+
+def test_sigterm_to_the_ray_driver_stops_the_sweep_with_a_complete_table(tmp_path):
+    """One Ray worker, three runs that would not converge for minutes: SIGTERM to the driver
+    while the first is in its solver cancels the queued ones and stops the running one, which
+    keeps its state; results.csv has every combination; exit code 128 + 15."""
+    sweep = tmp_path / "long.yaml"
+    sweep.write_text(_sweep_file(tmp_path).read_text().replace(
+        "output.snapshots: 2\n", "output.snapshots: 2\n      solver.residual_tol_N: 1.0e-12\n"
+        "      solver.volume_tol: 1.0e-14\n").replace(str(SPEEDS), "[0.1, 0.2, 0.3]"))
+    out = tmp_path / "ray_term"
+    cmd = [sys.executable, "-m", "taichi_cage.cli", "sweep", str(sweep), "--out", str(out),
+           "--backend", "ray", "--workers", "1", "--quiet"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    t0 = time.monotonic()
+    while not list(out.glob("model/*/snapshots/step_*.vtu")):
+        assert proc.poll() is None and time.monotonic() - t0 < 300, proc.communicate()
+        time.sleep(0.1)
+    proc.send_signal(signal.SIGTERM)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 128 + signal.SIGTERM, (stdout, stderr)
+    assert "interrupted: stopped by SIGTERM: 1 interrupted, 2 not started" in stderr, stderr
+    with open(out / "results.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert [r["status"] for r in rows] == ["interrupted", "not started", "not started"]
+    summaries = list(out.glob("model/*/summary.json"))
+    assert len(summaries) == 1 and '"interrupted": true' in summaries[0].read_text()
