@@ -253,3 +253,19 @@ def test_sigterm_to_the_ray_driver_stops_the_sweep_with_a_complete_table(tmp_pat
     assert [r["status"] for r in rows] == ["interrupted", "not started", "not started"]
     summaries = list(out.glob("model/*/summary.json"))
     assert len(summaries) == 1 and '"interrupted": true' in summaries[0].read_text()
+
+
+def test_task_lookup_sees_only_this_drivers_processes():
+    """A process titled like a Ray task that this test did not start below the driver (here a
+    detached ``ray::_task`` decoy, as another user's Ray would be) is never picked."""
+    start = ("import subprocess; print(subprocess.Popen(['ray::_task', '60'], "
+             "executable='/bin/sleep', start_new_session=True, stdout=subprocess.DEVNULL, "
+             "stderr=subprocess.DEVNULL).pid)")
+    decoy = int(subprocess.run([sys.executable, "-c", start], check=True, capture_output=True,
+                               text=True).stdout)  # its parent has exited: not below us
+    try:
+        assert Path(f"/proc/{decoy}/cmdline").read_bytes().startswith(b"ray::_task")
+        assert decoy not in _descendants(os.getpid())  # detached: not ours
+        assert _ray_tasks(os.getpid()) == []
+    finally:
+        os.kill(decoy, signal.SIGKILL)
