@@ -18,11 +18,12 @@ failed run per combination), and a size estimate (runs × nodes × steps) printe
 (``--yes``).
 
 Runs go to ``OUT/<group>/<tag>/``: the tag is ``key=value,...`` (the last part of each varied
-key, the full key where two varied keys share it) with every value written exactly as its YAML
-text and percent-encoded outside ``[A-Za-z0-9._+-]`` (:func:`run_tag`), so distinct values give
-distinct folders (0.2000001 and 0.2000004, 1 and 1.0); long tags are cut and end in a hash.
-Every folder is resolved and refused unless inside ``OUT``; two combinations with one folder
-are refused. A run is reused on a resume only when its ``summary.json`` records the same
+key, the full key where two varied keys share it) with every value written exactly (floats as
+their shortest exact decimal) and percent-encoded outside ``[A-Za-z0-9._+-]``
+(:func:`run_tag`), so distinct values give distinct folders (0.2000001 and 0.2000004); long
+tags are cut and end in a hash. Every folder is resolved and refused unless inside ``OUT``;
+two combinations with one folder (1 and 1.0), or with the same resolved scene, in a group are
+refused. A run is reused on a resume only when its ``summary.json`` records the same
 inputs hash and a clean finish (:func:`taichi_cage.batch.reusable`); anything else runs again.
 
 ``OUT/results.csv`` has one row per run (group, parameters, ``status``: ``ran``, ``reused``,
@@ -135,17 +136,29 @@ def _encode(text: str) -> str:
                    for c in text)
 
 
+def _value_text(v) -> str:
+    """A value's text in a run folder name: a finite float as its shortest exact decimal
+    (``repr``) without a trailing ``.0`` (so 0.2000001 and 0.2000004 differ, 0.0 is ``0`` as
+    in older sweeps), anything else its YAML text (a string ``'1'`` keeps its quotes)."""
+    if isinstance(v, float) and math.isfinite(v):
+        text = repr(v)
+        return text[:-2] if text.endswith(".0") else text
+    return _yaml_value(v)
+
+
 def run_tag(params: dict) -> str:
-    """The run folder name of one combination: ``key=value`` joined by ``,``, each value its
-    exact YAML text percent-encoded (injective: no two values share a text, and ``%`` itself
-    is encoded); keys are the last part of the dotted key unless two varied keys share it."""
+    """The run folder name of one combination: ``key=value`` joined by ``,``, each value's
+    exact text (:func:`_value_text`) percent-encoded (``%`` itself included); keys are the last
+    part of the dotted key unless two varied keys share it. Distinct values give distinct
+    tags except for numbers equal in value (1 and 1.0: the same scene, refused as a
+    duplicate)."""
     if not params:
         return "run"
     last = [k.split(".")[-1] for k in params]
     names = [short if last.count(short) == 1 else key for key, short in zip(params, last,
                                                                               strict=True)]
-    tag = ",".join(f"{n}={_encode(_yaml_value(v))}" for n, v in zip(names, params.values(),
-                                                                      strict=True))
+    tag = ",".join(f"{n}={_encode(_value_text(v))}" for n, v in zip(names, params.values(),
+                                                                     strict=True))
     if len(tag) > MAX_TAG:
         tag = tag[:MAX_TAG - 17] + "~" + hashlib.sha256(tag.encode()).hexdigest()[:16]
     return tag
@@ -239,6 +252,7 @@ def _plan(sweep_path: str | Path, out_dir: str | Path, confirm: bool = False,
     structures: dict = {}
     folders: dict[Path, str] = {}
     for gi, g in enumerate(groups):
+        scenes_seen: dict[str, str] = {}
         fixed = [f"{k}={_yaml_value(v)}" for k, v in (g.get("set") or {}).items()]
         vary = g.get("vary") or {}
         keys = list(vary)
@@ -265,12 +279,17 @@ def _plan(sweep_path: str | Path, out_dir: str | Path, confirm: bool = False,
                 scene = scene_from_dict(apply_overrides(data, overrides), source=str(base))
             except SceneError as exc:
                 raise SceneError(f"{sweep_path}: {where}: {exc}") from None
+            inputs = scene_inputs(scene, overrides)
+            if inputs["scene_sha256"] in scenes_seen:
+                raise SceneError(f"{sweep_path}: {where}: the same scene as "
+                                 f"{scenes_seen[inputs['scene_sha256']]}: remove the duplicate")
+            scenes_seen[inputs["scene_sha256"]] = where
             key = scene.model_dump_json(exclude=_NOT_STRUCTURE)
             if key not in structures and len(structures) < _MAX_BUILDS:
                 structures[key] = scene
             work.append((key, _steps(scene)))
             jobs.append(Job(str(base), str(folder), overrides, {"group": g["name"], **params},
-                            scene_inputs(scene, overrides)))
+                            inputs))
     return jobs, work, structures
 
 

@@ -85,22 +85,34 @@ def test_group_folder_that_is_a_link_outside_out_is_refused(tmp_path):
         expand(sweep, out)
 
 
-def test_distinct_values_get_distinct_folders_and_duplicates_are_refused(tmp_path):
-    speeds = "      current.speed_m_s: [0.2000001, 0.2000004, 1, 1.0]\n"
+def test_distinct_values_get_distinct_folders_and_duplicates_are_refused(tmp_path,
+                                                                          monkeypatch):
+    speeds = "      current.speed_m_s: [0.2000001, 0.2000004, 0.2, 0.0, 1]\n"
     sweep = _sweep(tmp_path, _group("g", speeds))
     jobs = expand(sweep, tmp_path / "out")
-    assert len({j.out_dir for j in jobs}) == 4
     assert [Path(j.out_dir).name for j in jobs] == [
-        "speed_m_s=0.2000001", "speed_m_s=0.2000004", "speed_m_s=1", "speed_m_s=1.0"]
+        "speed_m_s=0.2000001", "speed_m_s=0.2000004", "speed_m_s=0.2", "speed_m_s=0",
+        "speed_m_s=1"]
+    # 1 and 1.0 are one run: refused, as a value listed twice, and a text that YAML leaves a
+    # string but the scene reads as the same number (another folder, the same scene)
+    for k, values in enumerate(["[0.2000001, 0.2000004, 1, 1.0]", "[0.2, 0.3, 0.2]",
+                                "[0.1, '1e-1']"]):
+        dup = _sweep(tmp_path, _group("g", f"      current.speed_m_s: {values}\n"), f"{k}.yaml")
+        with pytest.raises(SceneError, match="same (run folder|scene) as") as err:
+            expand(dup, tmp_path / "out")
+        assert "\n" not in str(err.value)
     # two varied keys with the same last part keep their full names
     assert run_tag({"a.weight_N": 1, "b.weight_N": 2}) == "a.weight_N=1,b.weight_N=2"
     # a long tag is cut and ends in a hash: still one folder per combination
     long = [run_tag({"name": "x" * 200 + str(i)}) for i in range(3)]
     assert len(set(long)) == 3 and all(len(t) <= 120 for t in long)
-    dup = _sweep(tmp_path, _group("g", "      current.speed_m_s: [0.2, 0.3, 0.2]\n"), "dup.yaml")
-    with pytest.raises(SceneError, match="same run folder") as err:
-        expand(dup, tmp_path / "out")
-    assert "\n" not in str(err.value)
+    # should two different scenes ever get one folder name, they are refused, never run there
+    import taichi_cage.sweep as sweep_module
+
+    monkeypatch.setattr(sweep_module, "run_tag", lambda params: "same")
+    with pytest.raises(SceneError, match="same run folder as"):
+        expand(sweep, tmp_path / "out")
+    monkeypatch.undo()
     twice = _sweep(tmp_path, _group("g", "      current.speed_m_s: [0.2]\n")
                    + _group("g", "      current.speed_m_s: [0.3]\n"), "twice.yaml")
     with pytest.raises(SceneError, match=r"groups\.1\.name: 'g' is also groups\.0"):
