@@ -363,9 +363,7 @@ def _collect(pool: list[_Worker], jobs: list[Job], attempts: dict, max_retries: 
         elif not w.proc.is_alive():
             k, w.job = w.job, None
             attempts[k] = attempts.get(k, 0) + 1
-            code = w.proc.exitcode
-            reason = (f"signal {signal.Signals(-code).name}" if code is not None and code < 0
-                      else f"exit code {code}")
+            reason = _exit_reason(w.proc.exitcode)
             if attempts[k] <= max_retries:
                 todo.appendleft(k)
             else:
@@ -375,6 +373,20 @@ def _collect(pool: list[_Worker], jobs: list[Job], attempts: dict, max_retries: 
     for w in dead_idle:
         pool.remove(w)
         w.close(timeout=0)
+        if w.job is None and w not in busy:
+            attempts[None] = attempts.get(None, 0) + 1  # died without a run
+    if attempts.get(None, 0) > 10:
+        raise RuntimeError("worker processes keep exiting before they take a run (exit code "
+                           f"{dead_idle[-1].proc.exitcode}); see their output above")
+
+
+def _exit_reason(code: int | None) -> str:
+    if code is not None and code < 0:
+        try:
+            return f"signal {signal.Signals(-code).name}"
+        except ValueError:
+            return f"signal {-code}"
+    return f"exit code {code}"
 
 
 def _stop_running(pool: list[_Worker], jobs: list[Job], finish, signum: int) -> None:
