@@ -492,4 +492,7 @@ def run_sweep(sweep_path: str | Path, out_dir: str | Path, workers: int | None =
         rows = table.write(every_job=True)
         counts = {st: sum(r["status"] == st for r in rows) for st in STATUSES}
         raise SweepInterrupted(exc.signum, counts, table.path) from None
+    except BaseException:
+        table.write(every_job=True)  # what finished stays in the table
+        raise
     return table.write(every_job=True)
