@@ -111,7 +111,8 @@ def finished_summary(out_dir: str | Path) -> dict | None:
 def finished_cleanly(summary: dict) -> bool:
     """The run ended on its own (converged, or at its iteration/time limit): not interrupted,
     not diverged, no error."""
-    return ("converged" in summary and not summary.get("interrupted")
+    return (("converged" in summary or "completed" in summary)
+            and not summary.get("interrupted")
             and not summary.get("diverged") and not summary.get("error"))
 
 

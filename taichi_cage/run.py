@@ -24,7 +24,7 @@ from .components import Component
 from .output.files import write_text
 from .scene import Scene
 from .scene.options import physics_options
-from .solvers.monitor import TRANSIENT_KINDS
+from .scene.schema import TRANSIENT_KINDS
 
 
 class RunFailed(RuntimeError):

@@ -52,6 +52,7 @@ import yaml
 
 from .batch import Interrupted, Job, finished_cleanly, run_jobs, scene_inputs
 from .output.files import write_text
+from .run import result_columns
 from .scene import SceneError, apply_overrides, scene_from_dict
 from .scene.loader import read_scene_yaml
 
@@ -87,8 +88,8 @@ class SweepInterrupted(Exception):
 
 #: summary keys copied into results.csv (when present)
 METRICS = [
-    "converged", "steps", "wall_time_s", "volume_initial_m3", "volume_m3", "volume_ratio",
-    "drag_x_N", "max_tension_N", "egg_net_bottom_depth_upstream_m",
+    "converged", "completed", "steps", "wall_time_s", "volume_initial_m3", "volume_m3",
+    "volume_ratio", "drag_x_N", "max_tension_N", "egg_net_bottom_depth_upstream_m",
     "egg_net_bottom_depth_downstream_m", "contacts", "max_penetration_m",
     "contact_thickness_m", "bottom_centre_depth_m", "error",
 ]
@@ -356,6 +357,7 @@ def results_rows(jobs: list[Job], summaries: dict[int, dict],
                 row[m] = (s.get("drag_N") or [math.nan])[0] if s else ""
             else:
                 row[m] = s.get(m, "")
+        row.update(result_columns(s) if s else {})
         row.update(statistic_columns(s))
         rows.append(row)
     _add_volume_differences(rows)
@@ -471,8 +473,8 @@ def run_sweep(sweep_path: str | Path, out_dir: str | Path, workers: int | None =
             n = len(jobs)
             bar = "#" * int(30 * done[0] / n)
             state = row_status(summary)
-            if state == "ran" and not summary.get("converged"):
-                state = "NOT converged"
+            if state == "ran" and not (summary.get("converged") or summary.get("completed")):
+                state = "NOT converged" if "converged" in summary else "NOT completed"
             if summary.get("error") and not skipped:
                 state += f" {summary['error']}"
             print(f"[{bar:<30}] {done[0]:>3}/{n} {job.label} {state} "

@@ -71,7 +71,9 @@ def read_results(path: str | Path) -> list[dict]:
             f = _float(v)
             if f is not None and k not in ("group",):
                 r[k] = f
-    return [r for r in rows if str(r.get("converged")) in ("True", "1.0", "1")]
+    # steady runs that converged and transients that completed
+    return [r for r in rows if str(r.get("converged") or r.get("completed"))
+            in ("True", "1.0", "1")]
 
 
 def _save(fig, out_dir: Path, name: str) -> list[Path]:
