@@ -29,7 +29,7 @@ SPEEDS = [0.2, 0.3, 0.4, 0.5, 0.6]
 #: name → (description, overrides)
 VARIANTS = {
     "baseline": ("Choo & Casarella C_n, Kim shielding, Ø50 mm rim EI, 72×14×11 meshes", []),
-    "cn_const_1.2": ("constant C_n = 1.2 (PHYSICS.md §2)", [
+    "cn_const_1.2": ("constant C_n = 1.2 (docs/physics.md §5.6)", [
         "hydrodynamics.twine_drag=constant", "hydrodynamics.normal_drag_coefficient=1.2"]),
     "cn_const_1.5": ("constant C_n = 1.5 (upper end for knotted twine)", [
         "hydrodynamics.twine_drag=constant", "hydrodynamics.normal_drag_coefficient=1.5"]),

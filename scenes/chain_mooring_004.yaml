@@ -1,5 +1,5 @@
 # 004 (Preliminary study on an integrated floating wind turbine + octagonal fishing cage) §2.3,
-# PHYSICS.md §6.5: four studless chains at 90°, water depth 200 m, fairleads 35 m deep on a
+# docs/physics.md §14.5: four studless chains at 90°, water depth 200 m, fairleads 35 m deep on a
 # 62 m radius, anchors on an 891.6 m radius, Ø 0.153 m, 880 m, 447 kg/m in water,
 # EA 2.1e6 kN, C_n 2.4, C_t 1.15, C_a 1 (004 Table 4, DNV-OS-E301).
 #

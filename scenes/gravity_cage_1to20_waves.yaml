@@ -1,6 +1,6 @@
 # 1:20 model gravity cage in regular waves on a current: the flume test of Zhao et al. 2007
-# (Ocean Eng. 34, "001") §3.1, Table 1, Table 2, Fig. 7 (PHYSICS.md §6.3). The default case is
-# 001's Fig. 8 example: H = 0.25 m, T = 1.6 s on an 8 cm/s current; the 12 wave cases x 2
+# (Ocean Eng. 34, "001") §3.1, Table 1, Table 2, Fig. 7 (docs/physics.md §14.3). The default
+# case is 001's Fig. 8 example: H = 0.25 m, T = 1.6 s on an 8 cm/s current; the 12 wave cases x 2
 # currents of Table 2 are scenes/sweeps/gravity_cage_1to20.yaml.
 #
 #   taichi-cage run scenes/gravity_cage_1to20_waves.yaml --out runs/g20 \
@@ -27,7 +27,7 @@
 #   diamond is 2.50 m / 207 = 12.08 mm wide and 0.43 / 27 = 15.93 mm high (bar
 #   sqrt(6.04² + 7.96²) = 9.99 mm: the mesh size checks out) and holds 2 bars = 20 mm of twine:
 #   103.95 m of twine per m² of netting. The model's netting is square-hung (horizontal and
-#   vertical virtual bars, PHYSICS.md §1 mesh grouping) with 2 / l of twine per m², so
+#   vertical virtual bars, docs/physics.md §3.1 mesh grouping) with 2 / l of twine per m², so
 #   l = 2 / 103.95 = 19.24 mm keeps the twine's length, mass, volume and drag area per m² of
 #   the real diamond netting (its solidity 2d/l - (d/l)² = 0.119 against 20 x 1.18 / 192.4 =
 #   0.123 for the diamonds). 001 calls the net "an open vertical cylinder" and counts meshes

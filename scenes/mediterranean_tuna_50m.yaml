@@ -1,5 +1,5 @@
-# 50 m Mediterranean tuna cage of Lee et al. 2008 (Ocean Eng. 35), §3.5 (PHYSICS.md §6.4), on a
-# free floating collar moored by eight lines. 000's load cases: currents 0.2-0.8 m/s; regular
+# 50 m Mediterranean tuna cage of Lee et al. 2008 (Ocean Eng. 35), §3.5 (docs/physics.md §14.4),
+# on a free floating collar moored by eight lines. 000's load cases: currents 0.2-0.8 m/s; regular
 # waves H 6 m, lambda 156 m, T 10 s with a 0.7 m/s current, the waves running with the current.
 # As given this is 000's wave case (H 6 m, T 10 s + 0.7 m/s):
 #   taichi-cage run scenes/mediterranean_tuna_50m.yaml --out runs/med \
@@ -9,7 +9,7 @@
 name: mediterranean_tuna_50m
 description: 50 m x 20 m tuna cage, PES Raschel 4 mm / 55 mm, free PE collar 508 mm, 12,828 N sinkers
 water:
-  density_kg_m3: 1025.0   # sea water (PHYSICS.md conventions; 000 gives none)
+  density_kg_m3: 1025.0   # sea water (docs/physics.md §1.2; 000 gives none)
   # 000 gives no water depth. Its wave length, 156 m for T = 10 s, is the deep-water one
   # (g T^2 / 2 pi = 156.1 m; no Doppler shift by the current either), so 000 took deep water;
   # 80 m (> lambda / 2) gives tanh(k d) > 0.996, i.e. deep-water kinematics within 0.5 %.
@@ -84,7 +84,7 @@ moorings:
   # 20.74 / 15.5 = 1.338 kg/m, EA = 11,836,048 x 15.5 = 1.8346e8 N. 000 names no line
   # material and no density; polyester (1380 kg/m^3, as the net's twine, Morton & Hearle)
   # is assumed, so the line sinks with 3.38 N/m in water. The projected area fixes the drag
-  # diameter; C_n 1.2, C_t 0.1 (rope preset, PHYSICS.md §2).
+  # diameter; C_n 1.2, C_t 0.1 (rope preset, docs/physics.md §5.6).
   line_types:
     table6: {preset: rope, diameter_m: 0.0555, mass_kg_m: 1.338, axial_stiffness_N: 1.8346e8,
              density_kg_m3: 1380.0}

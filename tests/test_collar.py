@@ -16,7 +16,7 @@ from taichi_cage.output.snapshots import read_snapshot
 from taichi_cage.run import collar_motions, run_scene
 from taichi_cage.scene import scene_from_dict
 
-RHO, G = 1025.0, 9.81  # sea water, PHYSICS.md conventions
+RHO, G = 1025.0, 9.81  # sea water, docs/physics.md §1.2
 #: the 002 cage (Table 1 tubes, lower rim, bottom sinkers) on a coarse grid, collar free
 COARSE_FREE = {"meshes_around": 24, "meshes_deep": 4, "bottom_meshes_radial": 3,
                "upper_rim": {"free": True}}

@@ -189,7 +189,7 @@ def test_shielding_through_all_layers_of_both_nets():
         assert np.allclose(sn[Component.CAGE_NET], 0.2135, atol=2e-4)
         r_egg = kim2009_factor(sn[Component.EGG_NET][0])
         r_cage = kim2009_factor(sn[Component.CAGE_NET][0])
-        assert np.isclose(r_egg, 0.13, atol=3e-3)  # PHYSICS.md §2: 0.13 for the egg net
+        assert np.isclose(r_egg, 0.13, atol=3e-3)  # docs/physics.md §6.1: 0.13 for the egg net
         want_cage, want_egg = (r_egg, r_egg * r_cage**2) if shields else (1.0, r_cage**2)
         x = m.position_m
         f = shielding_for(m, scene, x)

@@ -22,7 +22,7 @@ from taichi_cage.scene import scene_from_dict
 from taichi_cage.scene.schema import Twine
 from taichi_cage.solvers import RK4, Monitor, SteadySolver, SymplecticEuler
 
-RHO, NU, G = 1025.0, 1.19e-6, 9.81  # sea water at 15 °C, PHYSICS.md conventions
+RHO, NU, G = 1025.0, 1.19e-6, 9.81  # sea water at 15 °C, docs/physics.md §1.2
 
 
 def make_system(model, slack=0.0) -> CageSystem:
@@ -96,7 +96,7 @@ def test_free_fall_symplectic_euler_first_order(body_in_air, make_scene):
 
 
 def test_no_added_mass_above_the_surface(make_scene):
-    """Above the still-water surface a body gets its weight in air only (PHYSICS.md §1,
+    """Above the still-water surface a body gets its weight in air only (docs/physics.md §4.1,
     000 eq. 12); its added mass is "hydrodynamic added mass when submerged" (Model field
     docs), so a body with a displaced volume still falls at g in air."""
     model = point_body([0.0, 0.0, 8.0], mass_kg=1.0, volume_m3=1e-3,
@@ -326,7 +326,8 @@ def test_panel_drag_compound_tilt(panel):
 
 # ---------------------------------------------------------------- Choo & Casarella C_n
 def choo_casarella(re):
-    """001 eq. 15 / PHYSICS.md §2 in numpy (Re clipped to [1e-3, 2.33e5] like the kernel)."""
+    """001 eq. 15 / docs/physics.md §5.3 in numpy (Re clipped to [1e-3, 2.33e5] like the
+    kernel)."""
     re = np.clip(np.asarray(re, float), 1e-3, None)
     s = -0.07721565 + np.log(8.0 / re)
     low = 8 * np.pi / (re * s) * (1 - 0.87 / s**2)

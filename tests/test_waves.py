@@ -1,4 +1,4 @@
-"""Linear waves on a current (001 eqs. 1-6) and JONSWAP seas (PHYSICS.md §3)."""
+"""Linear waves on a current (001 eqs. 1-6) and JONSWAP seas (docs/physics.md §7)."""
 
 from __future__ import annotations
 

@@ -48,7 +48,7 @@ STEEL_DENSITY = 7850.0  # kg/m³
 #: DNV-OS-E301 Ch.2 Sec.2 (studless chain, on the nominal diameter): C_D normal 2.4,
 #: longitudinal 1.15; added mass C_a 1.0 (also 004 Table 4)
 CHAIN_CN, CHAIN_CT, CHAIN_CA = 2.4, 1.15, 1.0
-#: ropes: PHYSICS.md §2 (C_n 1.2, C_t 0.1), circular cylinder potential-flow added mass 1
+#: ropes: docs/physics.md §5.6 (C_n 1.2, C_t 0.1), circular cylinder potential-flow added mass 1
 ROPE_CN, ROPE_CT, ROPE_CA = 1.2, 0.1, 1.0
 ROPE_DENSITY, ROPE_MODULUS = 940.0, 1.22e9  # PE, as the cage's ropes (schema.Rope)
 #: 001 eq. 27: model mooring line T = 343.83 ε² + 79.14 ε N, Ø 1.2 mm (001 Table 1)

@@ -17,7 +17,7 @@ from ..scene.schema import Twine
 from .cage import _net_line_props, knots_per_virtual_knot
 from .model import Model, ModelBuilder
 
-#: sea water (PHYSICS.md conventions)
+#: sea water (docs/physics.md §1.2)
 WATER_DENSITY = 1025.0
 
 
@@ -27,9 +27,10 @@ def point_body(position, mass_kg: float, volume_m3: float, cda_m2: float = 0.0,
                component: Component = Component.SINKER) -> Model:
     """One free mass point: a sinker or a knot on its own.
 
-    Loads (PHYSICS.md §1-2, 000 eqs. 7-12): weight ``m g`` everywhere, buoyancy ``ρ V g`` and
-    sphere drag ``½ ρ (C_d A) |V| V`` below the still-water surface (z ≤ 0); added mass
-    ``C_a ρ V`` (sphere in potential flow: C_a = 0.5, i.e. inertia coefficient C_m = 1.5).
+    Loads (docs/physics.md §4-5, 000 eqs. 7-12): weight ``m g`` everywhere, buoyancy
+    ``ρ V g`` and sphere drag ``½ ρ (C_d A) |V| V`` below the still-water surface (z ≤ 0);
+    added mass ``C_a ρ V`` (sphere in potential flow: C_a = 0.5, i.e. inertia coefficient
+    C_m = 1.5).
     In still water it sinks at the terminal speed ``w = sqrt(2 (m - ρV) g / (ρ C_d A))``.
     """
     b = ModelBuilder(water_density_kg_m3, 1.0)

@@ -32,7 +32,7 @@ class Seabed(Strict):
 
 
 class Water(Strict):
-    density_kg_m3: float = Field(1025.0, gt=900, lt=1100)  # sea water (PHYSICS.md conventions)
+    density_kg_m3: float = Field(1025.0, gt=900, lt=1100)  # sea water (docs/physics.md §1.2)
     kinematic_viscosity_m2_s: float = Field(1.19e-6, gt=0, lt=1e-4)  # sea water at 15 °C (ITTC)
     gravity_m_s2: float = Field(9.81, gt=0, lt=20)
     #: water depth: the seabed and the wave kinematics (finite depth, 001 eqs. 1-6); None =
@@ -304,7 +304,7 @@ class Contact(Strict):
 
 class Hydrodynamics(Strict):
     #: normal drag coefficient of twines: Choo & Casarella's Re-dependent law (001 eq. 15) or a
-    #: constant (PHYSICS.md §2: C_n = 1.2, C_t = 0.1)
+    #: constant (docs/physics.md §5.6: C_n = 1.2, C_t = 0.1)
     twine_drag: Literal["reynolds", "constant"] = "reynolds"
     normal_drag_coefficient: float = Field(1.2, gt=0, lt=5)  # used when twine_drag = constant
     tangential_drag_coefficient: float = Field(0.1, ge=0, lt=2)
@@ -333,7 +333,7 @@ class LineType(Strict):
       as 004 Table 4).
     * ``rope``: solid circular section of ``density_kg_m3`` (PE 940 by default, like the
       cage's ropes) and EA of the 60 % × 60 % effective area/modulus rule of 000 (PE 1.22 GPa);
-      C_n = 1.2, C_t = 0.1 (PHYSICS.md §2), C_a = 1 (circular cylinder, potential flow).
+      C_n = 1.2, C_t = 0.1 (docs/physics.md §5.6), C_a = 1 (circular cylinder, potential flow).
     * ``model_line_001``: 001's model mooring line, Ø 1.2 mm, T = 343.83 ε² + 79.14 ε N
       (001 eq. 27); 001 gives no material: nylon, 1140 kg/m³ (Morton & Hearle), rope drag.
     """
