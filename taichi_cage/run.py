@@ -215,7 +215,7 @@ def run_scene(scene: Scene, out_dir: str | Path, *, render: bool | None = None,
     n_snap = scene.output.snapshots
 
     written: list[tuple[int, Path]] = []
-    steady = scene.solver.kind == "steady"
+    steady = scene.solver.kind not in TRANSIENT_KINDS
 
     def hook(step, time_s, x):
         if not steady and len(written) >= n_snap:
@@ -224,7 +224,7 @@ def run_scene(scene: Scene, out_dir: str | Path, *, render: bool | None = None,
         _snapshot(model, x, path, time_s)
         written.append((step, path))
         if steady and len(written) > n_snap:
-            # a relaxation's length is not known in advance: keep every other snapshot and
+            # a steady solve's length is not known in advance: keep every other snapshot and
             # double the spacing, so that n_snap/2 to n_snap of them span the whole run
             spacing = int(monitor.snapshot_every) * 2
             for k, p in written:
@@ -389,9 +389,14 @@ def mooring_summary(model, x: np.ndarray, rows: list[dict], slack: float,
 def _snapshot_spacing(scene: Scene, n_snap: int) -> float:
     if n_snap <= 0:
         return math.inf
-    if scene.solver.kind not in TRANSIENT_KINDS:
-        # iterations: the first snapshots one check interval apart, then thinned and spaced
-        # further (run_scene's hook) so that they span the whole solve
+    if scene.solver.kind == "steady":
+        # Newton steps: the first snapshots one sample apart, then thinned and spaced further
+        # (run_scene's hook) so that they span the whole solve
+        from .solvers.newton import SAMPLE_EVERY
+
+        return float(SAMPLE_EVERY)
+    if scene.solver.kind == "relaxation":
+        # iterations: one check interval apart at first, thinned the same way
         return float(scene.solver.check_interval)
     return scene.solver.t_end_s / (n_snap + 1)
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 from taichi_cage.physics.options import ContactOptions, PhysicsOptions, SeabedOptions
 from taichi_cage.physics.system import make_simulation
 
-#: sea water at 15 °C (docs/physics.md §1.3)
+#: sea water at 15 °C (docs/physics.md §1.2)
 RHO, NU, G = 1025.0, 1.19e-6, 9.81
 
 

@@ -44,7 +44,7 @@ def test_output_contract(steady_coarse):
         assert key in summary, key
     assert summary["converged"] is True
     assert len(summary["drag_N"]) == 3
-    assert (out / "timeseries.csv").read_text().startswith("step,time_s,volume_m3")
+    assert (out / "timeseries.csv").read_text().startswith("iteration,volume_m3")
     assert (out / "snapshots" / "initial.vtu").is_file()
     assert not list(out.rglob(".*.tmp*")), "temporary files left behind"
 
@@ -174,7 +174,7 @@ def test_divergence_guard_keeps_last_good_state(tmp_path):
     with pytest.raises(RunFailed, match=r"diverged at step 500 .*node \d+ .*last good state"):
         run_scene(scene, out, quiet=True, threads=1)
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["converged"] is False and summary["diverged"] is True
+    assert summary["completed"] is False and summary["diverged"] is True
     assert (out / "snapshots" / "last_good.vtu").is_file()
     assert not (out / "snapshots" / "final.vtu").exists()
 
@@ -183,7 +183,7 @@ def test_unstable_time_step_is_refused(tmp_path, capsys):
     rc = cli(["run", str(MODEL_CAGE), "--out", str(tmp_path / "r"), "--quiet",
               *sum((["--set", o] for o in COARSE + ["solver.kind=rk4", "solver.dt_s=0.01"]),
                    [])])
-    assert rc == 3
+    assert rc == 2  # unusable input, refused before anything is compiled
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "solver.dt_s" in err[0] and "stability limit" in err[0]
 
@@ -211,7 +211,7 @@ def test_sigterm_stops_a_run_and_keeps_its_files(tmp_path):
     assert "interrupted after step" in err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["interrupted"] is True and summary["diverged"] is False
-    assert summary["converged"] is False
+    assert summary["completed"] is False
     rows = (out / "timeseries.csv").read_text().splitlines()
     assert len(rows) >= 3  # header, t = 0 and at least one interval
     assert (out / "snapshots" / "last_good.vtu").is_file()

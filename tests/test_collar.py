@@ -200,7 +200,7 @@ def test_free_collar_heaves_and_pitches_with_a_long_wave(tmp_path, floating):
                    "check_interval": 100, "shielding_interval": 10_000_000},
         "output": {"snapshots": 0}})
     summary = run_scene(scene, tmp_path / "waves", quiet=True, threads=1)
-    assert summary["converged"], summary["message"]
+    assert summary["completed"], summary["message"]
     with open(tmp_path / "waves" / "timeseries.csv") as fh:
         rows = [r for r in csv.DictReader(fh) if float(r["time_s"]) >= 16.0]  # two periods
     heave = np.array([float(r["collar_heave_m"]) for r in rows])

@@ -55,7 +55,7 @@ def no_taichi(monkeypatch):
 
     monkeypatch.setattr(run_mod, "run_scene", forbidden)
     monkeypatch.setattr(runtime_mod, "init", forbidden)
-    monkeypatch.setattr(system_mod, "CageSystem", forbidden)
+    monkeypatch.setattr(system_mod, "make_simulation", forbidden)
 
 
 def cli(capsys, tmp_path, data: dict, command: str = "run", *extra: str):

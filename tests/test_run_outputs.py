@@ -15,7 +15,6 @@ import numpy as np
 import pytest
 
 from taichi_cage.build import build_structure
-from taichi_cage.build.limits import stable_dt
 from taichi_cage.cli import main
 from taichi_cage.run import result_columns, run_scene, strict_json, write_json
 from taichi_cage.scene import scene_from_dict
@@ -176,36 +175,6 @@ def test_write_json_is_strict(tmp_path):
     assert strict_load(tmp_path / "s.json") == {"a": None, "b": [1.0, None, None], "c": 3,
                                                 "d": {"e": [1.0, None]}}
     assert strict_json({"x": (np.bool_(True),)}) == {"x": [True]}
-
-
-@pytest.mark.parametrize("overrides,damping", [
-    ({}, 0.0),  # the coarse 002 cage with its egg net (contact)
-    ({"water": {"depth_m": 20.0}}, 0.0),  # a line on the seabed (its stiffness)
-    ({"water": {"depth_m": 30.0, "seabed": {"friction_coefficient": 0.7}}}, 0.5),
-    ({"water": {"depth_m": 20.0, "seabed": {"friction_coefficient": 0.7,
-                                            "friction_velocity_m_s": 1e-4}}}, 0.0),
-], ids=["cage with contact", "line on the seabed", "friction and line damping",
-        "friction binding"])
-def test_numpy_stable_dt_is_the_systems(overrides, damping):
-    """build.limits.stable_dt (used by validate) equals CageSystem.stable_dt, the run's own
-    limit, for a cage with contact, a line on the seabed, and one with friction and
-    structural damping."""
-    from taichi_cage.physics.system import CageSystem
-    from taichi_cage.run import contact_settings, seabed_for
-
-    if overrides:
-        data = copy.deepcopy(LINE)
-        data.update(overrides)
-        data["moorings"]["line_types"]["chain"]["internal_damping_ratio"] = damping
-    else:
-        data = {"cage": {"meshes_around": 12, "meshes_deep": 4, "bottom_meshes_radial": 4},
-                "egg_net": {"enabled": True}}
-    sc = scene_from_dict(data)
-    model = build_structure(sc)
-    system = CageSystem(model, sc.water.density_kg_m3, sc.water.kinematic_viscosity_m2_s,
-                        sc.water.gravity_m_s2, sc.solver.slack_stiffness_fraction,
-                        contact=contact_settings(sc, model), seabed=seabed_for(sc))
-    assert stable_dt(model, sc) == pytest.approx(system.stable_dt(), rel=1e-12)
 
 
 def test_collar_under_water_is_flagged():

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-#: sea water at 15 °C (docs/physics.md §1: conventions)
+#: sea water at 15 °C (docs/physics.md §1.2)
 SEA_WATER_DENSITY = 1025.0
 SEA_WATER_VISCOSITY = 1.19e-6
 GRAVITY = 9.81
@@ -21,7 +21,7 @@ GRAVITY = 9.81
 
 @dataclass(frozen=True)
 class ContactOptions:
-    """Penalty contact between the tagged nets (docs/physics.md §6)."""
+    """Penalty contact between the tagged nets (docs/physics.md §11)."""
     thickness_m: float
     depth_m: float  # how far behind a panel a node is still pushed back (side memory)
     stiffness: float | str  # N/m per contact, or "auto" (a fraction of the node's Σ EA/l)
@@ -31,7 +31,7 @@ class ContactOptions:
 
 @dataclass(frozen=True)
 class SeabedOptions:
-    """Flat seabed at z = −depth (MoorDyn's penalty model, Hall 2015; docs/physics.md §7)."""
+    """Flat seabed at z = −depth (MoorDyn's penalty model, Hall 2015; docs/physics.md §10)."""
     depth_m: float
     stiffness_Pa_m: float
     damping_Pa_s_m: float
@@ -41,7 +41,7 @@ class SeabedOptions:
 
 @dataclass(frozen=True)
 class ShieldingOptions:
-    """How the flow is slowed behind net layers (002 eq. 10; docs/physics.md §4)."""
+    """How the flow is slowed behind net layers (002 eq. 10; docs/physics.md §6)."""
     kind: str = "none"  # kim2009 | constant | none
     factor: float = 0.85  # velocity factor per layer for ``constant``
     egg_net_shields: bool = True
@@ -52,7 +52,7 @@ class PhysicsOptions:
     water_density: float = SEA_WATER_DENSITY
     viscosity: float = SEA_WATER_VISCOSITY
     gravity: float = GRAVITY
-    #: fraction of EA a slack tension-only bar keeps (a regularisation, docs/physics.md §2.1)
+    #: fraction of EA a slack tension-only bar keeps (a regularisation, docs/physics.md §2.2)
     slack_stiffness_fraction: float = 0.0
     current_speed_m_s: float = 0.0
     current_direction_deg: float = 0.0  # towards +x at 0°, +y at 90°

@@ -32,7 +32,7 @@ def spring_node_stiffness(model: Model) -> np.ndarray:
 
 def seabed_contact_area(model: Model) -> np.ndarray:
     """The seabed contact area a node stands for: diameter × length of the bars it carries
-    (half of each), as in MoorDyn (docs/physics.md §7)."""
+    (half of each), as in MoorDyn (docs/physics.md §10.1)."""
     area = np.zeros(model.n_nodes)
     if model.n_springs:
         share = 0.5 * model.drag_width_m * model.rest_length_m

@@ -1,5 +1,5 @@
 """Enclosed volume of the cage by tetrahedra, in a kernel (002 §2.3, after Huang et al. 2006;
-docs/physics.md §9)."""
+docs/physics.md §12)."""
 
 
 import numpy as np

@@ -1,5 +1,5 @@
 """Linear waves on a uniform current (001 §2.1, eqs. 1-6) and irregular seas from a JONSWAP
-spectrum (003 §2; PHYSICS.md §3).
+spectrum (003 §2; docs/physics.md §7.5).
 
 A sea is a sum of linear components travelling along one direction in water of depth d on a
 current U along that direction. Component i has amplitude a_i, apparent (fixed-frame) angular
@@ -166,7 +166,8 @@ def regular_wave(height_m: float, period_s: float, depth_m: float, current_m_s: 
 
 
 def jonswap_spectrum(omega, hs_m: float, tp_s: float, gamma: float = 3.3) -> np.ndarray:
-    """JONSWAP S(ω) [m² s] (PHYSICS.md §3, Goda's normalisation):
+    """JONSWAP S(ω) [m² s] (docs/physics.md §7.5; DNV-RP-C205's
+    normalising factor):
     S = (1 − 0.287 ln γ) S_PM γ^exp(−(ω−ω_p)²/(2σ²ω_p²)), σ = 0.07 (ω ≤ ω_p) / 0.09,
     S_PM = 5/16 Hs² ω_p⁴ ω⁻⁵ exp(−5/4 (ω_p/ω)⁴)."""
     w = np.asarray(omega, float)

@@ -53,7 +53,7 @@ def seabed_options(scene: Scene) -> SeabedOptions | None:
 
 def contact_options(scene: Scene) -> ContactOptions | None:
     """Contact between the nets, or None when the scene has no egg net. ``hertz002``: 002
-    eqs. 12-13 from the two twines (docs/physics.md §6)."""
+    eqs. 12-13 from the two twines (docs/physics.md §11.2)."""
     if not scene.egg_net.enabled:
         return None
     from ..physics.forces.contact import hertz_alpha

@@ -1,5 +1,5 @@
 """Constant external loads per node (``Model.external_force_N``: a moored body's steady load),
-ramped with the current (docs/physics.md §8)."""
+ramped with the current (docs/physics.md §9.6)."""
 
 import taichi as ti
 

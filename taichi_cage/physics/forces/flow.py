@@ -1,4 +1,4 @@
-"""The water's velocity and acceleration at the nodes (docs/physics.md §4-5).
+"""The water's velocity and acceleration at the nodes (docs/physics.md §6-7).
 
 The current (a 0-D field set by the solver) times each node's shielding factor (the velocity
 left behind the net layers upstream of it, from :mod:`taichi_cage.physics.shielding`), plus,

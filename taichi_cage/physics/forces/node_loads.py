@@ -1,4 +1,4 @@
-"""Loads on the mass points themselves (docs/physics.md §3.1-3.2, 000 eqs. 7-12, 001 eqs.
+"""Loads on the mass points themselves (docs/physics.md §4, §5.4-5.5; 000 eqs. 7-12, 001 eqs.
 9-16): weight in air; buoyancy ``ρ V g`` times the wetted fraction (nodes dry out over the 5 cm
 surface band, floating tubes by their submerged circular segment); in waves, Morison inertia
 ``(ρ V + m_a) Du/Dt``; spheres (knots, sinkers) ``½ ρ C_d A |V| V``."""

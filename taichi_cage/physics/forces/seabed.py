@@ -1,4 +1,4 @@
-"""A flat seabed at z = −depth (docs/physics.md §7): MoorDyn's penalty model (Hall 2015) — a
+"""A flat seabed at z = −depth (docs/physics.md §10): MoorDyn's penalty model (Hall 2015) — a
 node below it is pushed up by (k δ − c v_z) × its contact area — and optional Coulomb friction
 μ N against the horizontal velocity, regularised linearly below ``friction_velocity_m_s``
 (DNV-OS-E301's seabed friction)."""

@@ -1,5 +1,5 @@
 """Springs: axial tension of bars, ropes and mooring segments, and the bars' drag
-(docs/physics.md §2-3).
+(docs/physics.md §2, §5.2).
 
 Each spring is evaluated once per force evaluation (:meth:`SpringForces.evaluate`, a
 parallel loop over springs): its tension vector on its first end into ``tension`` and the half
@@ -23,7 +23,7 @@ from .wetting import wet_fraction, wetted
 
 def axial_tension(strain, strain_rate, ea, ea2, ba, tension_only, slack, quadratic, damped):
     """Axial force (tension positive) of a spring at ``strain`` = l/l0 − 1 (docs/physics.md
-    §2.1): ``EA ε`` (plus ``EA₂ ε max(ε, 0)`` for a nonlinear line law, 001 eq. 27), plus
+    §2.2, §2.4): ``EA ε`` (plus ``EA₂ ε max(ε, 0)`` for a nonlinear line law, 001 eq. 27), plus
     structural damping ``BA ε̇`` (MoorDyn's internal damping) unless the spring is a slack
     tension-only one; a slack tension-only spring keeps ``slack`` × its force (a documented
     regularisation). Written in plain arithmetic (no branches on values), so the same code

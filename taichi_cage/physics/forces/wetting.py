@@ -1,4 +1,4 @@
-"""How much of a node (or a bar's midpoint) is under water (docs/physics.md §3.2)."""
+"""How much of a node (or a bar's midpoint) is under water (docs/physics.md §4.2-4.3)."""
 
 import math
 
