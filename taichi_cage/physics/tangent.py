@@ -78,12 +78,17 @@ class Tangent:
         kq = k[q, slot]
         n = cs.pair_n.to_numpy()[q, slot]
         w = cs.pair_w.to_numpy()[q, slot]
+        lam = cs.pair_l.to_numpy()[q, slot]
         verts = cs.tri.to_numpy()[cs.cand.to_numpy()[q, slot]]
         nn = kq[:, None, None] * n[:, :, None] * n[:, None, :]  # k_eff n nᵀ
         nodes = np.concatenate([q[:, None], verts], axis=1)  # (pairs, 4): q, v0, v1, v2
-        coef = np.concatenate([-np.ones((len(q), 1)), w], axis=1)  # f_q ~ −N, f_v ~ +w_v N
-        # ∂f_a/∂x_b = −c_a c_b N with c = (−1, w): (q,q) −N, (q,v) +w N, (v,u) −w w N
-        cc = -coef[:, :, None] * coef[:, None, :]
+        # forces on (q, v) carry (1, −w) × f_q; f_q depends on (x_q, x_v) through −d with
+        # coefficients (1, −λ): ∂f_a/∂x_b = −r_a c_b N, r = (1, −w), c = (1, −λ):
+        # (q,q) −N, (q,v) +λ_v N, (v,q) +w_v N, (v,u) −w_v λ_u N
+        ones = np.ones((len(q), 1))
+        r = np.concatenate([ones, -w], axis=1)
+        c = np.concatenate([ones, -lam], axis=1)
+        cc = -r[:, :, None] * c[:, None, :]
         blocks = cc[:, :, :, None, None] * nn[:, None, None]
         rows, cols, keep = self._blocks(np.repeat(nodes[:, :, None], 4, axis=2),
                                         np.repeat(nodes[:, None, :], 4, axis=1))

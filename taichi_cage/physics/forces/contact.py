@@ -120,6 +120,7 @@ class ContactSet:
         self.pair_k = ti.field(real, (n, MAX_CANDIDATES))
         self.pair_n = ti.Vector.field(3, real, (n, MAX_CANDIDATES))
         self.pair_w = ti.Vector.field(3, real, (n, MAX_CANDIDATES))
+        self.pair_l = ti.Vector.field(3, real, (n, MAX_CANDIDATES))
 
         runtime.upload(self.side, side)
         runtime.upload(self.group, group)
@@ -235,8 +236,8 @@ class ContactSet:
     def _raw(self, q, t, X):
         """Penetration force of node q against panel t's plane (before edge blending), the
         barycentric weights of its projection, the edge-blend weight s, the signed distance
-        d on q's side (d = 1e30 when out of range), the pair's stiffness and the panel's
-        outward normal."""
+        d on q's side (d = 1e30 when out of range), the pair's stiffness, the panel's
+        outward normal and the projection's barycentric coordinates (unclipped)."""
         a = X[self.tri[t][0]]
         b = X[self.tri[t][1]]
         c = X[self.tri[t][2]]
@@ -248,6 +249,7 @@ class ContactSet:
         d = 1e30
         k_pair = 0.0
         normal = vec3(0.0, 0.0, 0.0)
+        lam = vec3(0.0, 0.0, 0.0)
         if nn > 1e-14:
             n_out = -n / nn  # builders wind panels so that −(b−a)×(c−a) points outward
             dist = (X[q] - a).dot(n_out)
@@ -279,13 +281,14 @@ class ContactSet:
                     if fade < 1.0:
                         k_pair -= k * pen / (DEPTH_FADE * self.depth)
                     normal = n_out
-        return f, w, s, d, k_pair, normal
+                    lam = vec3(wa, wb, wc)
+        return f, w, s, d, k_pair, normal, lam
 
     @ti.func
     def _blend_total(self, q, X):
         total = 0.0
         for k in range(self.cand_n[q]):
-            f, w, s, d, kp, nrm = self._raw(q, self.cand[q, k], X)
+            f, w, s, d, kp, nrm, lam = self._raw(q, self.cand[q, k], X)
             total += s
         return ti.max(total, 1.0)
 
@@ -305,7 +308,7 @@ class ContactSet:
         still counts with a weight falling linearly to zero, and each node's panel weights are
         normalised to sum to at most one: the force stays continuous when a node slides from
         one panel to the next (a hard in/out test makes it jump, and relaxation then stalls)."""
-        f, w, s, d, kp, nrm = self._raw(q, t, X)
+        f, w, s, d, kp, nrm, lam = self._raw(q, t, X)
         if s > 0.0:
             f *= s / self.blend[q]
         return f, w, d
@@ -329,21 +332,24 @@ class ContactSet:
     @ti.func
     def tangent(self, X):
         """Per candidate pair at state X (after :meth:`prepass`): the effective stiffness
-        k_eff = −∂(push)/∂d × s / blend of an active pair, its panel's normal and vertex
-        weights. With the normal and the blend held fixed (docs/physics.md §11), the penalty
-        force f_q on node q and −w_v f_q on the panel's vertices have
-        ∂f_q/∂x_q = −k_eff n nᵀ, ∂f_q/∂x_v = ∂f_v/∂x_q = w_v k_eff n nᵀ and
-        ∂f_v/∂x_u = −w_v w_u k_eff n nᵀ (assembled by the Newton solver)."""
+        k_eff = −∂(push)/∂d × s / blend of an active pair, its panel's normal, reaction
+        weights w and the projection's barycentric coordinates λ. With the normal and the
+        blend held fixed (docs/physics.md §13.7), the penalty force f_q on node q and
+        −w_v f_q on the panel's vertices have ∂f_q/∂x_q = −k_eff n nᵀ,
+        ∂f_q/∂x_v = λ_v k_eff n nᵀ (the plane's height at the projection moves by λ_v),
+        ∂f_v/∂x_q = w_v k_eff n nᵀ and ∂f_v/∂x_u = −w_v λ_u k_eff n nᵀ (assembled by the
+        Newton solver)."""
         for q in range(self.n):
             for k in range(MAX_CANDIDATES):
                 self.pair_k[q, k] = 0.0
             if self.group[q] > 0:
                 for k in range(self.cand_n[q]):
-                    f, w, s, d, kp, nrm = self._raw(q, self.cand[q, k], X)
+                    f, w, s, d, kp, nrm, lam = self._raw(q, self.cand[q, k], X)
                     if s > 0.0 and d < 1e29:
                         self.pair_k[q, k] = kp * s / self.blend[q]
                         self.pair_n[q, k] = nrm
                         self.pair_w[q, k] = w
+                        self.pair_l[q, k] = lam
 
     @ti.kernel
     def stats(self, X: ti.template()):
@@ -356,7 +362,7 @@ class ContactSet:
         self.max_pen[None] = 0.0
         for q in range(self.n):
             for k in range(self.cand_n[q]):
-                f, w, s, d, kp, nrm = self._raw(q, self.cand[q, k], X)
+                f, w, s, d, kp, nrm, lam = self._raw(q, self.cand[q, k], X)
                 if d < 1e29:
                     self.n_active[None] += 1
                     if s >= 1.0:

@@ -1,0 +1,215 @@
+"""Newton statics (solvers/newton.py, docs/physics.md §13.7): the tangent of every force
+component against finite differences of the force kernel, a steady state that does not depend
+on round-off, agreement with the relaxation, and the spring law's one definition (the numpy
+reporter equals the kernel's stored spring forces, damping included)."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+from sim_helpers import simulation
+from test_contact import _two_panels
+
+from taichi_cage.build import build_structure
+from taichi_cage.build.primitives import chain, net_panel
+from taichi_cage.physics.forces.springs import spring_tensions
+from taichi_cage.physics.system import make_simulation
+from taichi_cage.physics.tangent import Tangent
+from taichi_cage.scene import load_scene
+from taichi_cage.scene.options import physics_options
+from taichi_cage.scene.schema import Twine
+from taichi_cage.solvers import Monitor, make_solver
+
+ROOT = Path(__file__).resolve().parents[1]
+MODEL_CAGE = ROOT / "scenes" / "model_cage.yaml"
+MEDITERRANEAN = ROOT / "scenes" / "mediterranean_tuna_50m.yaml"
+
+
+def _net_in_current():
+    """A net panel 2 cm below the surface (its top row in the wetting band), knots as spheres,
+    Choo & Casarella C_n, edges held, in an oblique current; nodes jiggled so that some bars
+    are slack (the regularised tension-only law) and every bar is oblique to the flow."""
+    model = net_panel(3.0, 2.0, 6, 4, Twine(knot_diameter_m=0.012), centre=(0.0, 0.0, -1.02),
+                      fixed="edges", reynolds_cd=True)
+    sim = simulation(model, 1e-3)
+    sim.set_current([0.4, 0.15, 0.0])
+    x = model.position_m + np.random.default_rng(3).normal(0, 0.03, model.position_m.shape)
+    return sim, np.where(model.fixed[:, None], model.position_m, x)
+
+
+def _soft_net_in_current():
+    """The same net with a twine modulus of 1 MPa: its springs are as soft as the drag's own
+    dependence on the bars' orientation, so the drag blocks (Choo & Casarella's slope
+    included) dominate the tangent instead of hiding behind EA/l."""
+    model = net_panel(3.0, 2.0, 6, 4, Twine(youngs_modulus_Pa=1e6), centre=(0.0, 0.0, -3.0),
+                      fixed="edges", reynolds_cd=True)
+    sim = simulation(model)
+    sim.set_current([0.4, 0.15, 0.0])
+    x = model.position_m + np.random.default_rng(9).normal(0, 0.05, model.position_m.shape)
+    return sim, np.where(model.fixed[:, None], model.position_m, x)
+
+
+def _line_on_the_seabed():
+    """A chain with the 001 quadratic line law, stretched, half of it pressed into a seabed."""
+    base = chain([0.0, 0.0, -20.2], [30.0, 0.0, -5.0], 12, 32.0, 5e6, 20.0, 20.0 / 7850.0,
+                 drag_width_m=0.05)
+    model = dataclasses.replace(base, quadratic_stiffness_N=np.full(base.n_springs, 4e6))
+    sim = simulation(model, seabed={"depth_m": 20.0, "stiffness_Pa_m": 3e6,
+                                    "damping_Pa_s_m": 3e5})
+    sim.set_current([0.3, 0.0, 0.0])
+    x = model.position_m.copy()
+    x[:, 0] *= 1.12  # stretched (quadratic law active)
+    x[1:-1, 2] += np.random.default_rng(4).normal(0, 0.05, len(x) - 2)
+    x[1:5, 2] = -20.0 - np.random.default_rng(6).uniform(0.01, 0.05, 4)  # on the seabed
+    return sim, x
+
+
+def _nets_in_contact():
+    """The egg-net panel 1 cm above the cage-net panel (inside the 5 cm contact layer), both
+    free to move, jiggled by 0.2 mm: node-panel pairs active both ways with their reactions."""
+    model, _, _ = _two_panels(0.01, lower_fixed=False)
+    sim = simulation(model, contact={"thickness_m": 0.05, "depth_m": 0.3,
+                                     "stiffness": 2e4, "rebuild_interval": 1})
+    x = model.position_m + np.random.default_rng(5).normal(0, 2e-4, model.position_m.shape)
+    return sim, x
+
+
+@pytest.mark.parametrize("case", [_net_in_current, _soft_net_in_current, _line_on_the_seabed,
+                                  _nets_in_contact],
+                         ids=["net in current", "soft net in current", "line on the seabed",
+                              "nets in contact"])
+def test_tangent_matches_finite_differences(case):
+    """∂F/∂x assembled from the components' blocks equals central differences of the force
+    kernel (h = 1e-6 m: truncation ~h² × F''' and round-off ~1e-16 |F| / h, both far below
+    the 1e-5 of the largest entry allowed)."""
+    sim, x = case()
+    sim.set_state(x)
+    tangent = Tangent(sim)
+    sim.evaluate_forces(1.0, 0)
+    k = tangent.matrix().toarray()
+    if sim.contact is not None:
+        assert np.count_nonzero(sim.contact.pair_k.to_numpy()) > 10  # contact really active
+    if sim.seabed is not None:
+        assert np.count_nonzero(x[:, 2] < -20.0) >= 3  # some nodes pressed into the seabed
+
+    def force(y):
+        sim.set_state(y)
+        sim.evaluate_forces(1.0, 0)
+        return tangent.free_vector(sim.force.to_numpy())
+
+    free = np.flatnonzero(tangent.free)
+    h = 1e-6
+    fd = np.zeros_like(k)
+    for c in range(tangent.n_dof):
+        xp, xm = x.copy(), x.copy()
+        xp[free[c // 3], c % 3] += h
+        xm[free[c // 3], c % 3] -= h
+        fd[:, c] = (force(xp) - force(xm)) / (2 * h)
+    if sim.contact is not None:
+        # docs/physics.md §13.7: the panel's normal and the edge-blend weights are held fixed.
+        # For nearly parallel panels the normal-normal (here z-z) part is then what they
+        # carry; the blend weights' change as a tilting panel moves a node's projection is
+        # left out, a term of relative size pen · gap / (EDGE_BLEND h²) (pen 4 cm into the
+        # layer, gap 1 cm, h the 0.4 m mesh: 1 %); a missing penalty block would be 100 %
+        from taichi_cage.physics.forces.contact import EDGE_BLEND
+
+        zz = np.arange(2, tangent.n_dof, 3)
+        k, fd = k[np.ix_(zz, zz)], fd[np.ix_(zz, zz)]
+        scale = np.abs(fd).max()
+        assert scale > 1e3  # the penalty's stiffness dominates these entries
+        held = 0.04 * 0.01 / (EDGE_BLEND * 0.4**2)
+        assert np.abs(k - fd).max() / scale < 2 * held
+        return
+    err = np.abs(k - fd).max() / np.abs(fd).max()
+    assert err < 1e-5, err
+
+
+def _steady(scene, x0=None):
+    model = build_structure(scene)
+    if x0 is not None:
+        model = dataclasses.replace(model, position_m=x0)
+    sim = make_simulation(model, physics_options(scene))
+    result = make_solver(scene.solver.kind).run(sim, scene, Monitor(sim, scene, quiet=True))
+    assert result.converged, result.message
+    return model, sim, result
+
+
+@pytest.mark.parametrize("scene_file,sets", [
+    # the 16 × 6 × 6 model cage at 0.3 m/s: the relaxation stalled on it on one CPU
+    (MODEL_CAGE, ["cage.meshes_around=16", "cage.meshes_deep=6", "cage.bottom_meshes_radial=6",
+                  "current.speed_m_s=0.3"]),
+    # the moored 50 m cage on a coarse grid, at rest: eight lines, seabed, floating collar
+    (MEDITERRANEAN, ["cage.meshes_around=16", "cage.meshes_deep=3",
+                     "cage.bottom_meshes_radial=3", "cage.lower_edge_sinkers.count=16",
+                     "cage.lower_edge_sinkers.weight_in_water_N=801.75", "waves.kind=none",
+                     "current.speed_m_s=0", "solver.kind=steady"]),
+], ids=["model cage in current", "moored cage"])
+def test_steady_state_does_not_depend_on_round_off(scene_file, sets):
+    """Every initial position perturbed by a random 1e-9 relative: the same steady state,
+    positions within 1 mm and volume within 0.01 pp (as on another CPU, whose last bits
+    differ)."""
+    scene = load_scene(scene_file, sets + ["output.snapshots=0"])
+    model, sim, _ = _steady(scene)
+    x0 = model.position_m * (1 + 1e-9 * np.random.default_rng(11).standard_normal(
+        model.position_m.shape))
+    _, sim2, _ = _steady(scene, x0)
+    assert np.abs(sim.positions() - sim2.positions()).max() < 1e-3
+    if model.volume_rings.size:
+        v0 = make_simulation(model, physics_options(scene)).volume_m3()
+        assert abs(sim.volume_m3() - sim2.volume_m3()) / v0 < 1e-4
+
+
+def test_newton_and_relaxation_find_the_same_balance():
+    """The coarse model cage at 0.3 m/s: Newton's balance (strict relative stop) and the
+    relaxation's (1 N, well inside the net's loads) agree within 0.1 pp of volume and 1 cm
+    of position, the relaxation's loose stop being the difference."""
+    sets = ["cage.meshes_around=12", "cage.meshes_deep=4", "cage.bottom_meshes_radial=3",
+            "current.speed_m_s=0.3", "output.snapshots=0"]
+    _, newton, res = _steady(load_scene(MODEL_CAGE, sets))
+    model, relax, _ = _steady(load_scene(MODEL_CAGE, sets + ["solver.kind=relaxation"]))
+    v0 = make_simulation(model, physics_options(load_scene(MODEL_CAGE, sets))).volume_m3()
+    assert abs(newton.volume_m3() - relax.volume_m3()) / v0 < 1e-3
+    assert np.abs(newton.positions() - relax.positions()).max() < 0.01
+    assert res.extra["max_relative_residual"] < 1e-6  # and it reports its own stop
+
+
+def test_stop_is_relative_to_each_nodes_load():
+    """With the default relative stop every node's residual is below 1e-6 of its own load
+    (the PET-light nodes included), far below what an absolute 1 N stop allows."""
+    scene = load_scene(MODEL_CAGE, ["cage.meshes_around=12", "cage.meshes_deep=4",
+                                    "cage.bottom_meshes_radial=3", "current.speed_m_s=0.3"])
+    model, sim, res = _steady(scene)
+    sim.evaluate_forces(1.0, 0)
+    f = np.linalg.norm(sim.force.to_numpy(), axis=1)[~model.fixed]
+    own = scene.water.gravity_m_s2 * (model.mass_kg + scene.water.density_kg_m3
+                                      * model.volume_m3)[~model.fixed]
+    load = own + np.linalg.norm(sim.hydro.to_numpy(), axis=1)[~model.fixed]
+    assert np.all(f < 1e-6 * load)
+    assert res.extra["stop_criterion"] == "relative residual and increment"
+
+
+def test_numpy_spring_tensions_are_the_kernels_with_damping():
+    """The one tension law: the numpy reporter (``spring_tensions`` with velocities) equals
+    the tension the kernel applies, for a line with internal damping moving, slack segments
+    included."""
+    base = chain([0.0, 0.0, -10.0], [8.0, 0.0, -12.0], 10, 10.0, 5e5, 2.0, 0.0)
+    model = dataclasses.replace(base, axial_damping_Ns=np.full(base.n_springs, 300.0))
+    sim = simulation(model, 1e-3)
+    rng = np.random.default_rng(8)
+    x = model.position_m + rng.normal(0, 0.2, model.position_m.shape)
+    v = rng.normal(0, 0.5, model.position_m.shape)
+    v[model.fixed] = 0.0
+    sim.set_state(x, v)
+    sim.evaluate_forces(1.0, 1)
+    d = x[model.springs[:, 1]] - x[model.springs[:, 0]]
+    e = d / np.linalg.norm(d, axis=1)[:, None]
+    kernel = np.einsum("ij,ij->i", sim.springs.tension.to_numpy(), e)
+    numpy_t = spring_tensions(model, x, v, sim.slack)
+    assert np.any(numpy_t < 0) and np.any(numpy_t > 0)  # slack and taut segments
+    damping = spring_tensions(model, x, v, sim.slack) - spring_tensions(model, x, None,
+                                                                         sim.slack)
+    assert np.abs(damping).max() > 10.0  # the damping term is really in play
+    assert np.allclose(kernel, numpy_t, rtol=1e-12, atol=1e-9 * np.abs(numpy_t).max())
