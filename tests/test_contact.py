@@ -70,6 +70,7 @@ def test_contact_forces_sum_to_zero():
     f = sysm.force.to_numpy()
     stats = sysm.contact_stats()
     assert stats["contacts"] > 10
+    assert not stats["contact_overflow"]
     contact_part = np.abs(f).sum()
     assert np.abs(f.sum(axis=0)).max() < 1e-12 * contact_part
 
@@ -88,6 +89,7 @@ def test_panels_pushed_together_rest_at_contact_thickness():
                              "output": {"progress_interval_s": 1e9}})
     result = make_solver("steady").run(sysm, scene, Monitor(sysm, scene, quiet=True))
     assert result.converged, result.message
+    assert not sysm.contact_stats()["contact_overflow"]
     x = sysm.positions()
     gap = x[up.ravel(), 2] - (-5.0)
     w = model.mass_kg[up.ravel()] * 9.81  # weight of each upper node (no volume: no buoyancy)
@@ -97,22 +99,41 @@ def test_panels_pushed_together_rest_at_contact_thickness():
     assert np.all(give < w / k * 1.01), (give.max(), w[0] / k)
 
 
-def test_side_memory_stops_tunnelling():
-    """A panel thrown at the other one fast enough to cross it within one step is pushed back
-    to its own side (symplectic Euler, no drag)."""
-    model, low, up = _two_panels(0.06, mass=0.2)
-    sysm = _system(model, thickness=0.05, depth=0.5, stiffness=2e4)
-    v = np.zeros_like(model.position_m)
-    v[up.ravel(), 2] = -8.0  # 8 m/s down: crosses the 6 cm gap in under 1 ms
-    sysm.set_state(model.position_m, v)
+def _throw(depth):
+    """An upper panel 3 mm above its contact layer (thickness 5 mm) thrown down at 30 mm a
+    step (symplectic Euler at 0.9 of the stable step): in its first step every node jumps
+    from outside the layer, where no force acts, to 22 mm behind the lower panel. Returns
+    the upper nodes' heights after each of 400 steps."""
+    thickness = 0.005
+    model, low, up = _two_panels(thickness + 0.003, mass=0.2)
+    sysm = _system(model, thickness=thickness, depth=depth, stiffness=2e4)
     dt = 0.9 * sysm.stable_dt()
+    v = np.zeros_like(model.position_m)
+    v[up.ravel(), 2] = -0.03 / dt
+    sysm.set_state(model.position_m, v)
+    z = []
     for _ in range(400):
         sysm.contact.build(sysm.x)
         sysm.se_step(sysm.x, sysm.v, sysm.xa, sysm.va, dt, 1.0)
         sysm.x.copy_from(sysm.xa)
         sysm.v.copy_from(sysm.va)
-    x = sysm.positions()
-    assert np.all(x[up.ravel(), 2] > -5.0)
+        z.append(sysm.positions()[up.ravel(), 2])
+        assert not sysm.contact.overflow[None]
+    return np.array(z)
+
+
+def test_side_memory_stops_tunnelling():
+    """A node that crossed the other net within one step is still pushed back to its own
+    side: the side memory (``depth`` 0.2 m behind the panel) catches the 22 mm crossing.
+    Control: with a memory of only 10 mm (still twice the contact layer, so the broad phase
+    sees the panel), the same throw tunnels through and keeps going."""
+    z = _throw(depth=0.2)
+    assert np.all(z[0] < -5.0 - 0.02), "the throw did not cross in one step"
+    assert np.all(z[-1] > -5.0), "tunnelled through with the side memory"
+    assert z.min() > -5.0 - 0.2
+    control = _throw(depth=0.01)
+    assert np.all(control[0] < -5.0 - 0.02)
+    assert np.all(control[-1] < -5.0 - 1.0), "the control run without memory did not tunnel"
 
 
 def test_hash_finds_exactly_the_brute_force_pairs():
@@ -157,6 +178,74 @@ def test_egg_net_hangs_at_its_height_in_still_water(coarse_egg_runs, case):
     assert abs(s["egg_net_bottom_depth_upstream_m"] - h) < 0.01 * h
     assert abs(s["egg_net_bottom_depth_downstream_m"] - h) < 0.01 * h
     assert s["contacts"] == 0
+    assert not s["contact_overflow"]
+
+
+def segment_crossings(p0, p1, tri_xyz):
+    """How many of the triangles (M, 3, 3) each segment p0[i] → p1[i] passes through
+    (Möller–Trumbore, 0 < t < 1, inside the triangle), independent of the contact code."""
+    a, b, c = tri_xyz[:, 0], tri_xyz[:, 1], tri_xyz[:, 2]
+    e1, e2 = b - a, c - a  # (M, 3)
+    d = p1 - p0  # (N, 3)
+    h = np.cross(d[:, None, :], e2[None, :, :])  # (N, M, 3)
+    det = np.einsum("nmk,mk->nm", h, e1)
+    ok = np.abs(det) > 1e-14
+    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+    s = p0[:, None, :] - a[None, :, :]
+    u = np.einsum("nmk,nmk->nm", s, h) * inv
+    q = np.cross(s, e1[None, :, :])
+    v = np.einsum("nk,nmk->nm", d, q) * inv
+    t = np.einsum("mk,nmk->nm", e2, q) * inv
+    hit = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 0) & (t < 1)
+    return hit.sum(axis=1)
+
+
+def net_crossings(model, x):
+    """Geometric penetration check of the egg net against the cage net, not trusting the
+    contact module: a horizontal segment from a point near the cage's axis to each free node
+    crosses the cage net once when the node is outside it and the egg net never when the
+    node is inside it. So a free egg-net node beside the cage net must cross the cage net's panels an odd number
+    of times and a free cage-net node in the egg net's band the egg net's panels zero times.
+    Returns (egg nodes inside the cage net, cage nodes outside the egg net)."""
+    comp = model.node_component
+    tri_c = model.triangle_component
+    cage_tris = x[model.triangles[tri_c == Component.CAGE_NET]]
+    egg_tris = x[model.triangles[tri_c == Component.EGG_NET]]
+    free = ~model.fixed
+    # egg-net nodes lifted above the cage net's top ring (near its flanks) are not beside it
+    below_top = x[:, 2] < x[comp == Component.CAGE_NET, 2].max()
+    egg = np.flatnonzero(free & (comp == Component.EGG_NET) & below_top)
+    egg_bottom = x[comp == Component.EGG_NET, 2].min()
+    cage = np.flatnonzero(free & (comp == Component.CAGE_NET) & (x[:, 2] > egg_bottom))
+    # start off the axis by an odd amount so no segment runs through a vertex or an edge
+    start = lambda p: np.column_stack([np.full(len(p), 0.0123), np.full(len(p), 0.0071),  # noqa: E731
+                                       p[:, 2]])
+    inside = egg[segment_crossings(start(x[egg]), x[egg], cage_tris) % 2 == 0]
+    outside = cage[segment_crossings(start(x[cage]), x[cage], egg_tris) > 0]
+    return inside, outside
+
+
+def test_geometric_penetration_check_finds_a_crossed_node():
+    """The check above on the undeformed coarse egg-net cage: nothing crossed; an egg-net node
+    moved 0.5 m inwards is found inside the cage net, a cage-net node moved 0.5 m outwards
+    outside the egg net."""
+    model = build_structure(load_scene(EGG_SCENE, COARSE_EGG))
+    x = model.position_m.copy()
+    inside, outside = net_crossings(model, x)
+    assert len(inside) == 0 and len(outside) == 0
+    comp = model.node_component
+    e = np.flatnonzero(~model.fixed & (comp == Component.EGG_NET))[5]
+    band = x[:, 2] > x[comp == Component.EGG_NET, 2].min()
+    c = np.flatnonzero(~model.fixed & (comp == Component.CAGE_NET) & band)[7]
+    moved = []
+    for i, sign in ((e, -1.0), (c, +1.0)):
+        y = x.copy()
+        r = np.hypot(y[i, 0], y[i, 1])
+        y[i, :2] *= (r + sign * 0.5) / r
+        moved.append(net_crossings(model, y))
+    assert moved[0][0].tolist() == [e] and len(moved[0][1]) == 0
+    # (the bulge of the cage net around the moved cage node may also put egg nodes inside it)
+    assert moved[1][1].tolist() == [c]
 
 
 def test_egg_net_in_current_is_symmetric_and_does_not_penetrate(coarse_egg_runs, mirror_error):
@@ -165,9 +254,14 @@ def test_egg_net_in_current_is_symmetric_and_does_not_penetrate(coarse_egg_runs,
     scene, s, out = coarse_egg_runs["current"]
     assert s["converged"], s["message"]
     assert s["contacts"] > 0
+    assert not s["contact_overflow"]
     assert s["max_penetration_m"] < s["contact_thickness_m"]
     x = read_snapshot(out / "snapshots" / "final.vtu").points
-    err = mirror_error(build_structure(scene).position_m, x)
+    model = build_structure(scene)
+    inside, outside = net_crossings(model, x)
+    assert len(inside) == 0, f"egg-net nodes inside the cage net: {inside}"
+    assert len(outside) == 0, f"cage-net nodes outside the egg net: {outside}"
+    err = mirror_error(model.position_m, x)
     # slack cage netting pressed by the egg net is nearly singular: round-off grows into
     # ~1e-3 D of asymmetry at the worst node (the cage alone stays within 1e-4 D)
     assert err < 2e-3 * scene.cage.diameter_m, err
