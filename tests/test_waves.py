@@ -252,19 +252,37 @@ def test_symplectic_euler_energy_does_not_grow(make_scene):
     assert abs(series[-10:].mean() - series[:10].mean()) < 0.02 * swing
 
 
+def response_frequency(t, y, f_lo, f_hi):
+    """Frequency of the oscillation in y(t), by least squares: a quadratic trend (the net
+    still settling) plus a sinusoid and its second harmonic (quadratic drag) at f, scanned
+    over [f_lo, f_hi] in steps of 1e-4 of the band's centre. On a clean record of n periods
+    this is accurate to far better than the periodogram's bin of 1/n."""
+    def misfit(f):
+        w = 2 * np.pi * f
+        a = np.column_stack([np.ones_like(t), t, t**2, np.cos(w * t), np.sin(w * t),
+                             np.cos(2 * w * t), np.sin(2 * w * t)])
+        c = np.linalg.lstsq(a, y, rcond=None)[0]
+        return float(((a @ c - y) ** 2).sum())
+
+    fs = np.arange(f_lo, f_hi, 1e-4 * (f_lo + f_hi) / 2)
+    return float(fs[np.argmin([misfit(f) for f in fs])])
+
+
 def test_cage_in_regular_waves_responds_at_the_wave_period(tmp_path):
     """Coarse model cage (rim held) on a 2 m deep tank, 0.1 m / 1 s waves on a 0.2 m/s
-    current, RK4: after the ramp the drag oscillates at the apparent wave frequency (the
-    spectral peak of the detrended drag series is at 1 Hz), and the summary carries
-    statistics after the ramp-up."""
+    current, RK4 for 10 s: after the ramp the drag oscillates at the apparent (fixed-frame)
+    wave frequency, 1 Hz, within 0.5 % — eight periods fitted resolve a 2 % error, and
+    the intrinsic frequency (no Doppler shift, 0.90 Hz here) is 10 % off — and the summary
+    carries statistics after the ramp-up."""
     import csv
     import json
 
     from taichi_cage.cli import main
+    from taichi_cage.physics.waves import regular_wave
 
     out = tmp_path / "waves"
     sets = ["cage.meshes_around=12", "cage.meshes_deep=4", "cage.bottom_meshes_radial=3",
-            "solver.kind=rk4", "solver.dt_s=2e-4", "solver.t_end_s=4", "solver.ramp_s=1",
+            "solver.kind=rk4", "solver.dt_s=2e-4", "solver.t_end_s=10", "solver.ramp_s=1",
             "solver.check_interval=125", "water.depth_m=2.0", "waves.kind=regular",
             "waves.height_m=0.1", "waves.period_s=1.0", "output.snapshots=0"]
     root = __import__("pathlib").Path(__file__).resolve().parents[1]
@@ -273,7 +291,7 @@ def test_cage_in_regular_waves_responds_at_the_wave_period(tmp_path):
     assert rc == 0
     summary = json.loads((out / "summary.json").read_text())
     stats = summary["statistics"]
-    assert stats["from_s"] == 1.0 and stats["samples"] == 120
+    assert stats["from_s"] == 1.0 and stats["samples"] == 360
     assert stats["volume_ratio"]["min"] < stats["volume_ratio"]["mean"] \
         < stats["volume_ratio"]["max"]
     with open(out / "timeseries.csv") as f:
@@ -283,6 +301,7 @@ def test_cage_in_regular_waves_responds_at_the_wave_period(tmp_path):
     # the net is still settling into the current (a slow drift): take the trend out
     wave_part = drag - np.polyval(np.polyfit(t, drag, 2), t)
     assert wave_part.std() > 0.02 * abs(drag.mean())  # a real oscillation
-    spec = np.abs(np.fft.rfft(wave_part))
-    freq = np.fft.rfftfreq(len(drag), t[1] - t[0])
-    assert abs(freq[np.argmax(spec)] - 1.0) < 1.0 / (t[-1] - t[0]) + 1e-9
+    intrinsic = regular_wave(0.1, 1.0, 2.0, 0.2).omega_r[0] / (2 * np.pi)
+    assert intrinsic < 0.9  # what a missing Doppler shift would give
+    f = response_frequency(t, drag, 0.8, 1.2)
+    assert abs(f - 1.0) < 0.005, f
