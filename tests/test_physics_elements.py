@@ -609,8 +609,10 @@ def test_line_internal_damping_decays_an_oscillation_at_its_rate():
     """A 1 kg mass in air on a taut 1 m line (EA = 1e4 N, so ω = 100 rad/s) with internal
     damping BA = 10 N·s (c = BA / l = 10 N·s/m, ζ = c / 2√(km) = 0.05): released 0.5 mm off
     its static position (the line stays taut: it hangs 0.98 mm stretched), its swing decays
-    as exp(−ζ ω t) (peak ratio over 5 periods within 1 %), at the damped frequency
-    ω √(1 − ζ²)."""
+    as exp(−ζ ω t) (peak ratio over 5 periods within 0.2 %, i.e. ζ within 0.13 %), at the
+    damped frequency ω √(1 − ζ²). Damping lengthens the period by only 0.125 %, so the period
+    is timed from interpolated zero crossings over 9 periods (to ~1e-6 s, far below the step
+    of 1e-5 s) and must be within 0.02 % of the damped one: the undamped period fails."""
     k, m, ba, zeta = 1e4, 1.0, 10.0, 0.05
     b = ModelBuilder(RHO, 1.0)
     top = b.add_nodes([[0.0, 0.0, 20.0]], Component.ROPE, fixed=True)  # above the water
@@ -627,9 +629,15 @@ def test_line_internal_damping_decays_an_oscillation_at_its_rate():
         s.se_steps_serial(10, dt, 0.0, 0.0)
         z.append(s.positions()[1, 2] - (19.0 - stretch))
     z = np.array(z)
+    t = (np.arange(len(z)) + 1) * 10 * dt
     peaks = [i for i in range(1, len(z) - 1) if z[i] < z[i - 1] and z[i] <= z[i + 1]]
     wd = 100.0 * math.sqrt(1 - zeta ** 2)
-    period = (peaks[5] - peaks[0]) * 10 * dt / 5
-    assert period == pytest.approx(2 * math.pi / wd, rel=0.01)
+    # upward zero crossings, linearly interpolated between samples
+    up = np.flatnonzero((z[:-1] < 0) & (z[1:] >= 0))
+    crossings = t[up] - z[up] * (t[up + 1] - t[up]) / (z[up + 1] - z[up])
+    assert len(crossings) >= 10
+    period = (crossings[9] - crossings[0]) / 9
+    assert period == pytest.approx(2 * math.pi / wd, rel=2e-4)
+    assert abs(period / (2 * math.pi / 100.0) - 1) > 1e-3  # the undamped period is resolved
     ratio = z[peaks[5]] / z[peaks[0]]
-    assert ratio == pytest.approx(math.exp(-zeta * 100.0 * 5 * 2 * math.pi / wd), rel=0.01)
+    assert ratio == pytest.approx(math.exp(-zeta * 100.0 * 5 * 2 * math.pi / wd), rel=2e-3)
