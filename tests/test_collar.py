@@ -13,6 +13,7 @@ import pytest
 from taichi_cage.build import build_structure
 from taichi_cage.components import Component
 from taichi_cage.output.snapshots import read_snapshot
+from taichi_cage.physics.system import SURFACE_BAND_M
 from taichi_cage.run import collar_motions, run_scene
 from taichi_cage.scene import scene_from_dict
 
@@ -20,8 +21,9 @@ RHO, G = 1025.0, 9.81  # sea water, PHYSICS.md conventions
 #: the 002 cage (Table 1 tubes, lower rim, bottom sinkers) on a coarse grid, collar free
 COARSE_FREE = {"meshes_around": 24, "meshes_deep": 4, "bottom_meshes_radial": 3,
                "upper_rim": {"free": True}}
-#: dried-out band above the surface of a node that is not a tube (physics/system.py)
-SURFACE_BAND_M = 0.05
+#: the README's claims: the draft within 0.1 % of the hydrostatic one, the long-wave heave
+#: and pitch within 0.3 % of the surface's
+DRAFT_REL, LONG_WAVE_REL = 1e-3, 3e-3
 
 
 def segment_fraction(h, r):
@@ -111,9 +113,10 @@ def test_free_collar_floats_at_the_hydrostatic_draft(floating):
     three-tube collar in still water: the collar settles where its pipes' submerged segments
     carry the weight of the collar plus the weight in water of everything below it. The
     analytic collar height h solves Σ_t ρ g A_t L_t f(h / r_t) = W (f the segment fraction);
-    the simulated collar's height (buoyancy-weighted over the tubes) is within 1 % of h in
-    draft, the tubes' segments at their heights carry W to 1e-6 (the net hangs from the inner
-    tube, which rolls the bracketed section inwards by a fraction of a degree), and the cage
+    the reported collar heave is within the README's 0.1 % of h in draft (the tubes' mean
+    heights, buoyancy-weighted, within 0.15 %: the section rolls), the tubes' segments at
+    their heights carry W to 1e-6 (the net hangs from the inner tube, which rolls the
+    bracketed section inwards by a fraction of a degree), and the cage
     stays symmetric: no pitch, no drift."""
     scene, m, summary, x, _ = floating
     assert summary["converged"], summary["message"]
@@ -143,13 +146,13 @@ def test_free_collar_floats_at_the_hydrostatic_draft(floating):
                                   / (radii[-1] - radii[0])))
     assert 0 < roll < 1
     r_mean = sum(cap * r for r, cap, _ in tubes) / cap_total
-    assert abs(h_sim - h) / (r_mean - h) < 0.01
+    assert abs(h_sim - h) / (r_mean - h) < 1.5 * DRAFT_REL
     lift = sum(cap * segment_fraction(z.mean(), r) for r, cap, z in tubes)
     assert lift == pytest.approx(weight, rel=1e-6)
     # outputs: the heave is the collar's rise; symmetric, so no pitch, surge or sway
     assert summary["collar_heave_m"] == pytest.approx(
         x[m.node_sets["collar.centreline"], 2].mean(), abs=1e-12)
-    assert abs(summary["collar_heave_m"] - h) < 0.01 * (r_mean - h)
+    assert abs(summary["collar_heave_m"] - h) < DRAFT_REL * (r_mean - h)
     assert abs(summary["collar_pitch_deg"]) < 1e-6
     assert abs(summary["collar_surge_m"]) < 1e-6 and abs(summary["collar_sway_m"]) < 1e-6
 
@@ -186,8 +189,10 @@ def test_free_collar_heaves_and_pitches_with_a_long_wave(tmp_path, floating):
     collar's diameter), no current, no moorings. Far below the collar's heave period (under
     1 s) a flexible collar follows the surface: its heave is the mean of η over its nodes
     (a J0(kr) for a ring, 0.83 a here) and its pitch the slope of the plane fitted to η at
-    them (2 a J1(kr) / r). Amplitudes after the ramp within 3 % of those, the mean heave at
-    the still-water equilibrium, the horizontal motion bounded (orbital, plus a slow drift)."""
+    them (2 a J1(kr) / r). Amplitudes after the ramp within the README's 0.3 % of those (the
+    dynamic part of the response is ~0.04 % here: this checks the surface following, not
+    the collar's inertia), the mean heave at the still-water equilibrium within 1 mm (0.2 %
+    of the wave's amplitude), the horizontal motion bounded (orbital, plus a slow drift)."""
     from taichi_cage.run import _plane_slopes, sea_for
 
     _, _, still, _, _ = floating
@@ -215,9 +220,9 @@ def test_free_collar_heaves_and_pitches_with_a_long_wave(tmp_path, floating):
     pitch_ref = 0.5 * np.ptp([math.degrees(math.atan(_plane_slopes(
         np.column_stack([x0[:, :2], e]))[0])) for e in eta])
     assert 0.8 * 0.5 < heave_ref < 0.85 * 0.5 and 1.5 < pitch_ref < 1.8
-    assert abs(0.5 * np.ptp(heave) - heave_ref) / heave_ref < 0.03
-    assert abs(0.5 * np.ptp(pitch) - pitch_ref) / pitch_ref < 0.03
-    assert abs(0.5 * (heave.max() + heave.min()) - still["collar_heave_m"]) < 0.005
+    assert abs(0.5 * np.ptp(heave) - heave_ref) / heave_ref < LONG_WAVE_REL
+    assert abs(0.5 * np.ptp(pitch) - pitch_ref) / pitch_ref < LONG_WAVE_REL
+    assert abs(0.5 * (heave.max() + heave.min()) - still["collar_heave_m"]) < 0.001
     assert np.abs(surge).max() < 1.0
     assert "collar_pitch_deg" in summary["statistics"]
 
