@@ -44,20 +44,54 @@ def test_scene_builds_with_eight_lines_on_the_collar():
         assert len(model.node_sets[f"moorings.{name}.all"]) == 17  # 16 of 000's 15.5 m
 
 
+#: the steady solver's stop: the largest out-of-balance nodal force
+RESIDUAL_TOL_N = 0.005
+
+
+def mirror_tolerance_N(model, tol=RESIDUAL_TOL_N):
+    """Largest tension difference between mirror lines that a converged relaxation can leave.
+    The solve stops with every free node out of balance by less than ``tol``. (1) Along a
+    line, a residual r at a node changes the end tension by at most |r| (a load on a chain
+    is shared between its ends): n_line · tol. (2) The structure's rigid-body residual, at
+    most N_free · tol, offsets the moored cage by F / K with K = Σ k_h sin²θ = 4 k_h for
+    eight lines at 45°; lines at ±θ from the axis then differ by 2 k_h sin θ · F / K ≤ F / 2
+    (the line's catenary stiffness k_h cancels)."""
+    n_free = int((~model.fixed).sum())
+    n_line = len(model.node_sets["moorings.m000.all"])
+    return tol * (n_line + n_free / 2)
+
+
 def test_mirror_lines_carry_equal_tensions_at_rest():
     """Still water, steady relaxation: each line pair mirrored about the current axis (and,
-    with eight-fold symmetry, every line) carries the same tension, near the 1.1 kN of the
-    elastic catenary the anchors' radius was chosen for."""
+    with eight-fold symmetry, every line) carries the same tension, to what the solver's
+    stop tolerance allows (mirror_tolerance_N: 0.8 N on 1.37 kN; one anchor turned by 1°
+    makes 3.5 N), and each line's fairlead and anchor tension are those of the elastic
+    catenary over its relaxed span and height within 1 % (16 segments), the anchor's
+    ~1.1 kN being the horizontal tension the anchors' radius was chosen for."""
+    from taichi_cage.physics.catenary import line_with_touchdown
+
     scene = coarse("waves.kind=none", "current.speed_m_s=0", "solver.kind=steady",
-                   "solver.residual_tol_N=0.5", "solver.max_iterations=400000")
+                   f"solver.residual_tol_N={RESIDUAL_TOL_N}", "solver.max_iterations=400000")
     model, s = relax_scene(scene)
-    t = end_tensions(model, s.positions())
+    x = s.positions()
+    t = end_tensions(model, x)
+    allowed = mirror_tolerance_N(model)
+    assert allowed < 1e-3 * t["fairlead_tension_m000_N"]
     for a, b in MIRRORS:
-        assert t[f"fairlead_tension_{a}_N"] == pytest.approx(t[f"fairlead_tension_{b}_N"],
-                                                             rel=1e-6)
+        for end in ("fairlead", "anchor"):
+            assert abs(t[f"{end}_tension_{a}_N"] - t[f"{end}_tension_{b}_N"]) < allowed, (a, b)
     f = [t[f"fairlead_tension_{n}_N"] for n in NAMES]
-    assert max(f) - min(f) < 1e-3 * max(f)
-    assert 500.0 < np.mean(f) < 2000.0
+    assert max(f) - min(f) < allowed
+    # the scene's Table 6 line: 1.338 kg/m, 1380 kg/m³ (polyester), EA 1.8346e8 N, 248 m
+    w = 1.338 * 9.81 * (1.0 - 1025.0 / 1380.0)
+    for n in NAMES:
+        anchor = x[int(model.node_sets[f"moorings.{n}.anchor"][0])]
+        top = x[int(model.node_sets[f"moorings.{n}.fairlead"][0])]
+        ref = line_with_touchdown(248.0, w, 1.8346e8, float(np.hypot(*(top - anchor)[:2])),
+                                  float(top[2] - anchor[2]))
+        assert t[f"fairlead_tension_{n}_N"] == pytest.approx(ref.fairlead_tension_N, rel=0.01)
+        assert t[f"anchor_tension_{n}_N"] == pytest.approx(ref.horizontal_N, rel=0.01)
+        assert 1000.0 < ref.horizontal_N < 1200.0  # "about 1.1 kN"
 
 
 def test_current_loads_the_upstream_lines_more(tmp_path):
