@@ -5,7 +5,8 @@
 #      (Mesa EGL surfaceless + llvmpipe, Vulkan loader + lavapipe, libusb for the bundled
 #      RealSense/Kinect code, OpenMP runtime, X11 client libraries it links against);
 #   2. the virtual environment .venv;
-#   3. the package itself in editable mode with its dev and cluster (Ray) extras.
+#   3. the package itself in editable mode with its dev, cluster (Ray) and bench (numba,
+#      MoorDyn: the benchmark's peers, which tests/test_bench.py checks) extras.
 #
 # Every step is skipped when its result is already present, and the script prints nothing
 # in that case. Usage: scripts/bootstrap.sh   (from anywhere; it works in the repo root)
@@ -70,7 +71,7 @@ if [[ "$want" != "$have" ]] || ! .venv/bin/python -c "
 import importlib.metadata as md, importlib.util as iu, sys
 try:
     for dist in ('taichi-cage', 'taichi', 'numpy', 'PyYAML', 'pydantic', 'meshio', 'open3d',
-                 'matplotlib', 'pytest', 'ruff', 'ray'):
+                 'matplotlib', 'pytest', 'ruff', 'ray', 'numba', 'moordyn'):
         md.version(dist)
     sys.exit(0 if iu.find_spec('taichi_cage') else 1)
 except md.PackageNotFoundError:
@@ -78,7 +79,7 @@ except md.PackageNotFoundError:
 " >/dev/null 2>&1; then
     echo "bootstrap: installing taichi-cage into .venv"
     log="$(mktemp)"
-    if ! .venv/bin/python -m pip install -e '.[dev,cluster]' >"$log" 2>&1; then
+    if ! .venv/bin/python -m pip install -e '.[dev,cluster,bench]' >"$log" 2>&1; then
         cat "$log" >&2
         echo "bootstrap: pip install failed (log above)" >&2
         rm -f "$log"

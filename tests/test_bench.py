@@ -2,8 +2,10 @@
 its numpy step is the library's step to round-off (a consistency check of the physics the
 benchmark times, not a speed check: nothing here asserts on timings).
 
-numba and MoorDyn are optional: the quick run uses them when installed and records
-``unavailable`` otherwise; the skip path is checked in-process with ``BENCH_DISABLE``.
+numba and MoorDyn are optional for ``bench.py`` (it records ``unavailable`` without them; that
+path is checked in-process with ``BENCH_DISABLE``), but not for this suite: the tests need the
+``bench`` extra (``pip install -e '.[bench]'``, which ``scripts/bootstrap.sh`` installs), and
+fail naming it when a peer is missing, so the numba and MoorDyn checks never skip silently.
 
 The library's step evaluates each spring once (``CageSystem._spring_pass``) and gathers the
 stored forces per node (``CageSystem.node_force``). If the force law there changes, ``NumpyStep``
@@ -27,6 +29,14 @@ ROOT = Path(__file__).resolve().parents[1]
 BENCH = ROOT / "benchmarks" / "bench.py"
 
 ROUND_OFF = 1e-10
+MISSING = "not installed: pip install -e '.[bench]' (scripts/bootstrap.sh installs the extra)"
+
+
+@pytest.mark.parametrize("peer", ["numba", "moordyn"])
+def test_bench_peers_are_installed(peer):
+    """The numba and MoorDyn checks below need their packages: fail, naming the fix."""
+    if importlib.util.find_spec(peer) is None:
+        pytest.fail(f"{peer} {MISSING}")
 
 
 def _load_bench():
@@ -104,14 +114,13 @@ def test_quick_json_layout(quick):
             for k in ("spring_eval_const", "spring_eval_re"):
                 assert w["arithmetic"][k]["flop_rate_best"] > 0
         nb = r["numba"][f"threads_{th}"]
-        assert nb["status"] in ("ok", "unavailable")
-        if nb["status"] == "ok":
-            for c in nb["cases"]:
-                for k in ("once_per_step_call", "once_fused", "slot_per_step_call",
-                          "sid_per_step_call", "slot_fused"):
-                    _timing(c[k])
-                    evals = 1 if k.startswith("once") else 2
-                    assert c[k]["spring_evaluations_per_spring"] == evals
+        assert nb["status"] == "ok", f"numba peer {nb['status']}: numba {MISSING}"
+        for c in nb["cases"]:
+            for k in ("once_per_step_call", "once_fused", "slot_per_step_call",
+                      "sid_per_step_call", "slot_fused"):
+                _timing(c[k])
+                evals = 1 if k.startswith("once") else 2
+                assert c[k]["spring_evaluations_per_spring"] == evals
     assert r["taichi"]["f64_threads_1"]["status"] == "ok"
     assert r["numpy"]["cases"]
     for c in r["numpy"]["cases"]:
@@ -120,13 +129,12 @@ def test_quick_json_layout(quick):
         _timing(c["numpy_f32"])
         assert c["numpy_f32"]["state_dtype"] == "float32"
     md = r["moordyn"]
-    assert md["status"] in ("ok", "unavailable")
-    if md["status"] == "ok":
-        schemes = {m["scheme"] for m in md["chain"]}
-        assert schemes == {"Euler", "RK4"}
-        for m in md["chain"]:
-            _timing(m)
-            assert np.isfinite(m["mid_node_z_m"])
+    assert md["status"] == "ok", f"MoorDyn peer {md['status']}: moordyn {MISSING}"
+    schemes = {m["scheme"] for m in md["chain"]}
+    assert schemes == {"Euler", "RK4"}
+    for m in md["chain"]:
+        _timing(m)
+        assert np.isfinite(m["mid_node_z_m"])
     rows = r["analysis"]["rows"]
     assert len(rows) == n_ok * len(r["taichi"]["f64_threads_1"]["cases"])
     for row in rows:
@@ -137,9 +145,8 @@ def test_quick_json_layout(quick):
             assert k in row, k
         assert row["roofline_s"] == max(row["memory_bound_s"], row["arithmetic_bound_s"])
         assert row["numpy_precision"] == row["precision"]
-        if r["numba"]["threads_1"]["status"] == "ok":
-            assert row["taichi_vs_numba"] > 0
-        if md["status"] == "ok" and row["kind"] == "chain":
+        assert row["taichi_vs_numba"] > 0
+        if row["kind"] == "chain":
             assert row["taichi_vs_moordyn"] > 0
     f64_panel = [x for x in rows if x["precision"] == "f64" and x["kind"] == "panel"][0]
     f32_panel = [x for x in rows if x["precision"] == "f32" and x["kind"] == "panel"]
@@ -155,11 +162,11 @@ def test_quick_consistency_recorded(quick):
         for k in ("force_rel", "v_rel", "x_step_rel"):
             assert c[case][k] < ROUND_OFF, (case, k, c[case][k])
     nb = quick["consistency"]["numba_vs_numpy"]
-    if nb != "unavailable":
-        for case in ("panel", "chain"):
-            for layout in ("once", "slot", "sid"):
-                assert nb[case][layout]["v_rel"] < ROUND_OFF
-                assert nb[case][layout]["x_step_rel"] < ROUND_OFF
+    assert nb != "unavailable", f"numba {MISSING}"
+    for case in ("panel", "chain"):
+        for layout in ("once", "slot", "sid"):
+            assert nb[case][layout]["v_rel"] < ROUND_OFF
+            assert nb[case][layout]["x_step_rel"] < ROUND_OFF
     # f32 is recorded against the f64 reference (not asserted to round-off: it is f32)
     c32 = quick["consistency"]["taichi_f32_vs_numpy_f64"]
     if isinstance(c32, dict):
