@@ -1,6 +1,6 @@
 # The two commands of the README. Both set up what is missing first (Debian libraries for the
 # off-screen renderer, the .venv, the package), then run.
-.PHONY: demo test lint renders egg-renders bootstrap
+.PHONY: demo test validate lint renders egg-renders bootstrap
 
 bootstrap:
 	@bash scripts/bootstrap.sh
@@ -12,6 +12,11 @@ demo: bootstrap
 # Test suite (physics checks; a few minutes on 2 cores).
 test: bootstrap
 	.venv/bin/pytest -q
+
+# The README's published comparisons rerun at their stated resolution and asserted with the
+# README's own tolerances (002 cage and egg net, 001, 000, 004; tests/test_validation.py).
+validate: bootstrap
+	.venv/bin/pytest -q -m '' tests/test_validation.py
 
 # Example images in renders/ (README): the 002 cage at 0.2 and 0.6 m/s, side and iso views.
 renders: bootstrap

@@ -1,0 +1,310 @@
+"""The README's published comparisons, rerun and asserted.
+
+Two tiers:
+
+- ``@pytest.mark.validation`` (``make validate``, i.e. ``pytest -m validation``): the README's
+  result tables at their stated resolution — the 002 cage's volume ratio at 0.2–0.6 m/s,
+  representative egg-net depths, 001's mooring force and pitch, 000's wave/current tension
+  ratio and 004's line-length study. Every expected number is read from README.md itself, so
+  the tables and the code cannot drift apart silently: a change that moves a result fails
+  here until the README's table is regenerated.
+- unmarked: coarse, fast versions of the same claims in the default suite (and 004 in
+  full: it takes seconds).
+
+Tolerances. Against the papers: the README's own stated claims ("within 6 percentage points
+of eq. 21", "every 002 depth within 0.5 m", "inside 001's range ... within ±20 %", "within
+30 % of 000's 2.8"). Against the README's own tables (reproduction): the steady runs stop at
+a residual of 1 N and a volume change of 1e-5 per 500 iterations, and round-off on another
+CPU decides where in that band they stop; the README's own sensitivity study puts the model's
+resolution effect at ≤ 0.6 pp of volume ratio (48 → 72 meshes around), so a reproduced
+volume ratio must be within 0.5 pp, an egg-net depth within 0.1 m (a fifth of the README's
+0.5 m claim), a transient's peak tension within 5 %.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+from taichi_cage.run import run_scene
+from taichi_cage.scene import load_scene
+
+ROOT = Path(__file__).resolve().parents[1]
+README = (ROOT / "README.md").read_text()
+SCENES = ROOT / "scenes"
+
+VOLUME_PP = 0.5  # reproduction of a README volume ratio (pp)
+DEPTH_M = 0.1  # reproduction of a README egg-net depth (m)
+PEAK_REL = 0.05  # reproduction of a README transient peak tension (relative)
+
+
+# ----------------------------------------------------------------- README tables
+def _num(cell: str) -> float:
+    """First number in a table cell ('−49.9 %', '2373.5 kN', '**2.32**')."""
+    m = re.search(r"[-−]?\d+(?:\.\d+)?", cell.replace("**", ""))
+    assert m, f"no number in README cell {cell!r}"
+    return float(m.group().replace("−", "-"))
+
+
+def readme_table(after: str) -> list[list[str]]:
+    """Body rows (cells as strings) of the first markdown table after the line containing
+    ``after``."""
+    lines = README.splitlines()
+    start = next((i for i, line in enumerate(lines) if after in line), None)
+    assert start is not None, f"README has no line containing {after!r}"
+    rows, seen = [], False
+    # the line named may be the table's header row itself
+    for line in lines[start if lines[start].startswith("|") else start + 1:]:
+        if line.startswith("|"):
+            seen = True
+            cells = [c.strip() for c in line.strip().strip("|").split("|")]
+            if not all(set(c) <= set("-: ") for c in cells):
+                rows.append(cells)
+        elif seen:
+            break
+    assert len(rows) > 1, f"no table after {after!r}"
+    return rows[1:]  # without the header
+
+
+def cage_002_table() -> dict[float, tuple[float, float]]:
+    """speed → (002 eq. 21 %, README taichi_cage %)."""
+    rows = readme_table("### 002 tuna cage, volume ratio vs current speed")
+    return {_num(r[0]): (_num(r[1]), _num(r[2])) for r in rows}
+
+
+def egg_table(heading: str) -> dict[tuple[float, float], dict]:
+    rows = readme_table(heading)
+    return {(_num(r[0]), _num(r[1])): dict(up=_num(r[2]), down=_num(r[3]), ratio=_num(r[4]),
+                                           converged=r[7] == "True") for r in rows}
+
+
+def egg_paper_depths() -> dict[str, float]:
+    """002's reported depths, from the header of the README's comparison table."""
+    line = next(x for x in README.splitlines() if x.startswith("| case | downstream 0.2"))
+    found = re.findall(r"(\w+) (0\.\d) m/s, ([\d.]+) N \(002: ([\d.]+)\)", line)
+    assert len(found) == 5, line
+    return {f"{side} {speed} {w}": float(d) for side, speed, w, d in found}
+
+
+def table_001() -> dict[int, dict]:
+    rows = readme_table("### Results against 001")
+    out = {}
+    for r in rows:
+        p8 = [_num(v) for v in r[5].split("/")]
+        out[int(r[0])] = dict(h=_num(r[1]) / 100, t=_num(r[2]), f8=_num(r[3]), f12=_num(r[4]),
+                              pitch8=p8)
+    return out
+
+
+def test_readme_tables_parse():
+    """The parsers find every table the validation suite reads (cheap; default suite)."""
+    cage = cage_002_table()
+    assert sorted(cage) == [0.2, 0.3, 0.4, 0.5, 0.6]
+    assert cage[0.4] == (80.1, 79.9)
+    assert len(egg_table("**002 as written**")) == 25
+    assert len(egg_table("**Sensitivity: the egg net's wake not counted**")) == 15
+    assert egg_paper_depths()["upstream 0.2 0"] == 1.61
+    t = table_001()
+    assert len(t) == 12 and t[12]["h"] == 0.35 and t[12]["t"] == 2.0
+    assert len(readme_table("### 004 line length")) == 3
+    rows = readme_table("| quantity (after the 20 s ramp-up)")
+    assert rows[0][0].startswith("peak upstream-line") and _num(rows[0][2]) == 121.8
+    assert any(r[0].startswith("ratio waves / current, peak / peak") for r in rows)
+
+
+# ----------------------------------------------------------------- 002 cage
+#: 002 eq. 21 claim in the README: "At 0.3–0.6 m/s the model is within 6 percentage points"
+EQ21_PP = 6.0
+
+
+def _cage(tmp_path, speed, *sets):
+    scene = load_scene(SCENES / "tuna_cage.yaml",
+                       [f"current.speed_m_s={speed}", "output.snapshots=0",
+                        "output.render=false", *sets])
+    s = run_scene(scene, tmp_path / f"v{speed}", quiet=True, threads=1)
+    assert s["converged"], s["message"]
+    return s
+
+
+@pytest.mark.validation
+@pytest.mark.parametrize("speed", [0.2, 0.3, 0.4, 0.5, 0.6])
+def test_002_cage_volume_ratio_table(tmp_path, speed):
+    """README table '002 tuna cage, volume ratio vs current speed' at the default resolution
+    (2305 nodes): our column within 0.5 pp, and 002 eq. 21 within 6 pp at 0.3–0.6 m/s."""
+    eq21, ours = cage_002_table()[speed]
+    got = 100.0 * _cage(tmp_path, speed)["volume_ratio"]
+    assert got == pytest.approx(ours, abs=VOLUME_PP), (speed, got, ours)
+    if speed >= 0.3:
+        assert abs(got - eq21) <= EQ21_PP, (speed, got, eq21)
+
+
+def test_002_cage_coarse_volume_ratio_near_eq21(tmp_path):
+    """Fast version: the README's 'mesh_coarse' variant (48 × 10 × 8 virtual meshes) at
+    0.4 m/s, within 6 pp of 002 eq. 21 and within 0.6 pp of the full-resolution README value
+    (the README's own coarse-vs-default difference at 0.6 m/s)."""
+    eq21, ours = cage_002_table()[0.4]
+    s = _cage(tmp_path, 0.4, "cage.meshes_around=48", "cage.meshes_deep=10",
+              "cage.bottom_meshes_radial=8")
+    got = 100.0 * s["volume_ratio"]
+    assert abs(got - eq21) <= EQ21_PP, got
+    assert got == pytest.approx(ours, abs=0.6 + VOLUME_PP), got
+
+
+# ----------------------------------------------------------------- 002 egg net
+#: the README's claim for the no-egg-wake group: "every 002 depth above within 0.5 m"
+EGG_CLAIM_M = 0.5
+EGG_CASES = {  # (group, speed, sinker) → the 002 depths it is compared with
+    ("no_egg_wake", 0.2, 0.0): ["downstream 0.2 0", "upstream 0.2 0"],
+    ("no_egg_wake", 0.6, 19.6): ["downstream 0.6 19.6"],
+    ("no_egg_wake", 0.6, 0.0): ["downstream 0.6 0"],
+    ("as_written", 0.6, 78.5): [],
+}
+
+
+def _egg_run(tmp_path, group, speed, sinker, extra=()):
+    sets = [f"current.speed_m_s={speed}", f"egg_net.sinker_weight_N={sinker}",
+            "solver.max_iterations=250000", "output.snapshots=0", "output.render=false",
+            *extra]
+    if group == "no_egg_wake":
+        sets.append("hydrodynamics.egg_net_shields=false")
+    scene = load_scene(SCENES / "tuna_cage_egg_net.yaml", sets)
+    s = run_scene(scene, tmp_path / "egg", quiet=True, threads=1)
+    assert s["converged"], s["message"]
+    assert not s["contact_overflow"]
+    # README: "The largest penetration is below the 20 mm contact thickness in every run"
+    assert s["max_penetration_m"] < s["contact_thickness_m"]
+    return s
+
+
+@pytest.mark.validation
+@pytest.mark.parametrize("case", list(EGG_CASES), ids=lambda c: f"{c[0]}-{c[1]}-{c[2]}")
+def test_002_egg_net_depths(tmp_path, case):
+    """Representative rows of the README's egg-net tables (default resolution, two-way
+    contact): depths within 0.1 m and volume ratio within 0.5 pp of the README's row, and the
+    no-egg-wake depths within the README's claimed 0.5 m of 002's."""
+    group, speed, sinker = case
+    heading = ("**002 as written**" if group == "as_written"
+               else "**Sensitivity: the egg net's wake not counted**")
+    row = egg_table(heading)[(speed, sinker)]
+    assert row["converged"]
+    s = _egg_run(tmp_path, group, speed, sinker)
+    up, down = s["egg_net_bottom_depth_upstream_m"], s["egg_net_bottom_depth_downstream_m"]
+    assert up == pytest.approx(row["up"], abs=DEPTH_M)
+    assert down == pytest.approx(row["down"], abs=DEPTH_M)
+    assert 100 * s["volume_ratio"] == pytest.approx(row["ratio"], abs=VOLUME_PP)
+    paper = egg_paper_depths()
+    for key in EGG_CASES[case]:
+        got = up if key.startswith("upstream") else down
+        assert abs(got - paper[key]) <= EGG_CLAIM_M, (key, got, paper[key])
+
+
+# ----------------------------------------------------------------- 001
+#: 001's range of the maximum mooring force (PHYSICS/README: "about 1.5–3.5 N") and the
+#: README's claim at 12 cm/s ("within ±20 % of 001's range everywhere")
+F001 = (1.5, 3.5)
+PITCH_001_DEG = 16.0  # "pitch up to about 16°"
+
+
+def _g20(tmp_path, case, speed, *sets):
+    t = table_001()[case]
+    scene = load_scene(SCENES / "gravity_cage_1to20_waves.yaml",
+                       [f"waves.height_m={t['h']}", f"waves.period_s={t['t']}",
+                        f"current.speed_m_s={speed}", "output.snapshots=0",
+                        "output.render=false", *sets])
+    s = run_scene(scene, tmp_path / f"g{case}_{speed}", quiet=True, threads=1)
+    assert s["converged"], s["message"]
+    st = s["statistics"]
+    f = max(st["anchor_tension_up_left_N"]["max"], st["anchor_tension_up_right_N"]["max"])
+    return t, f, st["collar_pitch_deg"]
+
+
+@pytest.mark.validation
+@pytest.mark.parametrize("case", [1, 12])
+def test_001_mooring_force_and_pitch(tmp_path, case):
+    """Cases 01 (H 20 cm, T 1.2 s: the smallest force) and 12 (H 35 cm, T 2.0 s: the largest)
+    of the README's 001 table, at full resolution and 20 s: F_max inside 001's 1.5–3.5 N at
+    8 cm/s and within ±20 % of it at 12 cm/s, the stronger current raising it by the
+    README's 12–19 %, pitch within 16° and symmetric within 1°; and the README's numbers
+    reproduced (F within 5 %, pitch within 0.5°)."""
+    t, f8, pitch = _g20(tmp_path, case, 0.08)
+    _, f12, _ = _g20(tmp_path, case, 0.12)
+    assert f8 == pytest.approx(t["f8"], rel=PEAK_REL)
+    assert f12 == pytest.approx(t["f12"], rel=PEAK_REL)
+    assert F001[0] <= f8 <= F001[1], f8
+    assert 0.8 * F001[0] <= f12 <= 1.2 * F001[1], f12
+    assert 0.12 - 0.005 <= f12 / f8 - 1.0 <= 0.19 + 0.005, f12 / f8
+    assert max(pitch["max"], -pitch["min"]) <= PITCH_001_DEG
+    assert abs(pitch["max"] + pitch["min"]) <= 1.0
+    assert pitch["max"] == pytest.approx(t["pitch8"][0], abs=0.5)
+    assert pitch["min"] == pytest.approx(t["pitch8"][1], abs=0.5)
+
+
+# ----------------------------------------------------------------- 000
+#: benchmarks/mediterranean_000.py's criterion: "our ratio within 30 % of 000's 2.8"
+PAPER_000 = 2.8
+
+
+@pytest.mark.validation
+def test_000_wave_current_tension_ratio(tmp_path):
+    """benchmarks/mediterranean_000.py at its stated resolution (2209 nodes, 300 s, two runs):
+    the peak upstream-line tension ratio waves/current within 30 % of 000's 2.8, and the
+    README's 2.32 and 52.5 kN / 121.8 kN reproduced within 5 %."""
+    rows = readme_table("| quantity (after the 20 s ramp-up)")
+    peak = next(r for r in rows if r[0].startswith("peak upstream-line"))
+    ratio_row = next(r for r in rows if r[0].startswith("ratio waves / current, peak / peak"))
+    bench = _load("mediterranean_000")
+    out = tmp_path / "m000.json"
+    assert bench.main(["--out", str(tmp_path / "runs"), "--results", str(out)]) == 0
+    res = json.loads(out.read_text())
+    c = res["cases"]["current"]["upstream_fairlead_N"]["max_"]
+    w = res["cases"]["waves"]["upstream_fairlead_N"]["max_"]
+    assert abs(w / c / PAPER_000 - 1.0) <= 0.30, w / c
+    assert w / c == pytest.approx(_num(ratio_row[2]), rel=PEAK_REL)
+    assert c / 1e3 == pytest.approx(_num(peak[1]), rel=PEAK_REL)
+    assert w / 1e3 == pytest.approx(_num(peak[2]), rel=PEAK_REL)
+
+
+# ----------------------------------------------------------------- 004
+#: 004 §5.4: change of the upwind fairlead tension's mean with +5 % and +10 % line length
+PAPER_004_MEAN = {924.0: -47.7, 968.0: -54.2}
+
+
+def _load(name):
+    spec = importlib.util.spec_from_file_location(f"_bench_{name}",
+                                                  ROOT / "benchmarks" / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _study_004(tmp_path):
+    bench = _load("mooring_004_length")
+    assert bench.main(["--out", str(tmp_path)]) == 0
+    rows = json.loads((tmp_path / "mooring_004_length.json").read_text())["rows"]
+    return {r["length_m"]: r for r in rows}
+
+
+def _check_004(rows, readme_pp):
+    """Assert the study's rows against 004 and the README's table."""
+    table = {_num(r[0]): r for r in readme_table("### 004 line length")}
+    for length, mean in PAPER_004_MEAN.items():
+        r = rows[length]
+        # the mean-offset effect 004 reports, within ±20 % of its mean change
+        assert abs(r["change_pct"] / mean - 1.0) <= 0.20, (length, r["change_pct"])
+        # the lumped-mass line balances on the elastic catenary at its offset (README: within
+        # 2.3 kN of ~1.0–1.2 MN)
+        assert r["upwind_fairlead_tension_N"] == pytest.approx(
+            r["catenary_upwind_fairlead_tension_N"], rel=3e-3)
+        assert r["change_pct"] == pytest.approx(_num(table[length][4]), abs=readme_pp)
+    assert rows[880.0]["surge_m"] == pytest.approx(2.7, abs=0.05)
+
+
+def test_004_line_length_study(tmp_path):
+    """The README's 004 table at its stated resolution (40 segments; ~10 s, so in the default
+    suite as well): −49.9 % and −57.5 % reproduced within 0.5 pp, within ±20 % of 004's mean
+    change, each line on the elastic catenary within 0.3 %."""
+    _check_004(_study_004(tmp_path), readme_pp=0.5)
