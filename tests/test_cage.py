@@ -75,16 +75,27 @@ def test_symmetric_about_current_axis(steady_coarse, mirror_error):
 
 def test_steady_solver_matches_long_rk4(tmp_path, steady_coarse):
     """Dynamic relaxation and a long RK4 transient reach the same shape: positions within 1 %
-    of the cage diameter, volume ratio within 0.5 percentage points."""
+    of the cage diameter, volume ratio within 0.5 percentage points (the README's claim). The
+    transient really came to rest: over its last 5 s the volume drifts by less than a tenth
+    of that tolerance and the kinetic energy has fallen below 1e-6 of its peak."""
+    import csv
+
     s_steady, x_steady, _ = steady_coarse
-    s_rk4, x_rk4, _ = _run(tmp_path, "rk4", COARSE + [
+    s_rk4, x_rk4, out = _run(tmp_path, "rk4", COARSE + [
         "solver.kind=rk4", "solver.dt_s=5e-4", "solver.t_end_s=25", "solver.ramp_s=2",
         "solver.check_interval=5000"])
     d = load_scene(MODEL_CAGE).cage.diameter_m
     assert np.abs(x_rk4 - x_steady).max() < 0.01 * d
     assert abs(s_rk4["volume_ratio"] - s_steady["volume_ratio"]) < 0.005
-    # and the transient really came to rest
-    assert s_rk4["volume_ratio"] < 0.99
+    with open(out / "timeseries.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    t = np.array([float(r["time_s"]) for r in rows])
+    vol = np.array([float(r["volume_m3"]) for r in rows])
+    ke = np.array([float(r["kinetic_energy_J"]) for r in rows])
+    last = t >= t[-1] - 5.0 - 1e-9
+    assert np.ptp(vol[last]) / s_rk4["volume_initial_m3"] < 0.1 * 0.005
+    assert ke[-1] < 1e-6 * ke.max()
+    assert s_rk4["volume_ratio"] < 0.99  # and it did deform
 
 
 def test_symplectic_euler_matches_steady(tmp_path, steady_coarse):
@@ -115,30 +126,33 @@ def test_transient_started_from_the_steady_state_stays_there(tmp_path, steady_co
 
 def test_volume_ratio_converges_with_refinement(tmp_path):
     """Volume ratio at 0.3 m/s for three mesh resolutions (virtual meshes × 1, 1.5, 2):
-    the change from medium to fine is smaller than from coarse to medium."""
+    the change from medium to fine is smaller than from coarse to medium, and below the
+    README's bound on the mesh effect (≤ 0.6 pp: 48 → 72 → 96 meshes on the 002 cage)."""
     ratios = []
     for k, (na, nd, nb) in enumerate([(12, 4, 4), (16, 6, 6), (24, 9, 9)]):
         s, _, _ = _run(tmp_path, f"ref{k}", [
             f"cage.meshes_around={na}", f"cage.meshes_deep={nd}",
             f"cage.bottom_meshes_radial={nb}", "current.speed_m_s=0.3", "output.snapshots=0"])
-        assert s["converged"]
+        assert s["converged"], s["message"]
         ratios.append(s["volume_ratio"])
     d1, d2 = abs(ratios[1] - ratios[0]), abs(ratios[2] - ratios[1])
     assert d2 < d1, ratios
-    assert d2 < 0.02, ratios
+    assert d2 < 0.006, ratios
 
 
-def test_slack_regularisation_moves_volume_less_than_half_a_point(tmp_path):
-    """Compressed netting keeping 1e-5 of its EA (the default) against none: the coarse model
-    cage's volume moves by less than 0.5 pp (0.35 pp measured). Without shielding, so that
-    only the regularisation differs: with it, the two relaxations freeze their shielding
-    factors on different geometries, which alone moves this cage by a few tenths of a point."""
+def test_slack_regularisation_moves_volume_less_than_the_readme_claims(tmp_path):
+    """Compressed netting keeping 1e-5 of its EA (the default) against none, on the 002 cage
+    at its default resolution and 0.6 m/s (where the most netting is slack): the volume ratio
+    moves by less than the README's 0.05 pp ("moves no volume ratio by more than 0.05 pp
+    against none at all")."""
     runs = {}
     for reg in ("1e-5", "0"):
-        runs[reg], _, _ = _run(tmp_path, f"reg{reg}", COARSE + [
-            f"solver.slack_stiffness_fraction={reg}", "hydrodynamics.shielding=none"])
+        scene = load_scene(ROOT / "scenes" / "tuna_cage.yaml", [
+            "current.speed_m_s=0.6", f"solver.slack_stiffness_fraction={reg}",
+            "output.snapshots=0", "output.render=false"])
+        runs[reg] = run_scene(scene, tmp_path / f"reg{reg}", quiet=True, threads=1)
         assert runs[reg]["converged"], runs[reg]["message"]
-    assert abs(runs["0"]["volume_ratio"] - runs["1e-5"]["volume_ratio"]) < 0.005
+    assert abs(runs["0"]["volume_ratio"] - runs["1e-5"]["volume_ratio"]) < 0.0005
 
 
 def test_same_scene_same_numbers(tmp_path, steady_coarse):

@@ -154,6 +154,27 @@ def test_002_cage_coarse_volume_ratio_near_eq21(tmp_path):
     assert got == pytest.approx(ours, abs=0.6 + VOLUME_PP), got
 
 
+#: README (sensitivity study): "Mesh refinement converges (48 → 72 → 96 virtual meshes
+#: around: 51.9 → 52.5 → 52.7 % at 0.6 m/s)"
+MESHES = {"mesh_coarse": (48, 10, 8), "baseline": (72, 14, 11), "mesh_fine": (96, 20, 15)}
+
+
+@pytest.mark.validation
+def test_002_cage_mesh_refinement(tmp_path):
+    """The README's refinement claim at 0.6 m/s: 48 → 72 moves the volume ratio by at most
+    the README's 0.6 pp, 72 → 96 by less than that (converging), each step by no more than
+    the README's study reports plus the reproduction tolerance."""
+    got = {}
+    for name, (na, nd, nb) in MESHES.items():
+        s = _cage(tmp_path / name, 0.6, f"cage.meshes_around={na}", f"cage.meshes_deep={nd}",
+                  f"cage.bottom_meshes_radial={nb}")
+        got[name] = 100.0 * s["volume_ratio"]
+    d1 = abs(got["baseline"] - got["mesh_coarse"])
+    d2 = abs(got["mesh_fine"] - got["baseline"])
+    assert d1 <= 0.6 + 0.05, got  # README: 51.9 → 52.5
+    assert d2 < d1, got  # and 52.5 → 52.7
+
+
 # ----------------------------------------------------------------- 002 egg net
 #: the README's claim for the no-egg-wake group: "every 002 depth above within 0.5 m"
 EGG_CLAIM_M = 0.5
