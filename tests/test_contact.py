@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -204,8 +205,9 @@ def net_crossings(model, x):
     """Geometric penetration check of the egg net against the cage net, not trusting the
     contact module: a horizontal segment from a point near the cage's axis to each free node
     crosses the cage net once when the node is outside it and the egg net never when the
-    node is inside it. So a free egg-net node beside the cage net must cross the cage net's panels an odd number
-    of times and a free cage-net node in the egg net's band the egg net's panels zero times.
+    node is inside it. So a free egg-net node beside the cage net must cross the cage net's
+    panels an odd number of times and a free cage-net node in the egg net's band the egg
+    net's panels zero times.
     Returns (egg nodes inside the cage net, cage nodes outside the egg net)."""
     comp = model.node_component
     tri_c = model.triangle_component
@@ -355,3 +357,70 @@ def test_egg_net_columns_can_face_the_cage_panels():
     xt = turned.position_m[turned.node_sets["egg_net.all"]]
     assert np.allclose(np.hypot(xb[:, 0], xb[:, 1]), np.hypot(xt[:, 0], xt[:, 1]))
     assert np.array_equal(xb[:, 2], xt[:, 2])
+
+
+@pytest.mark.parametrize("stiffness", ["auto", "hertz002", "1500"])
+def test_contact_stiffness_settings(stiffness):
+    """The pair stiffness each contact node gets: ``auto`` a quarter of the node's own
+    Σ EA/l (its springs, from the model), ``hertz002`` 002 eqs. 12–13 for the two twines,
+    (4/3)/σ · sqrt(R_c R_e / (R_c + R_e)) with σ = Σ (1 − ν²)/E, a number as given."""
+    scene = load_scene(EGG_SCENE, COARSE_EGG + [f"contact.stiffness={stiffness}"])
+    model = build_structure(scene)
+    sysm = CageSystem(model, 1025.0, 1.19e-6, 9.81, 0.0, contact=contact_settings(scene, model))
+    k = sysm.contact.k.to_numpy()
+    nodes = sysm.contact.contact_nodes
+    assert len(nodes) > 50
+    if stiffness == "auto":
+        own = np.zeros(model.n_nodes)
+        per = model.axial_stiffness_N / model.rest_length_m
+        for end in (0, 1):
+            np.add.at(own, model.springs[:, end], per)
+        want = 0.25 * own[nodes]
+    elif stiffness == "hertz002":
+        cage, egg, nu = scene.cage.net, scene.egg_net.net, scene.contact.poisson_ratio
+        rc, re = cage.diameter_m / 2, egg.diameter_m / 2
+        sigma = (1 - nu**2) / cage.youngs_modulus_Pa + (1 - nu**2) / egg.youngs_modulus_Pa
+        want = np.full(len(nodes), 4.0 / 3.0 / sigma * math.sqrt(rc * re / (rc + re)))
+    else:
+        want = np.full(len(nodes), 1500.0)
+    assert np.allclose(k[nodes], want, rtol=1e-12)
+
+
+def test_hertz002_contact_keeps_the_nets_apart(tmp_path):
+    """End to end with ``contact.stiffness: hertz002`` (002's pair stiffness, ~100× stiffer than
+    ``auto`` on this grid) on the coarse egg-net cage at 0.2 m/s: after 50,000 relaxation
+    iterations the nets touch, no node of either is through the other (geometric check),
+    the contact layer is not crossed and the candidate lists did not overflow. (On this grid
+    the relaxation with hertz002 does not settle within 2e5 iterations, so convergence is
+    not asserted.)"""
+    from taichi_cage.output.snapshots import read_snapshot
+
+    scene = load_scene(EGG_SCENE, COARSE_EGG + ["current.speed_m_s=0.2",
+                                                "egg_net.column_offset=0",
+                                                "contact.stiffness=hertz002",
+                                                "solver.max_iterations=50000"])
+    s = run_scene(scene, tmp_path / "hertz", quiet=True, threads=1)
+    assert s["contacts"] > 0 and not s["contact_overflow"]
+    assert s["max_penetration_m"] < s["contact_thickness_m"]
+    x = read_snapshot(tmp_path / "hertz" / "snapshots" / "final.vtu").points
+    inside, outside = net_crossings(build_structure(scene), x)
+    assert len(inside) == 0 and len(outside) == 0
+
+
+def test_coarse_egg_net_downstream_depth_near_002(tmp_path):
+    """Fast version of the validation suite's egg-net check: the coarse egg-net cage at
+    0.6 m/s with 19.6 N sinkers, the egg net's wake not counted, puts the downstream lower
+    edge within the README's 0.5 m of 002's 0.533 m, with no node through the other net."""
+    from taichi_cage.output.snapshots import read_snapshot
+
+    scene = load_scene(EGG_SCENE, COARSE_EGG + ["current.speed_m_s=0.6",
+                                                "egg_net.sinker_weight_N=19.6",
+                                                "hydrodynamics.egg_net_shields=false",
+                                                "solver.max_iterations=250000"])
+    s = run_scene(scene, tmp_path / "egg", quiet=True, threads=1)
+    assert s["converged"], s["message"]
+    assert not s["contact_overflow"]
+    assert abs(s["egg_net_bottom_depth_downstream_m"] - 0.533) <= 0.5
+    x = read_snapshot(tmp_path / "egg" / "snapshots" / "final.vtu").points
+    inside, outside = net_crossings(build_structure(scene), x)
+    assert len(inside) == 0 and len(outside) == 0
