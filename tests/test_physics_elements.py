@@ -565,6 +565,53 @@ def test_floating_tube_rests_at_its_hydrostatic_draft(make_scene):
     assert np.allclose(d / 2 - z, draft, rtol=0.01)
 
 
+def test_floating_tube_heave_decay_period(make_scene):
+    """The same free HDPE ring, relaxed to its draft, pushed 5 mm down and released
+    (symplectic Euler, still water): it heaves at the period of a floating cylinder,
+    T = 2π sqrt((μ + f C_a ρ A) / (ρ g B)) with f = μ / (ρ A) its submerged fraction (the
+    added mass scales with it), B = 2 sqrt(r² − h²) its waterline breadth and C_a = 1
+    (the builder's line added-mass coefficient), within 0.2 % (5 mm on a 0.3 m waterline:
+    the breadth changes by ~0.4 % over the swing, the period by at most half that). Without
+    the added mass the period would be 30 % shorter; C_a = 0.5 instead of 1 makes it 13 %
+    shorter; an added mass 1 % off moves it by 0.25 %. This is what the collar's long-wave
+    test cannot see: there the inertia is ~0.04 % of the response."""
+    d, wall, rho_pipe, radius, n, ca = 0.315, 0.0286, 950.0, 5.0, 24, 1.0
+    a_wall = math.pi / 4 * (d**2 - (d - 2 * wall) ** 2)
+    mu, area = rho_pipe * a_wall, math.pi * d**2 / 4
+    b = ModelBuilder(RHO, ca)
+    th = 2 * math.pi * np.arange(n) / n
+    ring = b.add_nodes(np.stack([radius * np.cos(th), radius * np.sin(th), np.zeros(n)], -1),
+                       Component.UPPER_RIM)
+    b.add_springs(ring, np.roll(ring, -1), component=Component.UPPER_RIM,
+                  axial_stiffness_N=0.9e9 * a_wall, tension_only=False, linear_mass_kg_m=mu,
+                  linear_volume_m3_m=area, drag_width_m=d, twine_diameter_m=d)
+    b.set_wetting_radius(ring, d / 2)
+    model = b.finish()
+    s = make_system(model)
+    relax(s, make_scene, 1e-6, 200_000, 200)
+    x_eq = s.positions()
+    z_eq = x_eq[:, 2].mean()
+    h = z_eq  # the centre line's height above the surface
+    f = mu / (RHO * area)
+    breadth = 2 * math.sqrt((d / 2) ** 2 - h**2)
+    period = 2 * math.pi * math.sqrt((mu + f * ca * RHO * area) / (RHO * G * breadth))
+    assert 2 * math.pi * math.sqrt(mu / (RHO * G * breadth)) < 0.75 * period
+    s.set_state(x_eq - np.array([0.0, 0.0, 0.005]), np.zeros_like(x_eq))
+    dt = min(2e-4, 0.5 * s.stable_dt())
+    every = 10
+    z = []
+    for _ in range(int(8 * period / (every * dt))):
+        s.se_steps_serial(every, dt, 0.0, 0.0)
+        z.append(s.positions()[:, 2].mean() - z_eq)
+    z = np.array(z)
+    t = (np.arange(len(z)) + 1) * every * dt
+    up = np.flatnonzero((z[:-1] < 0) & (z[1:] >= 0))
+    crossings = t[up] - z[up] * (t[up + 1] - t[up]) / (z[up + 1] - z[up])
+    assert len(crossings) >= 6
+    measured = (crossings[-1] - crossings[0]) / (len(crossings) - 1)
+    assert measured == pytest.approx(period, rel=2e-3), (measured, period)
+
+
 @pytest.mark.parametrize("pull", [1.5, 0.5])
 def test_chain_slides_on_the_seabed_against_coulomb_friction(pull):
     """A 10 m chain lying on the seabed, pulled along its axis by a constant load of ``pull``
