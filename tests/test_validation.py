@@ -264,6 +264,23 @@ def test_001_mooring_force_and_pitch(tmp_path, case):
     assert pitch["min"] == pytest.approx(t["pitch8"][1], abs=0.5)
 
 
+def test_001_coarse_mooring_force_and_pitch(tmp_path):
+    """Fast version: case 12 (H 35 cm, T 2.0 s) on the 8 × 3 grid with 4-segment lines,
+    dt 1e-4 s, 8 s (3 s ramp): the same claims as the full runs — F_max inside 001's range at
+    8 cm/s and within ±20 % of it at 12 cm/s, raised 12–19 % by the stronger current, pitch
+    within 16° and symmetric within 1°."""
+    coarse = ["cage.meshes_around=8", "cage.meshes_deep=3",
+              *(f"moorings.lines.{k}.segments=4" for k in range(4)),
+              "solver.t_end_s=8", "solver.ramp_s=3", "solver.dt_s=1e-4"]
+    _, f8, pitch = _g20(tmp_path, 12, 0.08, *coarse)
+    _, f12, _ = _g20(tmp_path, 12, 0.12, *coarse)
+    assert F001[0] <= f8 <= F001[1], f8
+    assert 0.8 * F001[0] <= f12 <= 1.2 * F001[1], f12
+    assert 0.12 - 0.005 <= f12 / f8 - 1.0 <= 0.19 + 0.005, f12 / f8
+    assert max(pitch["max"], -pitch["min"]) <= PITCH_001_DEG
+    assert abs(pitch["max"] + pitch["min"]) <= 1.0
+
+
 # ----------------------------------------------------------------- 000
 #: benchmarks/mediterranean_000.py's criterion: "our ratio within 30 % of 000's 2.8"
 PAPER_000 = 2.8
