@@ -8,8 +8,9 @@ Two tiers:
   ratio and 004's line-length study. Every expected number is read from README.md itself, so
   the tables and the code cannot drift apart silently: a change that moves a result fails
   here until the README's table is regenerated.
-- unmarked: coarse, fast versions of the same claims in the default suite (and 004 in
-  full: it takes seconds).
+- unmarked: coarse, fast versions of the same claims in the default suite (002 cage at
+  0.4 m/s, 001 case 12, 000's ratio over 80 s, and 004 in full: it takes seconds; the
+  egg-net one is in tests/test_contact.py).
 
 Tolerances. Against the papers: the README's own stated claims ("within 6 percentage points
 of eq. 21", "every 002 depth within 0.5 m", "inside 001's range ... within ±20 %", "within
@@ -304,6 +305,25 @@ def test_000_wave_current_tension_ratio(tmp_path):
     assert w / c == pytest.approx(_num(ratio_row[2]), rel=PEAK_REL)
     assert c / 1e3 == pytest.approx(_num(peak[1]), rel=PEAK_REL)
     assert w / 1e3 == pytest.approx(_num(peak[2]), rel=PEAK_REL)
+
+
+def test_000_coarse_wave_current_tension_ratio(tmp_path):
+    """Fast version: the 16-column grid of tests/test_mediterranean.py (289 nodes), 80 s
+    (20 s ramp): the waves raise the upstream line's peak tension by a ratio within 30 % of
+    000's 2.8 (2.2 here, 2.32 at full resolution and 300 s)."""
+    coarse = ["cage.meshes_around=16", "cage.meshes_deep=3", "cage.bottom_meshes_radial=3",
+              "cage.lower_edge_sinkers.count=16",
+              "cage.lower_edge_sinkers.weight_in_water_N=801.75", "output.snapshots=0",
+              "solver.t_end_s=80"]
+    peak = {}
+    for name, sets in {"current": ["waves.kind=none"],
+                       "waves": ["waves.kind=regular", "waves.height_m=6",
+                                 "waves.period_s=10"]}.items():
+        scene = load_scene(SCENES / "mediterranean_tuna_50m.yaml", coarse + sets)
+        s = run_scene(scene, tmp_path / name, quiet=True, threads=1)
+        assert s["converged"], s["message"]
+        peak[name] = s["moorings"]["lines"]["m180"]["fairlead_tension_max_N"]
+    assert abs(peak["waves"] / peak["current"] / PAPER_000 - 1.0) <= 0.30, peak
 
 
 # ----------------------------------------------------------------- 004
