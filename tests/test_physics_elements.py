@@ -566,6 +566,54 @@ def test_floating_tube_rests_at_its_hydrostatic_draft(make_scene):
     assert np.allclose(d / 2 - z, draft, rtol=0.01)
 
 
+def test_floating_tube_heave_decay_period(make_scene):
+    """The same free HDPE ring, relaxed to its draft, pushed 5 mm down and released
+    (symplectic Euler, still water): it heaves at the period of a floating cylinder,
+    T = 2π sqrt((μ + f C_a ρ A) / (ρ g B)) with f = μ / (ρ A) its submerged fraction (the
+    added mass scales with it), B = 2 sqrt(r² − h²) its waterline breadth and C_a = 1
+    (the builder's line added-mass coefficient), within 0.2 % (5 mm on a 0.3 m waterline:
+    the breadth changes by ~0.4 % over the swing, the period by at most half that). Without
+    the added mass the period would be 30 % shorter; C_a = 0.5 instead of 1 makes it 13 %
+    shorter; an added mass 1 % off moves it by 0.25 %. This is what the collar's long-wave
+    test cannot see: there the inertia is ~0.04 % of the response."""
+    d, wall, rho_pipe, radius, n, ca = 0.315, 0.0286, 950.0, 5.0, 24, 1.0
+    a_wall = math.pi / 4 * (d**2 - (d - 2 * wall) ** 2)
+    mu, area = rho_pipe * a_wall, math.pi * d**2 / 4
+    b = ModelBuilder(RHO, ca)
+    th = 2 * math.pi * np.arange(n) / n
+    ring = b.add_nodes(np.stack([radius * np.cos(th), radius * np.sin(th), np.zeros(n)], -1),
+                       Component.UPPER_RIM)
+    b.add_springs(ring, np.roll(ring, -1), component=Component.UPPER_RIM,
+                  axial_stiffness_N=0.9e9 * a_wall, tension_only=False, linear_mass_kg_m=mu,
+                  linear_volume_m3_m=area, drag_width_m=d, twine_diameter_m=d)
+    b.set_wetting_radius(ring, d / 2)
+    model = b.finish()
+    s = make_system(model)
+    relax(s, make_scene, 1e-6, 200_000, 200)
+    x_eq = s.positions()
+    z_eq = x_eq[:, 2].mean()
+    h = z_eq  # the centre line's height above the surface
+    f = mu / (RHO * area)
+    breadth = 2 * math.sqrt((d / 2) ** 2 - h**2)
+    period = 2 * math.pi * math.sqrt((mu + f * ca * RHO * area) / (RHO * G * breadth))
+    assert 2 * math.pi * math.sqrt(mu / (RHO * G * breadth)) < 0.75 * period
+    s.set_state(x_eq - np.array([0.0, 0.0, 0.005]), np.zeros_like(x_eq))
+    dt = min(2e-4, 0.5 * s.stable_dt())
+    every = 10
+    se = SymplecticEulerIntegrator(s)
+    z = []
+    for _ in range(int(8 * period / (every * dt))):
+        se.advance(every, dt=dt, t0=0.0, ramp_s=0.0, serial=True)
+        z.append(s.positions()[:, 2].mean() - z_eq)
+    z = np.array(z)
+    t = (np.arange(len(z)) + 1) * every * dt
+    up = np.flatnonzero((z[:-1] < 0) & (z[1:] >= 0))
+    crossings = t[up] - z[up] * (t[up + 1] - t[up]) / (z[up + 1] - z[up])
+    assert len(crossings) >= 6
+    measured = (crossings[-1] - crossings[0]) / (len(crossings) - 1)
+    assert measured == pytest.approx(period, rel=2e-3), (measured, period)
+
+
 @pytest.mark.parametrize("pull", [1.5, 0.5])
 def test_chain_slides_on_the_seabed_against_coulomb_friction(pull):
     """A 10 m chain lying on the seabed, pulled along its axis by a constant load of ``pull``
@@ -611,8 +659,10 @@ def test_line_internal_damping_decays_an_oscillation_at_its_rate():
     """A 1 kg mass in air on a taut 1 m line (EA = 1e4 N, so ω = 100 rad/s) with internal
     damping BA = 10 N·s (c = BA / l = 10 N·s/m, ζ = c / 2√(km) = 0.05): released 0.5 mm off
     its static position (the line stays taut: it hangs 0.98 mm stretched), its swing decays
-    as exp(−ζ ω t) (peak ratio over 5 periods within 1 %), at the damped frequency
-    ω √(1 − ζ²)."""
+    as exp(−ζ ω t) (peak ratio over 5 periods within 0.2 %, i.e. ζ within 0.13 %), at the
+    damped frequency ω √(1 − ζ²). Damping lengthens the period by only 0.125 %, so the period
+    is timed from interpolated zero crossings over 9 periods (to ~1e-6 s, far below the step
+    of 1e-5 s) and must be within 0.02 % of the damped one: the undamped period fails."""
     k, m, ba, zeta = 1e4, 1.0, 10.0, 0.05
     b = ModelBuilder(RHO, 1.0)
     top = b.add_nodes([[0.0, 0.0, 20.0]], Component.ROPE, fixed=True)  # above the water
@@ -630,9 +680,15 @@ def test_line_internal_damping_decays_an_oscillation_at_its_rate():
         se.advance(10, dt=dt, t0=0.0, ramp_s=0.0, serial=True)
         z.append(s.positions()[1, 2] - (19.0 - stretch))
     z = np.array(z)
+    t = (np.arange(len(z)) + 1) * 10 * dt
     peaks = [i for i in range(1, len(z) - 1) if z[i] < z[i - 1] and z[i] <= z[i + 1]]
     wd = 100.0 * math.sqrt(1 - zeta ** 2)
-    period = (peaks[5] - peaks[0]) * 10 * dt / 5
-    assert period == pytest.approx(2 * math.pi / wd, rel=0.01)
+    # upward zero crossings, linearly interpolated between samples
+    up = np.flatnonzero((z[:-1] < 0) & (z[1:] >= 0))
+    crossings = t[up] - z[up] * (t[up + 1] - t[up]) / (z[up + 1] - z[up])
+    assert len(crossings) >= 10
+    period = (crossings[9] - crossings[0]) / 9
+    assert period == pytest.approx(2 * math.pi / wd, rel=2e-4)
+    assert abs(period / (2 * math.pi / 100.0) - 1) > 1e-3  # the undamped period is resolved
     ratio = z[peaks[5]] / z[peaks[0]]
-    assert ratio == pytest.approx(math.exp(-zeta * 100.0 * 5 * 2 * math.pi / wd), rel=0.01)
+    assert ratio == pytest.approx(math.exp(-zeta * 100.0 * 5 * 2 * math.pi / wd), rel=2e-3)
