@@ -8,6 +8,7 @@ for the throughput benchmark).
 
 from __future__ import annotations
 
+import contextlib
 import os
 
 import numpy as np
@@ -56,9 +57,45 @@ def real():
     return ti.f32 if _state["precision"] == "f32" else ti.f64
 
 
+#: host-to-field writes queued while an object's fields are being allocated (see
+#: :func:`allocation`)
+_queued: list | None = None
+
+
+@contextlib.contextmanager
+def allocation():
+    """Allocate fields first, write them after. Taichi places the fields allocated since its
+    last kernel launch into one tree and closes it at the next launch — and every host write
+    (``from_numpy``, ``fill``, ``f[None] = v``) is a launch. Interleaving allocation and
+    writes made one tree per component, and a process has room for only a few hundred trees
+    (a test suite's hundreds of simulations ran out). Inside this context :func:`upload` and
+    :func:`later` queue the writes; they run, in order, when it closes."""
+    global _queued
+    if _queued is not None:  # nested: the outermost context runs the queue
+        yield
+        return
+    _queued = []
+    try:
+        yield
+        ops = _queued
+    finally:
+        _queued = None
+    for op in ops:
+        op()
+
+
+def later(op) -> None:
+    """Run ``op()`` (a host write to a field) now, or at the end of :func:`allocation`."""
+    if _queued is not None:
+        _queued.append(op)
+    else:
+        op()
+
+
 def upload(field, values) -> None:
     """``field.from_numpy`` in the field's own dtype (host arrays are f64; an f32 field would
     otherwise compile a converting kernel with a precision warning per upload)."""
     from taichi.lang.util import to_numpy_type
 
-    field.from_numpy(np.ascontiguousarray(values, dtype=to_numpy_type(field.dtype)))
+    data = np.ascontiguousarray(values, dtype=to_numpy_type(field.dtype))
+    later(lambda: field.from_numpy(data))

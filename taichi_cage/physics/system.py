@@ -47,6 +47,10 @@ def make_simulation(model: Model, options: PhysicsOptions | None = None) -> "Sim
 @ti.data_oriented
 class Simulation:
     def __init__(self, model: Model, options: PhysicsOptions):
+        with runtime.allocation():  # every field of the simulation in one Taichi tree
+            self._build(model, options)
+
+    def _build(self, model: Model, options: PhysicsOptions) -> None:
         self.model = model
         self.options = options
         self.n, self.s = model.n_nodes, model.n_springs

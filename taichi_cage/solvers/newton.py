@@ -168,10 +168,6 @@ class NewtonSolver:
                 v[:] = 0.0  # the pseudo motion stopped doing positive work
             if norm_new < norm and alpha == 1.0:
                 self.dtau = min(self.dtau * cfg.pseudo_dt_growth, cfg.pseudo_dt_max_s)
-            elif norm_new > norm:
-                # the residual grew: shrink the pseudo step in proportion (switched evolution
-                # relaxation), so growth cannot ratchet up step after step
-                self.dtau *= max(0.5, norm / norm_new)
             x, f, hydro, norm = x_new, f_new, hydro_new, norm_new
             self.increment = float(np.abs(dx).max(initial=0.0))
             scale = self._load_scale(hydro)

@@ -39,7 +39,7 @@ class Flow:
         self.n = n_nodes
         self.current = ti.Vector.field(3, real, ())
         self.shield = ti.field(real, n_nodes)
-        self.shield.fill(1.0)
+        runtime.later(lambda: self.shield.fill(1.0))
         self.hold_current = ti.field(real, ())  # 1: the current is on in full
         self.flow_time = ti.field(real, ())  # time of the state being evaluated [s]
         self.waves_on = ti.field(i32, ())  # 0 in steady solves (current only)
@@ -66,12 +66,14 @@ class Flow:
             runtime.upload(self.wave_k, k)
             runtime.upload(self.wave_phase, np.asarray(sea.phase_rad, float))
             runtime.upload(self.wave_den, 1.0 - np.exp(-2.0 * k * float(sea.depth_m)))
-            self.wave_dir[None] = [float(c) for c in sea.unit]
-            self.waves_on[None] = 1
+            unit = [float(c) for c in sea.unit]
+            runtime.later(lambda: self.wave_dir.__setitem__(None, unit))
+            runtime.later(lambda: self.waves_on.__setitem__(None, 1))
 
     # ------------------------------------------------------------ host side
     def set_current(self, u) -> None:
-        self.current[None] = [float(c) for c in u]
+        value = [float(c) for c in u]
+        runtime.later(lambda: self.current.__setitem__(None, value))
 
     def set_shielding(self, factors: np.ndarray) -> None:
         runtime.upload(self.shield, np.asarray(factors, dtype=np.float64))
