@@ -238,7 +238,7 @@ def _g20(tmp_path, case, speed, *sets):
                         f"current.speed_m_s={speed}", "output.snapshots=0",
                         "output.render=false", *sets])
     s = run_scene(scene, tmp_path / f"g{case}_{speed}", quiet=True, threads=1)
-    assert s["converged"], s["message"]
+    assert s["completed"], s["message"]
     st = s["statistics"]
     f = max(st["anchor_tension_up_left_N"]["max"], st["anchor_tension_up_right_N"]["max"])
     return t, f, st["collar_pitch_deg"]
@@ -321,7 +321,7 @@ def test_000_coarse_wave_current_tension_ratio(tmp_path):
                                  "waves.period_s=10"]}.items():
         scene = load_scene(SCENES / "mediterranean_tuna_50m.yaml", coarse + sets)
         s = run_scene(scene, tmp_path / name, quiet=True, threads=1)
-        assert s["converged"], s["message"]
+        assert s["completed"], s["message"]
         peak[name] = s["moorings"]["lines"]["m180"]["fairlead_tension_max_N"]
     assert abs(peak["waves"] / peak["current"] / PAPER_000 - 1.0) <= 0.30, peak
 
