@@ -52,6 +52,10 @@ from .monitor import Monitor
 #: these fractions, then, if it still does, undone and Δτ halved
 REJECT_GROWTH = 3.0
 LINE_SEARCH = (1.0, 0.5, 0.25)
+#: an accepted step that raised ‖F‖ more than this factor shrinks Δτ by ‖F_old‖/‖F_new‖
+#: (switched evolution relaxation, only for large rises: a structure accelerating into the
+#: current raises ‖F‖ a little on the way, and shrinking then cost 2.4-10x more steps)
+SHRINK_GROWTH = 2.0
 #: smallest pseudo step before the solver gives up [s]
 PSEUDO_DT_MIN = 1e-8
 #: steps between time-series samples
@@ -168,6 +172,9 @@ class NewtonSolver:
                 v[:] = 0.0  # the pseudo motion stopped doing positive work
             if norm_new < norm and alpha == 1.0:
                 self.dtau = min(self.dtau * cfg.pseudo_dt_growth, cfg.pseudo_dt_max_s)
+            elif norm_new > SHRINK_GROWTH * norm:
+                # the residual more than doubled: a shorter pseudo step, in proportion
+                self.dtau *= max(0.5, norm / norm_new)
             x, f, hydro, norm = x_new, f_new, hydro_new, norm_new
             self.increment = float(np.abs(dx).max(initial=0.0))
             scale = self._load_scale(hydro)
