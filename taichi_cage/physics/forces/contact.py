@@ -31,7 +31,7 @@ def vec3(a, b, c):
     """A 3-vector in the runtime's float type (see ``runtime.real``)."""
     return ti.Vector([a, b, c])
 
-MAX_CANDIDATES = 24  # panels a node may be near at once
+MAX_CANDIDATES = 48  # panels a node may be near at once (boxes cover the blend fringe)
 EDGE_BLEND = 0.25  # barycentric distance over which a panel's contact fades at its edges
 #: fraction of the search depth over which the push on a node that crossed a panel fades out
 #: at the depth's end (a force that stops dead there is a jump Newton can stall on)
