@@ -228,9 +228,11 @@ def test_the_table_is_rewritten_at_intervals_not_per_run(tmp_path):
 # --- stopping, and a killed worker (real runs of a tiny cage) -------------------------------
 
 def _long_sweep(tmp_path: Path, speeds: str = "[0.1, 0.2, 0.3]") -> Path:
-    # never converges (tolerance far below reach): each run goes on until it is stopped
-    extra = ("      output.snapshots: 2\n      solver.residual_tol_N: 1.0e-12\n"
-             "      solver.volume_tol: 1.0e-14\n")
+    # never converges (the relaxation with a tolerance far below reach): each run goes on
+    # until it is stopped
+    extra = ("      output.snapshots: 2\n      solver.kind: relaxation\n"
+             "      solver.residual_tol_N: 1.0e-12\n      solver.volume_tol: 1.0e-14\n"
+             "      solver.max_iterations: 100000000\n")
     return _sweep(tmp_path, _group("g", f"      current.speed_m_s: {speeds}\n", extra))
 
 
