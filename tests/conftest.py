@@ -63,3 +63,18 @@ def mirror_error():
         return float(np.abs(x[partner] * flip - x).max())
 
     return error
+
+
+@pytest.fixture
+def no_taichi(monkeypatch):
+    """Make reaching Taichi (runtime set-up, system fields, the run itself) an error."""
+    import taichi_cage.physics.runtime as runtime_mod
+    import taichi_cage.physics.system as system_mod
+    import taichi_cage.run as run_mod
+
+    def forbidden(*args, **kwargs):
+        raise AssertionError("bad input reached the Taichi run")
+
+    monkeypatch.setattr(run_mod, "run_scene", forbidden)
+    monkeypatch.setattr(runtime_mod, "init", forbidden)
+    monkeypatch.setattr(system_mod, "make_simulation", forbidden)

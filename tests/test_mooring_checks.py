@@ -10,9 +10,6 @@ import numpy as np
 import pytest
 import yaml
 
-import taichi_cage.physics.runtime as runtime_mod
-import taichi_cage.physics.system as system_mod
-import taichi_cage.run as run_mod
 from taichi_cage.build import build_structure
 from taichi_cage.build.mooring import (
     CHAIN_GRADE_FACTOR_KN,
@@ -47,15 +44,6 @@ def line_scene(**patch) -> dict:
     data["moorings"]["lines"][0].update(patch)
     return data
 
-
-@pytest.fixture
-def no_taichi(monkeypatch):
-    def forbidden(*args, **kwargs):
-        raise AssertionError("bad input reached the Taichi run")
-
-    monkeypatch.setattr(run_mod, "run_scene", forbidden)
-    monkeypatch.setattr(runtime_mod, "init", forbidden)
-    monkeypatch.setattr(system_mod, "make_simulation", forbidden)
 
 
 def cli(capsys, tmp_path, data: dict, command: str = "run", *extra: str):

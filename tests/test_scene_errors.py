@@ -5,22 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-import taichi_cage.physics.runtime as runtime_mod
-import taichi_cage.physics.system as system_mod
-import taichi_cage.run as run_mod
 from taichi_cage.cli import main
-
-
-@pytest.fixture
-def no_taichi(monkeypatch):
-    """Make reaching Taichi (runtime set-up, system fields, the run itself) an error."""
-
-    def forbidden(*args, **kwargs):
-        raise AssertionError("bad input reached the Taichi run")
-
-    monkeypatch.setattr(run_mod, "run_scene", forbidden)
-    monkeypatch.setattr(runtime_mod, "init", forbidden)
-    monkeypatch.setattr(system_mod, "make_simulation", forbidden)
 
 
 def write(tmp_path, text: str, name: str = "scene.yaml"):

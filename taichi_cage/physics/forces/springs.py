@@ -101,20 +101,27 @@ class SpringForces:
         return w
 
     @ti.func
+    def bar(self, s, X):
+        """Spring s at positions X: its ends, their positions, length, unit vector i → j and
+        strain l/l0 − 1 (shared by the force and its tangent)."""
+        f = self.f
+        i = f.spring_i[s]
+        j = f.spring_j[s]
+        xi = X[i]
+        xj = X[j]
+        d = xj - xi
+        length = d.norm()
+        e = d / ti.max(length, 1e-12)
+        return i, j, xi, xj, length, e, length / f.l0[s] - 1.0
+
+    @ti.func
     def evaluate(self, X, V, ramp, use_vel):
         """Every spring once for state (X, V): tension along the bar and cross-flow drag, the
         fluid seeing the bar's midpoint velocity times ``use_vel``."""
         f = self.f
         u_cur = self.flow.ramped_current(ramp)
         for s in range(f.s):
-            i = f.spring_i[s]
-            j = f.spring_j[s]
-            xi = X[i]
-            xj = X[j]
-            d = xj - xi
-            length = d.norm()
-            e = d / ti.max(length, 1e-12)
-            strain = length / f.l0[s] - 1.0
+            i, j, xi, xj, length, e, strain = self.bar(s, X)
             rate = 0.0
             if ti.static(f.has_damping):
                 rate = (V[j] - V[i]).dot(e) * use_vel / f.l0[s]
@@ -161,14 +168,7 @@ class SpringForces:
         u_cur = self.flow.ramped_current(ramp)
         eye = ti.Matrix.identity(float, 3)
         for s in range(f.s):
-            i = f.spring_i[s]
-            j = f.spring_j[s]
-            xi = X[i]
-            xj = X[j]
-            d = xj - xi
-            length = d.norm()
-            e = d / ti.max(length, 1e-12)
-            strain = length / f.l0[s] - 1.0
+            i, j, xi, xj, length, e, strain = self.bar(s, X)
             tension = axial_tension_ti(strain, 0.0, f.ea[s], f.ea2[s], f.ba[s], f.tonly[s],
                                        self.slack, ti.static(f.has_quadratic), False)
             dtdl = axial_stiffness_ti(strain, f.ea[s], f.ea2[s], f.tonly[s], self.slack,
