@@ -155,3 +155,121 @@ def test_implicit_scene_keys():
                           "waves": {"kind": "regular", "height_m": 1.0, "period_s": 8.0}})
     assert sc.solver.dt_s == pytest.approx(0.08)
     assert scene_from_dict({"solver": {"kind": "implicit", "dt_s": 0.5}}).solver.dt_s == 0.5
+
+
+# ------------------------------------------------------------------ an undamped chain
+#: a vertical chain hanging from a fixed pivot in air: five 1 kg masses on linear springs
+#: (compression too) whose stiffnesses spread its axial modes from ω Δt ≈ 0.19 to ≈ 5.3 at
+#: Δt = 20 ms. Moving only along the vertical, the chain is a linear system with a
+#: constant load (gravity): M ü + K u = 0 about its static sag, an exact test of the scheme's
+#: spectral properties.
+CHAIN_K = np.array([4.0e4, 2.0e4, 1.0e4, 2.0e3, 1.0e2])  # N/m, top spring first
+CHAIN_LINK = 1.0
+CHAIN_DT = 0.02
+
+
+def chain(u0: np.ndarray):
+    """The chain with each mass displaced by ``u0`` (m, upward) from its static sag; its
+    stiffness and mass matrices (vertical motion)."""
+    n = len(CHAIN_K)
+    b = ModelBuilder(1025.0, 1.0)
+    below = MASS * G * np.arange(n, 0, -1)  # weight each spring carries
+    z = PIVOT_Z - np.cumsum(CHAIN_LINK + below / CHAIN_K) + u0
+    pivot = b.add_nodes([[0.0, 0.0, PIVOT_Z]], Component.ROPE, fixed=True)
+    masses = b.add_nodes([[0.0, 0.0, zi] for zi in z], Component.ROPE)
+    b.add_point_mass(masses, MASS, 0.0, added_mass_coefficient=0.0)
+    b.add_springs(np.append(pivot, masses[:-1]), masses, component=Component.ROPE,
+                  axial_stiffness_N=CHAIN_K * CHAIN_LINK, tension_only=False,
+                  rest_length_m=CHAIN_LINK)
+    stiff = np.diag(CHAIN_K + np.append(CHAIN_K[1:], 0.0))
+    stiff -= np.diag(CHAIN_K[1:], 1) + np.diag(CHAIN_K[1:], -1)
+    return b.finish(), stiff, MASS * np.eye(n)
+
+
+def chain_energy(x, v):
+    """Kinetic + gravity + spring energy of the chain [J] (node 0 the pivot)."""
+    stretch = np.abs(np.diff(x[:, 2])) - CHAIN_LINK
+    return (0.5 * MASS * (v[1:] ** 2).sum() + MASS * G * x[1:, 2].sum()
+            + 0.5 * (CHAIN_K * stretch ** 2).sum())
+
+
+def run_chain(model, rho_inf, t_end):
+    sim = simulation(model)
+    rows = []
+
+    class _Track(Monitor):
+        def sample(self, step, time_s, residual, ke):
+            row = super().sample(step, time_s, residual, ke)
+            x, v = self.system.positions(), self.system.velocities()
+            rows.append((time_s, chain_energy(x, v), *x[1:, 2]))
+            return row
+
+    sc = scene("implicit", CHAIN_DT, t_end, spectral_radius=rho_inf, step_rtol=1e-10)
+    res = ImplicitSolver().run(sim, sc, _Track(sim, sc, quiet=True))
+    assert res.converged and not res.extra.get("step_cuts"), res.message
+    return np.array(rows)
+
+
+def amplification_radius(omega_dt: float, rho_inf: float) -> float:
+    """Spectral radius of generalized-α's amplification matrix for ü + ω² u = 0, built from
+    the scheme's defining equations (Chung & Hulbert 1993 eqs. 1-3) — independently of the
+    solver's Newton form: (1−α_m) a₁ + α_m a₀ + ω² ((1−α_f) u₁ + α_f u₀) = 0,
+    u₁ = u₀ + Δt v₀ + Δt² ((½−β) a₀ + β a₁), v₁ = v₀ + Δt ((1−γ) a₀ + γ a₁), with Δt = 1."""
+    am = (2 * rho_inf - 1) / (rho_inf + 1)  # eq. 25, not the solver's function
+    af = rho_inf / (rho_inf + 1)
+    gamma = 0.5 - am + af
+    beta = 0.25 * (1 - am + af) ** 2
+    w2 = omega_dt ** 2
+    # unknowns (u₁, v₁, a₁) from (u₀, v₀, a₀): L · new = R · old
+    lhs = np.array([[w2 * (1 - af), 0.0, 1 - am], [1.0, 0.0, -beta], [0.0, 1.0, -gamma]])
+    rhs = np.array([[-w2 * af, 0.0, -am], [1.0, 1.0, 0.5 - beta], [0.0, 1.0, 1 - gamma]])
+    return float(np.abs(np.linalg.eigvals(np.linalg.solve(lhs, rhs))).max())
+
+
+def chain_modes():
+    """(ω, mode shapes as columns) of the chain's vertical vibration."""
+    _, stiff, mass = chain(np.zeros(len(CHAIN_K)))
+    w2, shapes = np.linalg.eigh(stiff / MASS)
+    return np.sqrt(w2), shapes
+
+
+def test_chain_energy_conserved_at_rho_one():
+    """ρ∞ = 1 (the trapezoidal rule) conserves a linear system's energy exactly, whatever
+    ω Δt: the chain released with every mode excited (seeded random displacements of 2 mm,
+    modes up to ω Δt ≈ 5.3) keeps its energy over 300 steps to 1e-6 of the vibration's."""
+    u0 = 2e-3 * np.random.default_rng(5).standard_normal(len(CHAIN_K))
+    model, stiff, _ = chain(u0)
+    rows = run_chain(model, 1.0, 300 * CHAIN_DT)
+    vibration = 0.5 * u0 @ stiff @ u0
+    assert np.ptp(rows[:, 1]) < 1e-6 * vibration, (np.ptp(rows[:, 1]), vibration)
+
+
+@pytest.mark.parametrize("rho_inf", [0.5, 0.8])
+def test_chain_modes_lose_energy_as_rho_sets(rho_inf):
+    """Each of the chain's extreme modes, released alone, loses energy as the scheme's
+    amplification matrix at its ω Δt says (spectral radius r): the highest mode (ω Δt ≈ 5.3)
+    at the rate r² a step (the slope of log E over 40 steps within 3 %; the matrix is not
+    normal, so E oscillates about r^(2n) by a bounded factor), the lowest (ω Δt ≈ 0.19)
+    loses 1 − r^(2n) over 200 steps within a factor 1.5 (averaged over its last period) —
+    under 1 %, where a first-order scheme (backward Euler) would have taken 99.9 %."""
+    omega, shapes = chain_modes()
+    rest = chain(np.zeros(len(CHAIN_K)))[0].position_m
+    for mode in (0, len(omega) - 1):
+        u0 = 2e-3 * shapes[:, mode] / np.abs(shapes[:, mode]).max()
+        model, stiff, _ = chain(u0)
+        radius = amplification_radius(omega[mode] * CHAIN_DT, rho_inf)
+        rows = run_chain(model, rho_inf, (40 if mode else 200) * CHAIN_DT)
+        # the vibration's energy: the total less the static sag's (exact: a linear system)
+        e = rows[:, 1] - chain_energy(rest, np.zeros_like(rest))
+        start = 0.5 * u0 @ stiff @ u0
+        assert e[0] == pytest.approx(start, rel=1e-6)
+        steps = np.rint(rows[:, 0] / CHAIN_DT)
+        if mode:
+            slope = np.polyfit(steps, np.log(e), 1)[0]
+            assert slope == pytest.approx(2 * math.log(radius), rel=0.03)
+        else:
+            period = int(round(2 * math.pi / (omega[mode] * CHAIN_DT)))
+            loss = 1.0 - e[-period:].mean() / start
+            expected = 1.0 - radius ** (2 * steps[-1])
+            assert 0.5 * expected < loss < 1.5 * expected, (loss, expected)
+            assert loss < 0.01
