@@ -163,6 +163,7 @@ class ContactSet:
         self.n_active = ti.field(i32, ())
         self.max_pen = ti.field(real, ())
         self.blend = ti.field(real, n)  # per-node normaliser of the edge-blend weights
+        self.cover = ti.field(real, n)  # per-node Σ of the panels holding it on its side
         # tangent (Newton): per candidate slot, the pair's effective stiffness (0 if inactive),
         # the panel's outward normal and the reaction weights of its three vertices
         self.pair_k = ti.field(real, (n, MAX_CANDIDATES))
@@ -281,57 +282,87 @@ class ContactSet:
 
     # -------------------------------------------------------- narrow phase
     @ti.func
-    def _raw(self, q, t, X):
-        """Penetration force of node q against panel t's plane (before edge blending), the
-        barycentric weights of its projection, the edge-blend weight s, the signed distance
-        d on q's side (d = 1e30 when out of range), the pair's stiffness, the panel's
-        outward normal and the projection's barycentric coordinates (unclipped)."""
+    def _plane(self, q, t, X):
+        """Node q against panel t's plane: the signed distance on q's side, the panel's
+        outward normal, the projection's barycentric coordinates (unclipped) and whether the
+        panel is not degenerate."""
         a = X[self.tri[t][0]]
         b = X[self.tri[t][1]]
         c = X[self.tri[t][2]]
         n = (b - a).cross(c - a)
         nn = n.norm()
+        dq = 1e30
+        n_out = vec3(0.0, 0.0, 0.0)
+        lam = vec3(0.0, 0.0, 0.0)
+        ok = 0
+        if nn > 1e-14:
+            ok = 1
+            n_out = -n / nn  # builders wind panels so that −(b−a)×(c−a) points outward
+            dist = (X[q] - a).dot(n_out)
+            dq = dist * self.side[q]
+            p = X[q] - dist * n_out
+            wa = (b - p).cross(c - p).dot(n) / (nn * nn)
+            wb = (c - p).cross(a - p).dot(n) / (nn * nn)
+            lam = vec3(wa, wb, 1.0 - wa - wb)
+        return dq, n_out, lam, ok
+
+    @ti.func
+    def _cover(self, dq, lam):
+        """How far a panel holds node q on its own side: the projection's weight inside the
+        panel (Π smoothstep(½ + λ_i / EDGE_BLEND): ½ on an edge, so two neighbours of a flat
+        net share it) times smoothstep(1 + d / thickness) (1 on q's side of the plane, 0 a
+        layer's thickness behind it)."""
+        inner = (smoothstep(0.5 + lam[0] / EDGE_BLEND) * smoothstep(0.5 + lam[1] / EDGE_BLEND)
+                 * smoothstep(0.5 + lam[2] / EDGE_BLEND))
+        return inner * smoothstep(1.0 + dq / self.thickness)
+
+    @ti.func
+    def _raw(self, q, t, X):
+        """Penetration force of node q against panel t's plane (before edge blending), the
+        barycentric weights of its projection, the edge-blend weight s, the signed distance
+        d on q's side (d = 1e30 when out of range), the pair's stiffness, the panel's
+        outward normal and the projection's barycentric coordinates (unclipped)."""
+        dq, n_out, lam, ok = self._plane(q, t, X)
         f = vec3(0.0, 0.0, 0.0)
         w = vec3(0.0, 0.0, 0.0)
         s = 0.0
         d = 1e30
         k_pair = 0.0
         normal = vec3(0.0, 0.0, 0.0)
-        lam = vec3(0.0, 0.0, 0.0)
-        if nn > 1e-14:
-            n_out = -n / nn  # builders wind panels so that −(b−a)×(c−a) points outward
-            dist = (X[q] - a).dot(n_out)
-            dq = dist * self.side[q]
-            if dq < self.thickness and dq > -self.depth:
-                p = X[q] - dist * n_out
-                wa = (b - p).cross(c - p).dot(n) / (nn * nn)
-                wb = (c - p).cross(a - p).dot(n) / (nn * nn)
-                wc = 1.0 - wa - wb
-                # one C¹ fade per edge, multiplied (a corner has two)
-                s = (smoothstep(1.0 + wa / EDGE_BLEND) * smoothstep(1.0 + wb / EDGE_BLEND)
-                     * smoothstep(1.0 + wc / EDGE_BLEND))
-                if s > 0.0:
-                    # reactions go to the panel's nodes by the weights clipped into the panel
-                    w = ti.max(vec3(wa, wb, wc), 0.0)
-                    w = w / w.sum()
-                    # the pair's stiffness: the softest of the node and the panel's vertices,
-                    # so that neither side gets a spring stiffer than its relaxation mass
-                    # (Σ k + 2 k_contact, see fields.node_stiffness) allows
-                    t3 = self.tri[t]
-                    k = ti.min(self.k[q], ti.min(self.k[t3[0]], ti.min(self.k[t3[1]],
-                                                                        self.k[t3[2]])))
-                    # the side memory ends at the search depth: there the push fades out
-                    # from half the depth, so the force stays smooth
-                    u = (dq + self.depth) / (DEPTH_FADE * self.depth)
-                    fade = smoothstep(u)
-                    dfade = smoothstep_slope(u) / (DEPTH_FADE * self.depth)  # ∂fade/∂d
-                    push, dpush = onset(self.thickness - dq, ONSET * self.thickness)
-                    f = k * push * fade * self.side[q] * n_out
-                    d = dq
-                    # −∂(k push fade)/∂d
-                    k_pair = k * (dpush * fade - push * dfade)
-                    normal = n_out
-                    lam = vec3(wa, wb, wc)
+        if ok == 1 and dq < self.thickness and dq > -self.depth:
+            # one C¹ fade per edge, multiplied (a corner has two)
+            s = (smoothstep(1.0 + lam[0] / EDGE_BLEND) * smoothstep(1.0 + lam[1] / EDGE_BLEND)
+                 * smoothstep(1.0 + lam[2] / EDGE_BLEND))
+            if dq < 0.0:
+                # behind the plane: the side memory, unless another panel of that net holds
+                # the node on its own side — then the node sits at a fold (behind the
+                # extended plane of one panel, past its edge, in front of the next) and has
+                # crossed nothing. Without this a cage-net node 0.2 m behind a fold of the egg
+                # net was pushed with k × 0.22 m as the fringe turned on (100-300 N for a
+                # tenth of a millimetre's move) and Newton stalled (docs/physics.md §11)
+                others = self.cover[q] - self._cover(dq, lam)
+                s *= 1.0 - smoothstep(-dq / self.thickness) * smoothstep(others)
+            if s > 0.0:
+                # reactions go to the panel's nodes by the weights clipped into the panel
+                w = ti.max(lam, 0.0)
+                w = w / w.sum()
+                # the pair's stiffness: the softest of the node and the panel's vertices,
+                # so that neither side gets a spring stiffer than its relaxation mass
+                # (Σ k + 2 k_contact, see fields.node_stiffness) allows
+                t3 = self.tri[t]
+                k = ti.min(self.k[q], ti.min(self.k[t3[0]], ti.min(self.k[t3[1]],
+                                                                    self.k[t3[2]])))
+                # the side memory ends at the search depth: there the push fades out
+                # from half the depth, so the force stays smooth
+                u = (dq + self.depth) / (DEPTH_FADE * self.depth)
+                fade = smoothstep(u)
+                dfade = smoothstep_slope(u) / (DEPTH_FADE * self.depth)  # ∂fade/∂d
+                push, dpush = onset(self.thickness - dq, ONSET * self.thickness)
+                f = k * push * fade * self.side[q] * n_out
+                d = dq
+                # −∂(k push fade)/∂d
+                k_pair = k * (dpush * fade - push * dfade)
+                normal = n_out
         return f, w, s, d, k_pair, normal, lam
 
     @ti.func
@@ -345,6 +376,14 @@ class ContactSet:
     @ti.func
     def prepass(self, X):
         """Edge-blend normalisers of every contact node at state X (before the gather)."""
+        for q in range(self.n):
+            if self.group[q] > 0:
+                cover = 0.0
+                for k in range(self.cand_n[q]):
+                    dq, n_out, lam, ok = self._plane(q, self.cand[q, k], X)
+                    if ok == 1:
+                        cover += self._cover(dq, lam)
+                self.cover[q] = cover
         for q in range(self.n):
             if self.group[q] > 0:
                 self.blend[q] = self._blend_total(q, X)
@@ -408,6 +447,7 @@ class ContactSet:
         just past a panel's edge the extended plane is not the net: at a crease a node there
         can be behind that plane while on its own side of the neighbouring panel, which is
         the one that holds it."""
+        self.prepass(X)
         self.n_active[None] = 0
         self.max_pen[None] = 0.0
         for q in range(self.n):
