@@ -195,6 +195,45 @@ def test_side_memory_stops_tunnelling():
     assert np.all(control[-1] < -5.0 - 1.0), "the control run without memory did not tunnel"
 
 
+def _folded_net_and_node(slope, node_at):
+    """A fixed cage-net strip of 1 m panels, flat (z = −5) for x ≤ 0 and, for x > 0, at
+    z = −5 − slope·x (a ridge for slope > 0), and one free egg-net node (kept on the net's
+    upper side) at ``node_at``; no gravity."""
+    b = ModelBuilder(1025.0, 1.0)
+    u = np.arange(-2.0, 2.01, 1.0)
+    xx, yy = np.meshgrid(u, u, indexing="ij")
+    zz = -5.0 - slope * np.maximum(xx, 0.0)
+    ids = b.add_nodes(np.stack([xx.ravel(), yy.ravel(), zz.ravel()], axis=1),
+                      Component.CAGE_NET, fixed=True).reshape(len(u), len(u))
+    quads = np.array([(ids[i, j], ids[i, j + 1], ids[i + 1, j + 1], ids[i + 1, j])
+                      for i in range(len(u) - 1) for j in range(len(u) - 1)])
+    b.add_triangles(np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]]), 0.3,
+                    Component.CAGE_NET)
+    node = b.add_nodes([node_at], Component.EGG_NET)
+    b.add_point_mass(node, 0.2, 0.0, added_mass_coefficient=0.0)
+    b.set_contact_side(node, +1.0)
+    b.set_contact_side(ids.ravel(), -1.0)
+    model = b.finish()
+    sysm = _system(model, thickness=0.05, depth=0.3, gravity=0.0)
+    sysm.evaluate_forces(1.0, 0)
+    return sysm.force.to_numpy()[int(node[0])]
+
+
+def test_side_memory_leaves_a_node_at_a_fold_alone():
+    """A node 0.15 m below the plane of the flat panels, 0.2 m past their edge, where the net
+    folds down at 63° (a ridge): it is 0.11 m above the sloping panel, on its own side of the
+    net, so no force acts (it has crossed nothing; before this rule the flat panels' blend
+    fringe pushed it with 2.4 kN here, and Newton stalled on such a node at a fold of the
+    egg net). Control: where the net stays flat the same node is
+    behind both panels and the side memory pushes it back up with about k × 0.2 m."""
+    at = (0.2, 0.1, -5.15)
+    fold = _folded_net_and_node(2.0, at)
+    flat = _folded_net_and_node(0.0, at)
+    assert np.linalg.norm(fold) < 1.0, fold
+    k, reach = 2e4, 0.05 * (1 - ONSET / 2) + 0.15
+    assert flat[2] == pytest.approx(k * reach, rel=0.05) and abs(flat[0]) < 1e-6 * flat[2]
+
+
 def test_hash_finds_exactly_the_brute_force_pairs():
     """Candidate (node, panel) pairs from the spatial hash equal an all-pairs search
     (other net, not a vertex, node inside the panel's box inflated by the search depth) on a
