@@ -25,10 +25,10 @@ hydrodynamics:
   twine_drag: reynolds
   shielding: kim2009
 solver:
-  # dynamic relaxation. The Newton solver converges egg-net cases too (solver.kind: steady,
-  # with solver.pseudo_dt_growth: 1.3 for the light unweighted net), but takes two to three
-  # times the relaxation's wall time there, and it has not yet been run over the whole
-  # 45-run study (README, solvers)
+  # dynamic relaxation. The Newton solver (solver.kind: steady, solver.pseudo_dt_growth: 1.3)
+  # converges 17 of the study's 25 egg-net runs within 2500 steps, not yet the unweighted
+  # ones, at two to three times the relaxation's wall time (README, solvers;
+  # sweeps/egg_net_2025_newton.yaml)
   kind: relaxation
 output:
   snapshots: 5
