@@ -375,7 +375,8 @@ class ContactSet:
 
     @ti.func
     def prepass(self, X):
-        """Edge-blend normalisers of every contact node at state X (before the gather)."""
+        """Each contact node's cover and edge-blend normaliser at state X (before the
+        gather), in one loop over the nodes: the normaliser's weights need the node's cover."""
         for q in range(self.n):
             if self.group[q] > 0:
                 cover = 0.0
@@ -384,8 +385,6 @@ class ContactSet:
                     if ok == 1:
                         cover += self._cover(dq, lam)
                 self.cover[q] = cover
-        for q in range(self.n):
-            if self.group[q] > 0:
                 self.blend[q] = self._blend_total(q, X)
 
     @ti.func
