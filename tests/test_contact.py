@@ -38,12 +38,18 @@ def _grid(b, comp, z, n, size, offset=0.0, fixed=False, mass=0.1):
     b.add_springs(ids[:-1, :].ravel(), ids[1:, :].ravel(), **h)
     b.add_springs(ids[:, :-1].ravel(), ids[:, 1:].ravel(), **h)
     b.add_point_mass(ids.ravel(), mass, 0.0, added_mass_coefficient=0.0)
-    quads = np.array([(ids[i, j], ids[i, j + 1], ids[i + 1, j + 1], ids[i + 1, j])
-                      for i in range(n - 1) for j in range(n - 1)])
-    # (a, b, c) = (i,j), (i,j+1), (i+1,j+1): (b−a) = +y, (c−a) = +x+y → (b−a)×(c−a) = −z
-    tris = np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]])
-    b.add_triangles(tris, 0.3, comp)
+    _add_panels(b, ids, comp)
     return ids
+
+
+def _add_panels(b, ids, comp):
+    """Two contact panels per mesh of a node grid ``ids`` (x index first, y second), wound so
+    that −(b−a)×(c−a) points up: (a, b, c) = (i,j), (i,j+1), (i+1,j+1) has (b−a) = +y,
+    (c−a) = +x+y, so (b−a)×(c−a) = −z on a flat grid."""
+    ni, nj = ids.shape
+    quads = np.array([(ids[i, j], ids[i, j + 1], ids[i + 1, j + 1], ids[i + 1, j])
+                      for i in range(ni - 1) for j in range(nj - 1)])
+    b.add_triangles(np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]]), 0.3, comp)
 
 
 def _two_panels(gap, lower_fixed=True, mass=0.2, n=6, size=2.0):
@@ -205,10 +211,7 @@ def _folded_net_and_node(slope, node_at):
     zz = -5.0 - slope * np.maximum(xx, 0.0)
     ids = b.add_nodes(np.stack([xx.ravel(), yy.ravel(), zz.ravel()], axis=1),
                       Component.CAGE_NET, fixed=True).reshape(len(u), len(u))
-    quads = np.array([(ids[i, j], ids[i, j + 1], ids[i + 1, j + 1], ids[i + 1, j])
-                      for i in range(len(u) - 1) for j in range(len(u) - 1)])
-    b.add_triangles(np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]]), 0.3,
-                    Component.CAGE_NET)
+    _add_panels(b, ids, Component.CAGE_NET)
     node = b.add_nodes([node_at], Component.EGG_NET)
     b.add_point_mass(node, 0.2, 0.0, added_mass_coefficient=0.0)
     b.set_contact_side(node, +1.0)

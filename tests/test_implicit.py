@@ -57,20 +57,26 @@ def scene(kind, dt, t_end, **solver):
                             "hydrodynamics": {"shielding": "none"}})
 
 
-def run(sim, solver, sc):
-    """Run from the model's initial state; the bob's (time, x, z, energy) at every sample."""
+def tracked(sim, solver, sc, record):
+    """Run from the model's initial state; (result, rows of ``record(time, x, v)`` at every
+    sample)."""
     sim.set_state(sim.model.position_m)
     rows = []
 
     class _Track(Monitor):
         def sample(self, step, time_s, residual, ke):
             row = super().sample(step, time_s, residual, ke)
-            x, v = self.system.positions(), self.system.velocities()
-            rows.append((time_s, x[1, 0], x[1, 2], energy(x, v, k_of[id(sim)])))
+            rows.append(record(time_s, self.system.positions(), self.system.velocities()))
             return row
 
     res = solver.run(sim, sc, _Track(sim, sc, quiet=True))
     return res, np.array(rows)
+
+
+def run(sim, solver, sc):
+    """The bob's (time, x, z, energy) at every sample."""
+    return tracked(sim, solver, sc, lambda t, x, v: (t, x[1, 0], x[1, 2],
+                                                     energy(x, v, k_of[id(sim)])))
 
 
 k_of: dict = {}
@@ -169,8 +175,8 @@ CHAIN_DT = 0.02
 
 
 def chain(u0: np.ndarray):
-    """The chain with each mass displaced by ``u0`` (m, upward) from its static sag; its
-    stiffness and mass matrices (vertical motion)."""
+    """The chain with each mass displaced by ``u0`` (m, upward) from its static sag, and its
+    stiffness matrix for vertical motion (the mass matrix is MASS × I)."""
     n = len(CHAIN_K)
     b = ModelBuilder(1025.0, 1.0)
     below = MASS * G * np.arange(n, 0, -1)  # weight each spring carries
@@ -183,7 +189,7 @@ def chain(u0: np.ndarray):
                   rest_length_m=CHAIN_LINK)
     stiff = np.diag(CHAIN_K + np.append(CHAIN_K[1:], 0.0))
     stiff -= np.diag(CHAIN_K[1:], 1) + np.diag(CHAIN_K[1:], -1)
-    return b.finish(), stiff, MASS * np.eye(n)
+    return b.finish(), stiff
 
 
 def chain_energy(x, v):
@@ -194,20 +200,11 @@ def chain_energy(x, v):
 
 
 def run_chain(model, rho_inf, t_end):
-    sim = simulation(model)
-    rows = []
-
-    class _Track(Monitor):
-        def sample(self, step, time_s, residual, ke):
-            row = super().sample(step, time_s, residual, ke)
-            x, v = self.system.positions(), self.system.velocities()
-            rows.append((time_s, chain_energy(x, v), *x[1:, 2]))
-            return row
-
     sc = scene("implicit", CHAIN_DT, t_end, spectral_radius=rho_inf, step_rtol=1e-10)
-    res = ImplicitSolver().run(sim, sc, _Track(sim, sc, quiet=True))
+    res, rows = tracked(simulation(model), ImplicitSolver(), sc,
+                        lambda t, x, v: (t, chain_energy(x, v), *x[1:, 2]))
     assert res.converged and not res.extra.get("step_cuts"), res.message
-    return np.array(rows)
+    return rows
 
 
 def amplification_radius(omega_dt: float, rho_inf: float) -> float:
@@ -228,7 +225,7 @@ def amplification_radius(omega_dt: float, rho_inf: float) -> float:
 
 def chain_modes():
     """(ω, mode shapes as columns) of the chain's vertical vibration."""
-    _, stiff, mass = chain(np.zeros(len(CHAIN_K)))
+    _, stiff = chain(np.zeros(len(CHAIN_K)))
     w2, shapes = np.linalg.eigh(stiff / MASS)
     return np.sqrt(w2), shapes
 
@@ -238,7 +235,7 @@ def test_chain_energy_conserved_at_rho_one():
     ω Δt: the chain released with every mode excited (seeded random displacements of 2 mm,
     modes up to ω Δt ≈ 5.3) keeps its energy over 300 steps to 1e-6 of the vibration's."""
     u0 = 2e-3 * np.random.default_rng(5).standard_normal(len(CHAIN_K))
-    model, stiff, _ = chain(u0)
+    model, stiff = chain(u0)
     rows = run_chain(model, 1.0, 300 * CHAIN_DT)
     vibration = 0.5 * u0 @ stiff @ u0
     assert np.ptp(rows[:, 1]) < 1e-6 * vibration, (np.ptp(rows[:, 1]), vibration)
@@ -256,7 +253,7 @@ def test_chain_modes_lose_energy_as_rho_sets(rho_inf):
     rest = chain(np.zeros(len(CHAIN_K)))[0].position_m
     for mode in (0, len(omega) - 1):
         u0 = 2e-3 * shapes[:, mode] / np.abs(shapes[:, mode]).max()
-        model, stiff, _ = chain(u0)
+        model, stiff = chain(u0)
         radius = amplification_radius(omega[mode] * CHAIN_DT, rho_inf)
         rows = run_chain(model, rho_inf, (40 if mode else 200) * CHAIN_DT)
         # the vibration's energy: the total less the static sag's (exact: a linear system)
