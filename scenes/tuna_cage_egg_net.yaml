@@ -24,12 +24,17 @@ contact:
 hydrodynamics:
   twine_drag: reynolds
   shielding: kim2009
+  # the egg net's own wake is not counted as a shielding layer: of the three readings of
+  # 002's egg → cage → cage → egg shielding (not counted; the recovering wake,
+  # hydrodynamics.wake: recovering; Kim's factors chained, 0.13 × 0.84² of the current at the
+  # far side) this one reproduces 002's egg-net depths best (README, egg collection net)
+  egg_net_shields: false
 solver:
-  # dynamic relaxation. The Newton solver (solver.kind: steady, solver.pseudo_dt_growth: 1.3)
-  # converges 17 of the study's 25 egg-net runs within 2500 steps, not yet the unweighted
-  # ones, at two to three times the relaxation's wall time (README, solvers;
-  # sweeps/egg_net_2025_newton.yaml)
-  kind: relaxation
+  # Newton statics (docs/physics.md §13.7); the light unweighted egg net takes 600-1700
+  # pseudo steps, a slower growth of the pseudo step than the default's keeps them regular
+  kind: steady
+  pseudo_dt_growth: 1.3
+  max_newton_steps: 4000
 output:
   snapshots: 5
   render: true

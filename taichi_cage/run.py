@@ -259,6 +259,10 @@ def simulate(scene: Scene, out_dir: str | Path | None = None, *, quiet: bool = F
 
     system = make_simulation(model, options)
     volume_initial = system.volume_m3()
+    if scene.solver.initial_perturbation > 0:
+        rng = np.random.default_rng(scene.solver.perturbation_seed)
+        system.set_state(model.position_m * (1.0 + scene.solver.initial_perturbation
+                                             * rng.standard_normal(model.position_m.shape)))
     if out is not None:
         _snapshot(model, model.position_m, out / "snapshots" / "initial.vtu", 0.0)
 

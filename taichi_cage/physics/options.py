@@ -45,6 +45,7 @@ class ShieldingOptions:
     kind: str = "none"  # kim2009 | constant | none
     factor: float = 0.85  # velocity factor per layer for ``constant``
     egg_net_shields: bool = True
+    wake: str = "chained"  # chained | recovering (physics/shielding.py)
     #: direction of the rays (the current's with a profile of one direction); None: the
     #: current's direction
     direction_deg: float | None = None

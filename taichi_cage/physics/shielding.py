@@ -47,7 +47,15 @@ SHADOW_EDGE_BLEND = 0.25
 def crossed_layers(positions, triangles, direction, query_nodes=None, min_gap=0.0,
                    node_net=None, triangle_net=None, edge_blend=SHADOW_EDGE_BLEND):
     """Net layers the ray from each node against the current crosses upstream of the node:
-    returns (node, triangle, coverage) per layer, coverage in (0, 1].
+    returns (node, triangle, coverage) per layer, coverage in (0, 1]. See :func:`_layers`."""
+    return _layers(positions, triangles, direction, query_nodes, min_gap, node_net,
+                   triangle_net, edge_blend)[:3]
+
+
+def _layers(positions, triangles, direction, query_nodes=None, min_gap=0.0,
+            node_net=None, triangle_net=None, edge_blend=SHADOW_EDGE_BLEND):
+    """(node, triangle, coverage, distance) per crossed layer: as :func:`crossed_layers`, with
+    the distance [m] along the flow from the layer's representative crossing to the node.
 
     Panels are tested in the plane normal to the flow; a ray inside a panel counts fully, one
     within ``edge_blend`` (barycentric units) outside it with a weight falling to zero. The
@@ -65,7 +73,7 @@ def crossed_layers(positions, triangles, direction, query_nodes=None, min_gap=0.
     tris = np.asarray(triangles, np.int64)
     empty = np.zeros(0, np.int64)
     if len(tris) == 0:
-        return empty, empty, np.zeros(0)
+        return empty, empty, np.zeros(0), np.zeros(0)
     nodes = np.arange(len(x)) if query_nodes is None else np.asarray(query_nodes, np.int64)
     u, e1, e2 = _basis(direction)
     p = np.stack([x @ e1, x @ e2], axis=1)  # projection on the plane normal to the flow
@@ -135,24 +143,121 @@ def crossed_layers(positions, triangles, direction, query_nodes=None, min_gap=0.
     # a layer's representative panel: its most covered one (first of equals)
     best = np.lexsort((-w, layer))
     first = best[np.r_[True, layer[best][1:] != layer[best][:-1]]] if len(pn) else best
-    return pn[first], pt[first], coverage
+    return pn[first], pt[first], coverage, s[pn[first]] - sh[first]
+
+
+#: eddy viscosity of a plane turbulent wake, ε = κ U C_D L (Schlichting, Boundary-Layer
+#: Theory, the plane wake, from Reichardt's measurements): κ
+WAKE_EDDY_VISCOSITY = 0.0222
+#: Løland's relation between the velocity ratio behind a net and its drag coefficient,
+#: r = 1 − 0.46 C_D (docs/physics.md §6.1), read backwards for a layer's C_D
+LOLAND_WAKE_SLOPE = 0.46
+
+
+def wake_recovery(distance, depth, top, bottom, r) -> np.ndarray:
+    """Fraction of a layer's velocity deficit 1 − r left ``distance`` [m] downstream of it at
+    ``depth`` [m] below the surface, the layer spanning depths ``top``…``bottom`` in the
+    node's column (docs/physics.md §6.4).
+
+    The deficit is a top hat over the layer's depths just behind it (Kim's or the constant
+    factor: the shielding of the chained reading) and spreads by an eddy viscosity ε =
+    κ U C_D L, the linearised free-wake equation U ∂u/∂x = ε ∂²u/∂z² (Løland 1991's free
+    wake; Schlichting's plane wake), mirrored at the free surface:
+
+        R = ½ [erf((b − ζ)/w) − erf((a − ζ)/w) + erf((b + ζ)/w) − erf((a + ζ)/w)],
+        w = 2 √(ε x / U) = 2 √(κ C_D L x)
+
+    with C_D = (1 − r)/0.46 (Løland's r = 1 − 0.46 C_D) and L the wake's width: twice the
+    layer's depth for a net hanging from the surface (its mirror image is the other half),
+    its own height for one deep below it. R = 1 inside the layer's span at x = 0; far
+    downstream the deficit falls as (C_D L / x)^½, Schlichting's self-similar plane wake."""
+    from scipy.special import erf
+
+    x = np.maximum(np.asarray(distance, float), 0.0)
+    zeta = np.asarray(depth, float)
+    a = np.maximum(np.asarray(top, float), 0.0)
+    b = np.maximum(np.asarray(bottom, float), a)
+    height = np.maximum(b - a, 1e-9)
+    width = height * (2.0 - np.minimum(1.0, a / height))
+    cd = (1.0 - np.asarray(r, float)) / LOLAND_WAKE_SLOPE
+    w = np.maximum(2.0 * np.sqrt(WAKE_EDDY_VISCOSITY * cd * width * x), 1e-9)
+    return np.clip(0.5 * (erf((b - zeta) / w) - erf((a - zeta) / w)
+                          + erf((b + zeta) / w) - erf((a + zeta) / w)), 0.0, 1.0)
+
+
+def layer_spans(positions, triangles, triangle_net, direction, nets, coord):
+    """(top, bottom) depths [m] below z = 0 of net ``nets[k]``'s panels in the column at
+    ``coord[k]`` (coordinate along the horizontal normal to the flow): each net's panel
+    nodes binned by that coordinate at one panel's width, each bin's shallowest and deepest
+    node (with its neighbours', so no column falls between two bins), interpolated linearly
+    between bin centres."""
+    x = np.asarray(positions, float)
+    tris = np.asarray(triangles, np.int64)
+    y = lateral_coordinate(x, direction)
+    depth = -x[:, 2]
+    tnet = np.asarray(triangle_net, np.int64)
+    edge = np.linalg.norm(x[tris[:, 1]] - x[tris[:, 0]], axis=1)
+    h = max(float(np.median(edge)), 1e-6)
+    top = np.zeros(len(coord))
+    bottom = np.zeros(len(coord))
+    for net in np.unique(tnet):
+        members = np.unique(tris[tnet == net].ravel())
+        lo = float(y[members].min())
+        n_bins = int((float(y[members].max()) - lo) / h) + 1
+        bins = np.minimum(((y[members] - lo) / h).astype(np.int64), n_bins - 1)
+        shallow = np.full(n_bins, np.inf)
+        deep = np.full(n_bins, -np.inf)
+        np.minimum.at(shallow, bins, depth[members])
+        np.maximum.at(deep, bins, depth[members])
+        pad_s = np.pad(shallow, 1, constant_values=np.inf)
+        pad_d = np.pad(deep, 1, constant_values=-np.inf)
+        shallow = np.minimum(np.minimum(pad_s[:-2], pad_s[1:-1]), pad_s[2:])
+        deep = np.maximum(np.maximum(pad_d[:-2], pad_d[1:-1]), pad_d[2:])
+        shallow = np.where(np.isfinite(shallow), shallow, float(depth[members].min()))
+        deep = np.where(np.isfinite(deep), deep, float(depth[members].max()))
+        centres = lo + (np.arange(n_bins) + 0.5) * h
+        mine = nets == net
+        top[mine] = np.interp(coord[mine], centres, shallow)
+        bottom[mine] = np.interp(coord[mine], centres, deep)
+    return top, bottom
+
+
+def lateral_coordinate(positions, direction) -> np.ndarray:
+    """Each point's coordinate along the horizontal normal to the flow."""
+    u = np.asarray(direction, float)
+    u = u / np.linalg.norm(u)
+    side = np.cross([0.0, 0.0, 1.0], u)
+    side = side / np.linalg.norm(side) if np.linalg.norm(side) > 1e-9 else _basis(u)[1]
+    return np.asarray(positions, float) @ side
 
 
 def shielding_factors(positions, triangles, triangle_solidity, direction, mode="kim2009",
                       constant_factor=0.85, min_gap=0.0, node_net=None,
-                      triangle_net=None) -> np.ndarray:
-    """Per-node velocity factor (1 = free stream) from the layers crossed upstream."""
+                      triangle_net=None, wake="chained") -> np.ndarray:
+    """Per-node velocity factor (1 = free stream) from the layers crossed upstream.
+    ``wake``: ``chained`` (each layer's factor undiminished however far downstream, 002's
+    reading) or ``recovering`` (each layer's deficit spreading and recovering with the
+    distance behind it relative to its depth, :func:`wake_recovery`)."""
     n = len(positions)
     if mode == "none" or len(triangles) == 0 or not np.any(direction):
         return np.ones(n)
-    pn, pt, cover = crossed_layers(positions, triangles, direction, min_gap=min_gap,
-                                   node_net=node_net, triangle_net=triangle_net)
+    pn, pt, cover, dist = _layers(positions, triangles, direction, min_gap=min_gap,
+                                  node_net=node_net, triangle_net=triangle_net)
     if mode == "kim2009":
         r = kim2009_factor(np.asarray(triangle_solidity)[pt])
     elif mode == "constant":
         r = np.full(len(pt), float(constant_factor))
     else:
         raise ValueError(f"unknown shielding mode {mode!r}")
+    if wake == "recovering" and len(pn):
+        x = np.asarray(positions, float)
+        tnet = (np.asarray(triangle_net, np.int64) if triangle_net is not None
+                else np.zeros(len(triangles), np.int64))
+        top, bottom = layer_spans(x, triangles, tnet, direction, tnet[pt],
+                                  lateral_coordinate(x[pn], direction))
+        r = 1.0 - (1.0 - r) * wake_recovery(dist, -x[pn, 2], top, bottom, r)
+    elif wake != "chained":
+        raise ValueError(f"unknown wake model {wake!r}")
     # a partly covered layer (a ray at the edge of a net) reduces by r^coverage
     log_f = np.zeros(n)
     np.add.at(log_f, pn, cover * np.log(np.maximum(r, 1e-12)))
@@ -188,7 +293,7 @@ def shielding_for(model, options, x: np.ndarray) -> np.ndarray:
         direction = np.array([np.cos(d), np.sin(d), 0.0])
     return shielding_factors(x, tris, solidity, direction, sh.kind, sh.factor,
                              min_gap=shielding_gap(model), node_net=node_net,
-                             triangle_net=triangle_net)
+                             triangle_net=triangle_net, wake=sh.wake)
 
 
 def update_shielding(sim) -> np.ndarray:

@@ -172,7 +172,7 @@ def contact_options(scene: Scene) -> ContactOptions | None:
 def shielding_options(scene: Scene) -> ShieldingOptions:
     h = scene.hydrodynamics
     return ShieldingOptions(kind=h.shielding, factor=h.shielding_factor,
-                            egg_net_shields=h.egg_net_shields,
+                            egg_net_shields=h.egg_net_shields, wake=h.wake,
                             direction_deg=None if scene.current.profile.kind == "uniform"
                             else profile_reference(scene)[1])
 

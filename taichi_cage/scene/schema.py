@@ -424,6 +424,12 @@ class Hydrodynamics(Strict):
     #: still loaded by the flow it sees but leaves the velocity behind it unchanged: a
     #: sensitivity case for that extrapolation (see the README, egg collection net)
     egg_net_shields: bool = True
+    #: how a layer's velocity deficit carries downstream: ``chained`` (undiminished however
+    #: far behind it, 002's reading: egg → cage → cage → egg is 0.13 × 0.84² of the current
+    #: at the far side) or ``recovering`` (the deficit spreads by an eddy viscosity and
+    #: recovers with distance relative to the layer's depth, Løland 1991's free wake with
+    #: Schlichting's plane-wake viscosity; docs/physics.md §6.4)
+    wake: Literal["chained", "recovering"] = "chained"
 
 
 # ------------------------------------------------------------------------------- moorings
@@ -630,6 +636,11 @@ class Solver(Strict):
     #: slack-spring regularisation: compressed netting/rope keeps this fraction of its axial
     #: stiffness (0 = pure tension-only); 1e-5 moves the 002 volume ratios by < 0.1 pp
     slack_stiffness_fraction: float = Field(1e-5, ge=0, le=1)
+    #: every initial position multiplied by (1 + this × a seeded standard normal): a check
+    #: that an answer does not hang on the last bits of its input (as on another CPU);
+    #: 1e-9 in the README's round-off study
+    initial_perturbation: float = Field(0.0, ge=0, le=1e-3)
+    perturbation_seed: int = Field(0, ge=0, le=2**32 - 1)
     #: stop when speeds or displacements exceed these (divergence guard)
     max_speed_m_s: float = Field(50.0, gt=0)
     threads: int | None = Field(None, ge=1, le=256)
