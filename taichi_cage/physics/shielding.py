@@ -7,8 +7,9 @@ net's solidity; or a constant factor per layer, 000: 0.85 model scale / 0.93 ful
 002's egg-net band the current so crosses egg → cage → cage → egg, each layer seeing what the
 layers upstream of it left. A ray at the free edge of a net is partly covered: the shadow
 fades over a fringe of a quarter of a panel (``SHADOW_EDGE_BLEND``), so the load of a node
-moving across a shadow's edge changes continuously. Numpy only; recomputed every
-``solver.shielding_interval`` steps.
+moving across a shadow's edge changes continuously. With ``hydrodynamics.wake: recovering``
+each layer's deficit spreads and recovers with the distance behind it relative to its depth
+(:func:`wake_recovery`). Numpy only; recomputed every ``solver.shielding_interval`` steps.
 
 Broad phase: triangles are binned on a 2-D grid in the plane normal to the current (by their
 bounding boxes grown by the fringe); each node tests only the triangles in its own cell.

@@ -311,21 +311,26 @@ class ContactSet:
         """How far a panel holds node q on its own side: the projection's weight inside the
         panel (Π smoothstep(½ + λ_i / EDGE_BLEND): ½ on an edge, so two neighbours of a flat
         net share it) times smoothstep(1 + d / thickness) (1 on q's side of the plane, 0 a
-        layer's thickness behind it)."""
+        layer's thickness behind it), fading out in front of the panel over the last
+        DEPTH_FADE of the search depth: a panel enters or leaves a node's candidates
+        (``box``) only beyond that depth, so the cover has no jump there."""
         inner = (smoothstep(0.5 + lam[0] / EDGE_BLEND) * smoothstep(0.5 + lam[1] / EDGE_BLEND)
                  * smoothstep(0.5 + lam[2] / EDGE_BLEND))
-        return inner * smoothstep(1.0 + dq / self.thickness)
+        front = smoothstep((self.depth - dq) / (DEPTH_FADE * self.depth))
+        return inner * smoothstep(1.0 + dq / self.thickness) * front
 
     @ti.func
     def _raw(self, q, t, X):
         """Penetration force of node q against panel t's plane (before edge blending), the
-        barycentric weights of its projection, the edge-blend weight s, the signed distance
-        d on q's side (d = 1e30 when out of range), the pair's stiffness, the panel's
-        outward normal and the projection's barycentric coordinates (unclipped)."""
+        barycentric weights of its projection, the edge-blend weight s, the push measure
+        m = push × fade (the force is k m n), the signed distance d on q's side (d = 1e30
+        when out of range), the pair's stiffness, the panel's outward normal and the
+        projection's barycentric coordinates (unclipped)."""
         dq, n_out, lam, ok = self._plane(q, t, X)
         f = vec3(0.0, 0.0, 0.0)
         w = vec3(0.0, 0.0, 0.0)
         s = 0.0
+        m = 0.0
         d = 1e30
         k_pair = 0.0
         normal = vec3(0.0, 0.0, 0.0)
@@ -358,20 +363,33 @@ class ContactSet:
                 fade = smoothstep(u)
                 dfade = smoothstep_slope(u) / (DEPTH_FADE * self.depth)  # ∂fade/∂d
                 push, dpush = onset(self.thickness - dq, ONSET * self.thickness)
-                f = k * push * fade * self.side[q] * n_out
+                m = push * fade
+                f = k * m * self.side[q] * n_out
                 d = dq
                 # −∂(k push fade)/∂d
                 k_pair = k * (dpush * fade - push * dfade)
                 normal = n_out
-        return f, w, s, d, k_pair, normal, lam
+        return f, w, s, m, d, k_pair, normal, lam
 
     @ti.func
     def _blend_total(self, q, X):
-        total = 0.0
+        """The edge-blend normaliser: soft max(N, 1) of the number of panels pushing the node,
+        counted by their pushes, N = (Σ s m)² / Σ s m² (Σ s where the pushes are equal: two
+        coplanar neighbours of a flat net share one push). Counting Σ s instead made a panel
+        that reaches the node at zero push take its whole share at once: a cage-net node
+        3e-6 m from the layer of a fold's next egg panel saw its normaliser go 1.84 → 1.01 and
+        its force change by 4 N, and Newton cycled at 0.6 N for thousands of steps
+        (docs/physics.md §11.3)."""
+        first = 0.0
+        second = 0.0
         for k in range(self.cand_n[q]):
-            f, w, s, d, kp, nrm, lam = self._raw(q, self.cand[q, k], X)
-            total += s
-        return soft_at_least_one(total)
+            f, w, s, m, d, kp, nrm, lam = self._raw(q, self.cand[q, k], X)
+            first += s * m
+            second += s * m * m
+        count = 1.0
+        if second > 0.0:
+            count = first * first / second
+        return soft_at_least_one(count)
 
     @ti.func
     def prepass(self, X):
@@ -396,7 +414,7 @@ class ContactSet:
         still counts with a weight falling smoothly to zero, and each node's panel weights are
         normalised to sum to at most one: the force stays continuous when a node slides from
         one panel to the next (a hard in/out test makes it jump, and relaxation then stalls)."""
-        f, w, s, d, kp, nrm, lam = self._raw(q, t, X)
+        f, w, s, m, d, kp, nrm, lam = self._raw(q, t, X)
         if s > 0.0:
             f *= s / self.blend[q]
         return f, w, d
@@ -432,7 +450,7 @@ class ContactSet:
                 self.pair_k[q, k] = 0.0
             if self.group[q] > 0:
                 for k in range(self.cand_n[q]):
-                    f, w, s, d, kp, nrm, lam = self._raw(q, self.cand[q, k], X)
+                    f, w, s, m, d, kp, nrm, lam = self._raw(q, self.cand[q, k], X)
                     if s > 0.0 and d < 1e29:
                         self.pair_k[q, k] = kp * s / self.blend[q]
                         self.pair_n[q, k] = nrm
@@ -451,7 +469,7 @@ class ContactSet:
         self.max_pen[None] = 0.0
         for q in range(self.n):
             for k in range(self.cand_n[q]):
-                f, w, s, d, kp, nrm, lam = self._raw(q, self.cand[q, k], X)
+                f, w, s, m, d, kp, nrm, lam = self._raw(q, self.cand[q, k], X)
                 if d < 1e29:
                     self.n_active[None] += 1
                     if s >= 1.0:
