@@ -66,7 +66,7 @@ egg-renders: bootstrap
 	cp "$(EGG)/speed_m_s=0.6,sinker_weight_N=0/renders/final_iso.png" renders/egg_net_0.6_iso.png
 	cp "$(EGG)/speed_m_s=0.6,sinker_weight_N=78.5/renders/overlay_side.png" renders/egg_net_0.6_vs_cage_only_side.png
 	cp runs/sweep_2025/renders/grid_egg_net_side.png renders/egg_net_grid_side.png
-	for f in volume_ratio volume_ratio_loss egg_net_depth_vs_speed egg_net_depth_vs_sinker egg_net_depth_vs_speed_egg_net_no_egg_wake egg_net_depth_vs_sinker_egg_net_no_egg_wake; do cp runs/sweep_2025/plots/$$f.png renders/egg_net_$$f.png; done
+	for f in volume_ratio volume_ratio_loss egg_net_depth_vs_speed egg_net_depth_vs_sinker egg_net_depth_vs_speed_egg_net_recovering_wake egg_net_depth_vs_sinker_egg_net_recovering_wake; do cp runs/sweep_2025/plots/$$f.png renders/egg_net_$$f.png; done
 
 lint: bootstrap
 	.venv/bin/ruff check .

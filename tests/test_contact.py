@@ -202,9 +202,16 @@ def test_side_memory_stops_tunnelling():
 
 
 def _folded_net_and_node(slope, node_at):
+    """The contact force on the node of :func:`_folded_net` at ``node_at``."""
+    sysm, _model, node = _folded_net(slope, node_at)
+    sysm.evaluate_forces(1.0, 0)
+    return sysm.force.to_numpy()[node]
+
+
+def _folded_net(slope, node_at):
     """A fixed cage-net strip of 1 m panels, flat (z = −5) for x ≤ 0 and, for x > 0, at
     z = −5 − slope·x (a ridge for slope > 0), and one free egg-net node (kept on the net's
-    upper side) at ``node_at``; no gravity."""
+    upper side) at ``node_at``; no gravity. Returns (system, model, node)."""
     b = ModelBuilder(1025.0, 1.0)
     u = np.arange(-2.0, 2.01, 1.0)
     xx, yy = np.meshgrid(u, u, indexing="ij")
@@ -217,9 +224,22 @@ def _folded_net_and_node(slope, node_at):
     b.set_contact_side(node, +1.0)
     b.set_contact_side(ids.ravel(), -1.0)
     model = b.finish()
-    sysm = _system(model, thickness=0.05, depth=0.3, gravity=0.0)
-    sysm.evaluate_forces(1.0, 0)
-    return sysm.force.to_numpy()[int(node[0])]
+    return _system(model, thickness=0.05, depth=0.3, gravity=0.0), model, int(node[0])
+
+
+def test_blend_has_no_jump_where_a_fold_panel_reaches_a_node():
+    """A node 2 cm into the layer of a flat panel slides towards a valley fold (the net rises
+    at 11° past x = 0): on the way it enters the layer of the rising panel, whose blend fringe
+    it is in. The force stays C¹ (the slope's largest jump halves with the spacing): the
+    normaliser counts that panel by its push, which starts at zero. Counting its edge weight
+    alone, the node's force jumped the moment it entered that layer."""
+    sysm, model, node = _folded_net(-0.2, (-0.2, 0.1, -4.97))
+    start, end = (-0.2, 0.1, -4.97), (-0.02, 0.1, -4.97)
+    coarse = _contact_force_along(sysm, model, node, start, end, 41)
+    fine = _contact_force_along(sysm, model, node, start, end, 81)
+    assert np.abs(coarse[:, 2]).min() > 100.0  # pressed all the way (k × 0.014 m ≈ 275 N)
+    assert _slope_jump(fine) < 0.7 * _slope_jump(coarse), (_slope_jump(coarse),
+                                                           _slope_jump(fine))
 
 
 def test_side_memory_leaves_a_node_at_a_fold_alone():

@@ -232,3 +232,24 @@ def test_numpy_spring_tensions_are_the_kernels_with_damping():
                                                                          sim.slack)
     assert np.abs(damping).max() > 10.0  # the damping term is really in play
     assert np.allclose(kernel, numpy_t, rtol=1e-12, atol=1e-9 * np.abs(numpy_t).max())
+
+
+def test_initial_perturbation_key_perturbs_the_start(tmp_path):
+    """``solver.initial_perturbation`` (the README's round-off study) starts the run from the
+    positions times (1 + p × a seeded normal): after one Newton step a 1e-3 perturbation
+    still shows as centimetres against the unperturbed run, and the same seed gives the same
+    bits again."""
+    from taichi_cage.output.snapshots import read_snapshot
+    from taichi_cage.run import run_scene
+
+    sets = ["cage.meshes_around=12", "cage.meshes_deep=4", "cage.bottom_meshes_radial=3",
+            "current.speed_m_s=0.3", "solver.max_newton_steps=1", "output.snapshots=0"]
+    shapes = {}
+    for name, extra in {"plain": [], "a": ["solver.initial_perturbation=1e-3"],
+                        "b": ["solver.initial_perturbation=1e-3"]}.items():
+        run_scene(load_scene(MODEL_CAGE, sets + extra), tmp_path / name, quiet=True, threads=1)
+        shapes[name] = read_snapshot(tmp_path / name / "snapshots" / "final.vtu").points
+    moved = np.abs(shapes["a"] - shapes["plain"]).max()
+    size = np.abs(shapes["plain"]).max()
+    assert 0.3e-3 * size < moved < 10e-3 * size, (moved, size)
+    assert np.array_equal(shapes["a"], shapes["b"])

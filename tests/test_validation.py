@@ -107,8 +107,9 @@ def test_readme_tables_parse():
     cage = cage_002_table()
     assert sorted(cage) == [0.2, 0.3, 0.4, 0.5, 0.6]
     assert cage[0.4] == (80.1, 79.9)
-    assert len(egg_table("**002 as written**")) == 25
-    assert len(egg_table("**Sensitivity: the egg net's wake not counted**")) == 15
+    assert len(egg_table(EGG_HEADING)) == 25
+    assert len(egg_table("**Sensitivity: the recovering wake**")) == 15
+    assert len(egg_table("**Sensitivity: Kim's factors chained (002 as written)**")) == 25
     assert egg_paper_depths()["upstream 0.2 0"] == 1.61
     t = table_001()
     assert len(t) == 12 and t[12]["h"] == 0.35 and t[12]["t"] == 2.0
@@ -178,22 +179,20 @@ def test_002_cage_mesh_refinement(tmp_path):
 
 
 # ----------------------------------------------------------------- 002 egg net
-#: the README's claim for the no-egg-wake group: "every 002 depth above within 0.5 m"
-EGG_CLAIM_M = 0.5
-EGG_CASES = {  # (group, speed, sinker) → the 002 depths it is compared with
-    ("no_egg_wake", 0.2, 0.0): ["downstream 0.2 0", "upstream 0.2 0"],
-    ("no_egg_wake", 0.6, 19.6): ["downstream 0.6 19.6"],
-    ("no_egg_wake", 0.6, 0.0): ["downstream 0.6 0"],
-    ("as_written", 0.6, 78.5): [],
+#: the README's claims for the shipped egg-net scene (docs/validation.md, egg collection net):
+#: each 002 depth within these of 002's (the egg-net wake issue's tolerances)
+EGG_CASES = {  # (speed, sinker) → [(002 depth's key, tolerance m)]
+    (0.2, 0.0): [("downstream 0.2 0", 0.5), ("upstream 0.2 0", 0.5)],
+    (0.6, 19.6): [("downstream 0.6 19.6", 0.5)],
+    (0.6, 0.0): [("downstream 0.6 0", 0.5)],
+    (0.6, 78.5): [("downstream 0.6 78.5", 0.4)],
 }
+EGG_HEADING = "**As shipped: the egg net's wake not counted**"
 
 
-def _egg_run(tmp_path, group, speed, sinker, extra=()):
+def _egg_run(tmp_path, speed, sinker, extra=()):
     sets = [f"current.speed_m_s={speed}", f"egg_net.sinker_weight_N={sinker}",
-            "solver.max_iterations=250000", "output.snapshots=0", "output.render=false",
-            *extra]
-    if group == "no_egg_wake":
-        sets.append("hydrodynamics.egg_net_shields=false")
+            "output.snapshots=0", "output.render=false", *extra]
     scene = load_scene(SCENES / "tuna_cage_egg_net.yaml", sets)
     s = run_scene(scene, tmp_path / "egg", quiet=True, threads=1)
     assert s["converged"], s["message"]
@@ -204,25 +203,23 @@ def _egg_run(tmp_path, group, speed, sinker, extra=()):
 
 
 @pytest.mark.validation
-@pytest.mark.parametrize("case", list(EGG_CASES), ids=lambda c: f"{c[0]}-{c[1]}-{c[2]}")
+@pytest.mark.parametrize("case", list(EGG_CASES), ids=lambda c: f"{c[0]}-{c[1]}")
 def test_002_egg_net_depths(tmp_path, case):
-    """Representative rows of the README's egg-net tables (default resolution, two-way
-    contact): depths within 0.1 m and volume ratio within 0.5 pp of the README's row, and the
-    no-egg-wake depths within the README's claimed 0.5 m of 002's."""
-    group, speed, sinker = case
-    heading = ("**002 as written**" if group == "as_written"
-               else "**Sensitivity: the egg net's wake not counted**")
-    row = egg_table(heading)[(speed, sinker)]
+    """Representative rows of the README's shipped egg-net table (default resolution,
+    Newton): depths within 0.1 m and volume ratio within 0.5 pp of the README's row, and
+    within the README's claimed distance of 002's depths."""
+    speed, sinker = case
+    row = egg_table(EGG_HEADING)[(speed, sinker)]
     assert row["converged"]
-    s = _egg_run(tmp_path, group, speed, sinker)
+    s = _egg_run(tmp_path, speed, sinker)
     up, down = s["egg_net_bottom_depth_upstream_m"], s["egg_net_bottom_depth_downstream_m"]
     assert up == pytest.approx(row["up"], abs=DEPTH_M)
     assert down == pytest.approx(row["down"], abs=DEPTH_M)
     assert 100 * s["volume_ratio"] == pytest.approx(row["ratio"], abs=VOLUME_PP)
     paper = egg_paper_depths()
-    for key in EGG_CASES[case]:
+    for key, tolerance in EGG_CASES[case]:
         got = up if key.startswith("upstream") else down
-        assert abs(got - paper[key]) <= EGG_CLAIM_M, (key, got, paper[key])
+        assert abs(got - paper[key]) <= tolerance, (key, got, paper[key])
 
 
 # ----------------------------------------------------------------- 001

@@ -420,9 +420,10 @@ class Hydrodynamics(Strict):
     shielding: Literal["kim2009", "constant", "none"] = "kim2009"
     shielding_factor: float = Field(0.85, gt=0, le=1)  # used when shielding = constant
     #: whether the egg collection net's layers shadow what lies behind them. 002 §2.1 counts
-    #: them (egg → cage → cage → egg; Kim's factor for Sn 0.68 is 0.13). Off, the egg net is
-    #: still loaded by the flow it sees but leaves the velocity behind it unchanged: a
-    #: sensitivity case for that extrapolation (see the README, egg collection net)
+    #: them (egg → cage → cage → egg; Kim's factor for Sn 0.68 is 0.13). Off (the egg-net
+    #: scene's setting: it reproduces 002's egg-net depths best), the egg net is still loaded
+    #: by the flow it sees but leaves the velocity behind it unchanged (docs/validation.md,
+    #: egg collection net)
     egg_net_shields: bool = True
     #: how a layer's velocity deficit carries downstream: ``chained`` (undiminished however
     #: far behind it, 002's reading: egg → cage → cage → egg is 0.13 × 0.84² of the current
