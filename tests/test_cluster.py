@@ -233,9 +233,13 @@ def test_sigterm_to_the_ray_driver_stops_the_sweep_with_a_complete_table(tmp_pat
     while the first is in its solver cancels the queued ones and stops the running one, which
     keeps its state; results.csv has every combination; exit code 128 + 15."""
     sweep = tmp_path / "long.yaml"
+    # the relaxation with a tolerance far below reach never converges (Newton, the scene's
+    # solver, would finish the tiny cage within a second of its first snapshot and race the
+    # signal: a run that finished as it was cancelled read as never started)
     sweep.write_text(_sweep_file(tmp_path).read_text().replace(
-        "output.snapshots: 2\n", "output.snapshots: 2\n      solver.residual_tol_N: 1.0e-12\n"
-        "      solver.volume_tol: 1.0e-14\n").replace(str(SPEEDS), "[0.1, 0.2, 0.3]"))
+        "output.snapshots: 2\n", "output.snapshots: 2\n      solver.kind: relaxation\n"
+        "      solver.residual_tol_N: 1.0e-12\n      solver.volume_tol: 1.0e-14\n"
+        "      solver.max_iterations: 100000000\n").replace(str(SPEEDS), "[0.1, 0.2, 0.3]"))
     out = tmp_path / "ray_term"
     cmd = [sys.executable, "-m", "taichi_cage.cli", "sweep", str(sweep), "--out", str(out),
            "--backend", "ray", "--workers", "1", "--quiet"]
