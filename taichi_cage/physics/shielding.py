@@ -224,12 +224,9 @@ def layer_spans(positions, triangles, triangle_net, direction, nets, coord):
 
 
 def lateral_coordinate(positions, direction) -> np.ndarray:
-    """Each point's coordinate along the horizontal normal to the flow."""
-    u = np.asarray(direction, float)
-    u = u / np.linalg.norm(u)
-    side = np.cross([0.0, 0.0, 1.0], u)
-    side = side / np.linalg.norm(side) if np.linalg.norm(side) > 1e-9 else _basis(u)[1]
-    return np.asarray(positions, float) @ side
+    """Each point's coordinate across the flow: along the rays' first in-plane axis
+    (:func:`_basis`; the horizontal normal to a horizontal current)."""
+    return np.asarray(positions, float) @ _basis(direction)[1]
 
 
 def shielding_factors(positions, triangles, triangle_solidity, direction, mode="kim2009",
