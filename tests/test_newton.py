@@ -253,3 +253,32 @@ def test_initial_perturbation_key_perturbs_the_start(tmp_path):
     size = np.abs(shapes["plain"]).max()
     assert 0.3e-3 * size < moved < 10e-3 * size, (moved, size)
     assert np.array_equal(shapes["a"], shapes["b"])
+
+
+@pytest.mark.parametrize("slack_by_m", [1e-6, 1e-7])
+def test_krylov_product_stays_on_a_nearly_taut_bars_branch(slack_by_m):
+    """Newton–Krylov's force-difference product p ↦ A p (nets in contact) is the tangent of
+    the branch a tension-only bar is on, for a bar slack by only 1e-6 or 1e-7 m at the cage's
+    coordinates (25 m from the origin): the difference step must not cross the bar's
+    slack/taut switch, or the product carries up to EA/l of the taut branch against the slack
+    branch's 1e-5 EA/l (with the former step, ~3 µm there, the egg-net cage at 0.2 m/s /
+    78.5 N crawled for 4000 steps on bottom-net bars 0.1-2 µm from zero strain). Tolerance:
+    1 % of the slack branch's stiffness, 2e-7 of the taut one's."""
+    from taichi_cage.solvers.newton import NewtonSolver
+
+    ea, slack = 1e6, 1e-5
+    chord = 2.0 - 2 * slack_by_m  # two 1 m segments, each slack by slack_by_m
+    model = chain([25.0, 0.0, -5.0], [25.0 + chord, 0.0, -5.0], 2, 2.0, ea, 1.0, 0.0)
+    model = dataclasses.replace(model, position_m=np.array(
+        [[25.0, 0.0, -5.0], [25.0 + chord / 2, 0.0, -5.0], [25.0 + chord, 0.0, -5.0]]))
+    sim = simulation(model, slack)
+    solver = NewtonSolver()
+    solver.sim, solver.tangent = sim, Tangent(sim)
+    x = model.position_m.copy()
+    sim.set_state(x)
+    sim.evaluate_forces(1.0, 0)
+    f = solver.tangent.free_vector(sim.force.to_numpy())
+    product = solver._difference_product(x, f, np.zeros(3), None)
+    along = np.array([1.0, 0.0, 0.0])  # stretches the first bar towards its switch
+    slack_branch = 2 * slack * ea / 1.0  # both bars slack: [-K p]_x = 2 s EA / l
+    assert abs(product(along)[0] - slack_branch) < 0.01 * slack_branch

@@ -58,10 +58,18 @@ LINE_SEARCH = (1.0, 0.5, 0.25)
 #: current raises ‖F‖ a little on the way, and shrinking then cost 2.4-10x more steps)
 SHRINK_GROWTH = 2.0
 #: Newton–Krylov (contact scenes): relative residual of the linear step and the most GMRES
-#: iterations (each one force evaluation and one LU solve); relative forward-difference step
+#: iterations (each one force evaluation and one LU solve)
 KRYLOV_RTOL = 1e-3
 KRYLOV_ITERATIONS = 10
-FD_STEP = 1e-7
+#: forward-difference step of those products, relative to the coordinates' size: the largest
+#: node moves 1e-9 × (1 m + the largest coordinate), ~30 nm on the 25 m cage. Small because
+#: the force has kinks: a tension-only bar within the step of zero strain is differenced
+#: across its slack/taut switch and the product carries part of the wrong branch's
+#: stiffness. With 1e-7 (2.6 µm) the egg-net cage at 0.2 m/s / 78.5 N crawled for 4000 steps
+#: at 2e-3 N on a bottom-net ring whose bars sit 0.1-2 µm from zero strain; from that state
+#: 1e-9 balances in 57 steps. Round-off stays far below: ε|F|/h ≈ 1e-16 × 1e4 N / 3e-8 m
+#: ≈ 3e-5 N/m against bar stiffnesses of 1e2-1e6 N/m (f64; Newton runs in f64)
+FD_STEP = 1e-9
 #: largest rise of a spring's tensile strain in one step (a trust region in strain)
 STRAIN_STEP = 0.03
 #: smallest pseudo step before the solver gives up [s]
