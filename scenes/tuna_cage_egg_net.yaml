@@ -30,9 +30,9 @@ hydrodynamics:
   # far side) this one reproduces 002's egg-net depths best (README, egg collection net)
   egg_net_shields: false
 solver:
-  # Newton statics (docs/physics.md §13.7): 540-1360 pseudo steps over 002's study; a
-  # slower growth of the pseudo step than the default's (1.6: 1705 steps instead of 1322 at
-  # 0.2 m/s without sinkers) keeps them regular
+  # Newton statics (docs/physics.md §13.7): 400-700 pseudo steps over 002's egg-net runs
+  # with a growth of the pseudo step of 1.3, the setting the study was measured with (at
+  # 0.6 m/s / 78.5 N the default 1.6 took 528 steps and 2.0 430, against 459; same answer)
   kind: steady
   pseudo_dt_growth: 1.3
   max_newton_steps: 4000

@@ -1,0 +1,184 @@
+"""The linear step of Newton statics at three sizes: assembly and sparse direct solvers.
+
+    .venv/bin/python benchmarks/linear_step.py [--sizes 72,14,11 168,32,26 528,104,84]
+
+For each resolution of the 002 cage (``scenes/tuna_cage.yaml`` with ``cage.meshes_around``,
+``meshes_deep``, ``bottom_meshes_radial``) the step matrix of Newton's first pseudo step,
+−∂F/∂x + C/Δτ + M/Δτ² at the initial shape in the 0.6 m/s current (Δτ = the scene's
+``pseudo_dt_initial_s``), is assembled (:class:`~taichi_cage.physics.tangent.Tangent`) and
+solved by the direct solvers at hand, each timed on one thread, best of ``--repeat``:
+
+- SuperLU (scipy) in symmetric mode, minimum degree on AᵀA + A: what ``solver.kind: steady``
+  uses (:func:`taichi_cage.solvers.newton._factorise`);
+- SuperLU with its default COLAMD ordering;
+- Taichi's ``ti.linalg.SparseSolver`` (Eigen's sparse LU on the CPU backend; it also runs on
+  CUDA), the matrix filled through a ``ti.linalg.SparseMatrixBuilder``.
+
+Each solve's relative residual ‖A x − b‖/‖b‖ is reported with it. PARDISO (pypardiso) and
+cholespy (a Cholesky, for symmetric matrices only: the drag makes this one non-symmetric) are
+not dependencies and are not timed. Writes ``benchmarks/results/linear_step.json`` (machine,
+threads, precision) and prints a Markdown table.
+"""
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+import scipy.sparse.linalg as spla  # noqa: E402
+import taichi as ti  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from taichi_cage.output.files import write_text  # noqa: E402
+
+SCENE = ROOT / "scenes" / "tuna_cage.yaml"
+SPEED = 0.6
+
+
+def _best(fn, repeat: int):
+    best, out = float("inf"), None
+    for _ in range(repeat):
+        t = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t)
+    return best, out
+
+
+def _residual(a, x, b) -> float:
+    return float(np.linalg.norm(a @ x - b) / np.linalg.norm(b))
+
+
+@ti.kernel
+def _fill(builder: ti.types.sparse_matrix_builder(), rows: ti.types.ndarray(),
+          cols: ti.types.ndarray(), vals: ti.types.ndarray()):
+    for k in range(rows.shape[0]):
+        builder[rows[k], cols[k]] += vals[k]
+
+
+def _taichi_lu(a):
+    """Factorise ``a`` with Taichi's SparseSolver (LU), the matrix filled through a
+    SparseMatrixBuilder in a kernel; returns (build s, factorise s, solver)."""
+    coo = a.tocoo()
+    n, nnz = a.shape[0], coo.nnz
+    rows, cols, vals = (ti.ndarray(ti.i32, nnz), ti.ndarray(ti.i32, nnz),
+                        ti.ndarray(ti.f64, nnz))
+    rows.from_numpy(coo.row.astype(np.int32))
+    cols.from_numpy(coo.col.astype(np.int32))
+    vals.from_numpy(coo.data.astype(np.float64))
+    builder = ti.linalg.SparseMatrixBuilder(n, n, max_num_triplets=nnz, dtype=ti.f64)
+    t = time.perf_counter()
+    _fill(builder, rows, cols, vals)
+    matrix = builder.build()
+    built = time.perf_counter() - t
+    solver = ti.linalg.SparseSolver(dtype=ti.f64, solver_type="LU")
+    t = time.perf_counter()
+    solver.analyze_pattern(matrix)
+    solver.factorize(matrix)
+    return built, time.perf_counter() - t, solver
+
+
+def measure(size: tuple[int, int, int], repeat: int) -> dict:
+    from taichi_cage.build import build_structure
+    from taichi_cage.physics import runtime
+    from taichi_cage.physics.forces.drag import drag_velocity_sensitivity
+    from taichi_cage.physics.system import make_simulation
+    from taichi_cage.physics.tangent import Tangent
+    from taichi_cage.scene import load_scene
+    from taichi_cage.scene.options import physics_options
+    from taichi_cage.solvers.newton import _factorise
+
+
+    around, deep, radial = size
+    scene = load_scene(SCENE, [f"cage.meshes_around={around}", f"cage.meshes_deep={deep}",
+                               f"cage.bottom_meshes_radial={radial}",
+                               f"current.speed_m_s={SPEED}"])
+    runtime.init("cpu", 1, "f64")
+    model = build_structure(scene)
+    options = physics_options(scene)
+    sim = make_simulation(model, options)
+    sim.set_current(options.current_m_s)
+    tangent = Tangent(sim)
+    free = tangent.free
+    dtau = scene.solver.pseudo_dt_initial_s
+    mass = np.repeat((model.mass_kg + model.added_mass_kg)[free], 3)
+    damp = np.repeat(drag_velocity_sensitivity(model, options.water_density,
+                                               options.current_speed_m_s)[free], 3)
+    diag = damp / dtau + mass / dtau**2
+    tangent.step_matrix(diag)  # compiles the tangent kernels
+    assemble, a = _best(lambda: tangent.step_matrix(diag), repeat)
+    sim.evaluate_forces(1.0, 0)
+    b = tangent.free_vector(sim.force.to_numpy())
+    row = {"size": list(size), "nodes": int(model.n_nodes), "dof": int(tangent.n_dof),
+           "nonzeros": int(a.nnz), "assemble_s": assemble, "solvers": {}}
+
+    factor, lu = _best(lambda: _factorise(a), repeat)
+    solve, x = _best(lambda: lu.solve(b), repeat)
+    row["solvers"]["superlu_mmd_symmetric"] = {
+        "factorise_s": factor, "solve_s": solve, "fill": int(lu.L.nnz + lu.U.nnz),
+        "relative_residual": _residual(a, x, b)}
+
+    csc = a.tocsc()
+    factor, lu = _best(lambda: spla.splu(csc), repeat)
+    solve, x = _best(lambda: lu.solve(b), repeat)
+    row["solvers"]["superlu_colamd"] = {
+        "factorise_s": factor, "solve_s": solve, "fill": int(lu.L.nnz + lu.U.nnz),
+        "relative_residual": _residual(a, x, b)}
+
+    built, factor, solver = _taichi_lu(a)
+    rhs = ti.ndarray(ti.f64, len(b))
+    rhs.from_numpy(b)
+    solve, out = _best(lambda: solver.solve(rhs), repeat)
+    row["solvers"]["taichi_sparse_lu"] = {
+        "build_s": built, "factorise_s": factor, "solve_s": solve,
+        "relative_residual": _residual(a, out.to_numpy(), b)}
+    return row
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", nargs="+", default=["72,14,11", "168,32,26", "528,104,84"],
+                    help="meshes_around,meshes_deep,bottom_meshes_radial")
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--child", help=argparse.SUPPRESS)
+    ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "linear_step.json"))
+    args = ap.parse_args(argv)
+    if args.child:  # one size per process: a fresh Taichi runtime and heap
+        size = tuple(int(v) for v in args.child.split(","))
+        print(json.dumps(measure(size, args.repeat)))
+        return 0
+    import subprocess
+
+    rows = []
+    for s in args.sizes:
+        proc = subprocess.run([sys.executable, __file__, "--child", s, "--repeat",
+                               str(args.repeat)], capture_output=True, text=True, check=True,
+                              cwd=ROOT)
+        rows.append(json.loads(proc.stdout.strip().splitlines()[-1]))
+    result = {"machine": {"node": platform.node(), "cpu": platform.processor()
+                          or platform.machine(), "threads": 1, "precision": "f64"},
+              "current_m_s": SPEED, "rows": rows}
+    write_text(Path(args.out), json.dumps(result, indent=2) + "\n")
+    print("| nodes | DOF | assembly (s) | SuperLU MMD sym. factorise / solve (s) | "
+          "SuperLU COLAMD factorise / solve (s) | Taichi SparseSolver LU factorise / solve (s) |")
+    print("|---|---|---|---|---|---|")
+    for r in rows:
+        s = r["solvers"]
+        print(f"| {r['nodes']} | {r['dof']} | {r['assemble_s']:.3f} | "
+              f"{s['superlu_mmd_symmetric']['factorise_s']:.3f} / "
+              f"{s['superlu_mmd_symmetric']['solve_s']:.4f} | "
+              f"{s['superlu_colamd']['factorise_s']:.3f} / {s['superlu_colamd']['solve_s']:.4f} | "
+              f"{s['taichi_sparse_lu']['factorise_s']:.3f} / "
+              f"{s['taichi_sparse_lu']['solve_s']:.4f} |")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
