@@ -3,12 +3,14 @@
 primitives (``measure``: warm-up, step count for a target time, repeats; rates per second).
 
 Imported by ``bench.py`` and its parts (``bench_workers``, ``bench_peers``, ``bench_moordyn``,
-``bench_roofline``); imports none of them.
+``bench_roofline``); imports none of them. The solver comparisons (``steady_solvers``,
+``implicit_vs_explicit``, ``linear_step``) take their machine description from it.
 """
 
 import importlib
 import math
 import os
+import platform
 import statistics
 import time
 
@@ -32,6 +34,13 @@ FULL = dict(panel_sides=[32, 100, 317, 1000], chain_nodes=[1_000, 10_000, 100_00
 QUICK = dict(panel_sides=[8, 16], chain_nodes=[50, 200], profile_side=16, rk4_chain_nodes=200,
              repeats=2, target_s=0.01, stream_elems=1 << 21, rounds=1, jobs=2,
              quiet_wait_s=0.0, quiet_budget_s=0.0)
+
+def machine_info(threads: int = 1, precision: str = "f64") -> dict:
+    """The machine a result was measured on, for its JSON: node, CPU, CPU count, the threads
+    a run used and the float precision."""
+    return {"node": platform.node(), "cpu": platform.processor() or platform.machine(),
+            "cpus": os.cpu_count(), "threads": threads, "precision": precision}
+
 
 def optional_import(name: str):
     """Import an optional peer (numba, moordyn); None when it is missing or listed in the

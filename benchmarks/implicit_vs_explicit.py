@@ -20,11 +20,12 @@ import argparse
 import json
 import math
 import os
-import platform
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
+
+from bench_common import machine_info
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results" / "implicit_vs_explicit.json"
@@ -78,8 +79,7 @@ def main() -> int:
     ap.add_argument("--dt-g20", type=float, default=5e-3)
     ap.add_argument("--dt-med", type=float, default=0.05)
     args = ap.parse_args()
-    report: dict = {"machine": {"node": platform.node(), "cpu": platform.processor()
-                                or platform.machine(), "threads": 1, "precision": "f64"},
+    report: dict = {"machine": machine_info(),
                     "t_end_s": args.t_end, "ramp_s": args.ramp, "cases": {}}
     with tempfile.TemporaryDirectory() as tmp:
         for name in args.cases:

@@ -23,7 +23,6 @@ threads, precision) and prints a Markdown table.
 import argparse
 import json
 import os
-import platform
 import sys
 import time
 from pathlib import Path
@@ -36,6 +35,8 @@ import taichi as ti  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+
+from bench_common import machine_info  # noqa: E402
 
 from taichi_cage.output.files import write_text  # noqa: E402
 
@@ -162,8 +163,7 @@ def main(argv=None) -> int:
                                str(args.repeat)], capture_output=True, text=True, check=True,
                               cwd=ROOT)
         rows.append(json.loads(proc.stdout.strip().splitlines()[-1]))
-    result = {"machine": {"node": platform.node(), "cpu": platform.processor()
-                          or platform.machine(), "threads": 1, "precision": "f64"},
+    result = {"machine": machine_info(),
               "current_m_s": SPEED, "rows": rows}
     write_text(Path(args.out), json.dumps(result, indent=2) + "\n")
     print("| nodes | DOF | assembly (s) | SuperLU MMD sym. factorise / solve (s) | "

@@ -14,8 +14,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import subprocess
 import sys
 import tempfile
@@ -23,6 +21,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+
+from bench_common import machine_info  # noqa: E402
 
 from taichi_cage.output.files import write_text  # noqa: E402
 
@@ -60,9 +60,7 @@ def main(argv=None) -> int:
                   f"wall={r['wall_time_s']:.1f} s volume ratio={r['volume_ratio']:.5f}",
                   flush=True)
         rows.append(row)
-    result = {"machine": {"node": platform.node(), "cpu": platform.processor()
-                          or platform.machine(), "cpus": os.cpu_count(), "threads": 1,
-                          "precision": "f64"},
+    result = {"machine": machine_info(),
               "scene": str(SCENE.relative_to(ROOT)), "overrides": args.set, "rows": rows}
     write_text(Path(args.out), json.dumps(result, indent=2) + "\n")
     print("\n| speed (m/s) | relaxation: iterations, wall (s), volume ratio | Newton: steps, "
