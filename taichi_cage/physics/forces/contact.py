@@ -43,6 +43,13 @@ DEPTH_FADE = 0.5
 ONSET = 0.25
 #: half-width of the rounding of the edge-blend normaliser max(Σ s, 1)
 BLEND_ROUNDING = 0.25
+#: shape quality q = 4√3 area / Σ edge² (1 equilateral, 0 flat) below which a panel's
+#: contact fades out: a sliver's barycentric coordinates change by ~1/(q × size) per metre a
+#: vertex moves, so a fold's flattened panel (q ~ 1e-3) turned a cover of 1.05 into 0.05 for
+#: a micrometre's move of the other net; smoothstep(q / SLIVER_QUALITY) keeps the cover's
+#: slope below ~1/(SLIVER_QUALITY × size). Net panels of the 002 scenes keep q ≥ 0.27 (cage)
+#: and ≥ 0.02 (egg net, at its folded lower edge) at every balance; see docs/physics.md §11.4
+SLIVER_QUALITY = 0.05
 
 
 @ti.func
@@ -284,8 +291,8 @@ class ContactSet:
     @ti.func
     def _plane(self, q, t, X):
         """Node q against panel t's plane: the signed distance on q's side, the panel's
-        outward normal, the projection's barycentric coordinates (unclipped) and whether the
-        panel is not degenerate."""
+        outward normal, the projection's barycentric coordinates (unclipped) and the panel's
+        shape weight smoothstep(q / SLIVER_QUALITY) (0 for a degenerate panel)."""
         a = X[self.tri[t][0]]
         b = X[self.tri[t][1]]
         c = X[self.tri[t][2]]
@@ -294,9 +301,10 @@ class ContactSet:
         dq = 1e30
         n_out = vec3(0.0, 0.0, 0.0)
         lam = vec3(0.0, 0.0, 0.0)
-        ok = 0
+        shape = 0.0
         if nn > 1e-14:
-            ok = 1
+            edges = (b - a).norm_sqr() + (c - b).norm_sqr() + (a - c).norm_sqr()
+            shape = smoothstep(2.0 * math.sqrt(3.0) * nn / edges / SLIVER_QUALITY)
             n_out = -n / nn  # builders wind panels so that −(b−a)×(c−a) points outward
             dist = (X[q] - a).dot(n_out)
             dq = dist * self.side[q]
@@ -304,20 +312,21 @@ class ContactSet:
             wa = (b - p).cross(c - p).dot(n) / (nn * nn)
             wb = (c - p).cross(a - p).dot(n) / (nn * nn)
             lam = vec3(wa, wb, 1.0 - wa - wb)
-        return dq, n_out, lam, ok
+        return dq, n_out, lam, shape
 
     @ti.func
-    def _cover(self, dq, lam):
+    def _cover(self, dq, lam, shape):
         """How far a panel holds node q on its own side: the projection's weight inside the
         panel (Π smoothstep(½ + λ_i / EDGE_BLEND): ½ on an edge, so two neighbours of a flat
         net share it) times smoothstep(1 + d / thickness) (1 on q's side of the plane, 0 a
         layer's thickness behind it), fading out in front of the panel over the last
         DEPTH_FADE of the search depth: a panel enters or leaves a node's candidates
-        (``box``) only beyond that depth, so the cover has no jump there."""
+        (``box``) only beyond that depth, so the cover has no jump there. A sliver holds
+        nothing (``shape``, see SLIVER_QUALITY)."""
         inner = (smoothstep(0.5 + lam[0] / EDGE_BLEND) * smoothstep(0.5 + lam[1] / EDGE_BLEND)
                  * smoothstep(0.5 + lam[2] / EDGE_BLEND))
         front = smoothstep((self.depth - dq) / (DEPTH_FADE * self.depth))
-        return inner * smoothstep(1.0 + dq / self.thickness) * front
+        return shape * inner * smoothstep(1.0 + dq / self.thickness) * front
 
     @ti.func
     def _raw(self, q, t, X):
@@ -326,7 +335,7 @@ class ContactSet:
         m = push × fade (the force is k m n), the signed distance d on q's side (d = 1e30
         when out of range), the pair's stiffness, the panel's outward normal and the
         projection's barycentric coordinates (unclipped)."""
-        dq, n_out, lam, ok = self._plane(q, t, X)
+        dq, n_out, lam, shape = self._plane(q, t, X)
         f = vec3(0.0, 0.0, 0.0)
         w = vec3(0.0, 0.0, 0.0)
         s = 0.0
@@ -334,10 +343,11 @@ class ContactSet:
         d = 1e30
         k_pair = 0.0
         normal = vec3(0.0, 0.0, 0.0)
-        if ok == 1 and dq < self.thickness and dq > -self.depth:
-            # one C¹ fade per edge, multiplied (a corner has two)
-            s = (smoothstep(1.0 + lam[0] / EDGE_BLEND) * smoothstep(1.0 + lam[1] / EDGE_BLEND)
-                 * smoothstep(1.0 + lam[2] / EDGE_BLEND))
+        if shape > 0.0 and dq < self.thickness and dq > -self.depth:
+            # one C¹ fade per edge, multiplied (a corner has two), and none from a sliver
+            s = shape * (smoothstep(1.0 + lam[0] / EDGE_BLEND)
+                         * smoothstep(1.0 + lam[1] / EDGE_BLEND)
+                         * smoothstep(1.0 + lam[2] / EDGE_BLEND))
             if dq < 0.0:
                 # behind the plane: the side memory, unless another panel of that net holds
                 # the node on its own side — then the node sits at a fold (behind the
@@ -345,7 +355,7 @@ class ContactSet:
                 # crossed nothing. Without this a cage-net node 0.2 m behind a fold of the egg
                 # net was pushed with k × 0.22 m as the fringe turned on (100-300 N for a
                 # tenth of a millimetre's move) and Newton stalled (docs/physics.md §11)
-                others = self.cover[q] - self._cover(dq, lam)
+                others = self.cover[q] - self._cover(dq, lam, shape)
                 s *= 1.0 - smoothstep(-dq / self.thickness) * smoothstep(others)
             if s > 0.0:
                 # reactions go to the panel's nodes by the weights clipped into the panel
@@ -399,9 +409,8 @@ class ContactSet:
             if self.group[q] > 0:
                 cover = 0.0
                 for k in range(self.cand_n[q]):
-                    dq, n_out, lam, ok = self._plane(q, self.cand[q, k], X)
-                    if ok == 1:
-                        cover += self._cover(dq, lam)
+                    dq, n_out, lam, shape = self._plane(q, self.cand[q, k], X)
+                    cover += self._cover(dq, lam, shape)
                 self.cover[q] = cover
                 self.blend[q] = self._blend_total(q, X)
 
