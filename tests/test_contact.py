@@ -12,7 +12,7 @@ from sim_helpers import simulation
 from taichi_cage.build import build_structure
 from taichi_cage.build.model import ModelBuilder
 from taichi_cage.components import Component
-from taichi_cage.physics.forces.contact import ONSET
+from taichi_cage.physics.forces.contact import BLEND_ROUNDING, ONSET, SLIVER_QUALITY
 from taichi_cage.physics.forces.springs import spring_tensions
 from taichi_cage.physics.system import make_simulation
 from taichi_cage.run import run_scene
@@ -255,6 +255,59 @@ def test_side_memory_leaves_a_node_at_a_fold_alone():
     assert np.linalg.norm(fold) < 1.0, fold
     k, reach = 2e4, 0.05 * (1 - ONSET / 2) + 0.15
     assert flat[2] == pytest.approx(k * reach, rel=0.05) and abs(flat[0]) < 1e-6 * flat[2]
+
+
+def _panel_and_node(height, node_y):
+    """One fixed egg-net panel in z = −5 with a 1 m base on the x axis and its apex at
+    (0.5, ``height``), and a free cage-net node 1 cm below it (inside its layer, kept below)
+    at (0.5, ``node_y``); no gravity. Returns (system, node)."""
+    b = ModelBuilder(1025.0, 1.0)
+    ids = b.add_nodes([(0.0, 0.0, -5.0), (1.0, 0.0, -5.0), (0.5, height, -5.0)],
+                      Component.EGG_NET, fixed=True)
+    b.add_triangles(np.array([ids]), 0.3, Component.EGG_NET)  # outward normal −z
+    node = b.add_nodes([(0.5, node_y, -5.01)], Component.CAGE_NET)
+    b.add_point_mass(node, 0.2, 0.0, added_mass_coefficient=0.0)
+    b.set_contact_side(node, +1.0)
+    b.set_contact_side(ids, -1.0)
+    return _system(b.finish(), thickness=0.05, depth=0.3, gravity=0.0), int(node[0])
+
+
+def _cover_and_force(height, node_ys):
+    sysm, node = _panel_and_node(height, node_ys[0])
+    cover, force = [], []
+    for y in node_ys:
+        x = sysm.positions()
+        x[node, 1] = y
+        sysm.set_state(x)
+        sysm.evaluate_forces(1.0, 0)
+        cover.append(float(sysm.contact.cover.to_numpy()[node]))
+        force.append(float(sysm.force.to_numpy()[node, 2]))
+    return np.array(cover), np.array(force)
+
+
+def test_a_sliver_panel_holds_nothing():
+    """A fold of the egg net can flatten a panel into a sliver (seen: 0.4 mm high, 1.1 m long,
+    at the unweighted lower edge at 0.6 m/s). Its barycentric coordinates change by 1/height per
+    metre of move, so its cover and push swung by O(1) for micrometre moves and Newton's steps
+    were rejected by thousands. A node crossing the long edge of a panel 10 µm high, by
+    ±2 µm: its cover's slope stays below the bound the shape fade gives — the edge weight's
+    largest slope 1.5/EDGE_BLEND = 6 per unit of λ, times |∂λ/∂y| = 1/height, times the fade
+    3(q/SLIVER_QUALITY)² with q ≈ √3 height/base, plus the fade's own slope: under
+    40/(SLIVER_QUALITY × base) — and so does the push's. Without the fade the cover's slope
+    is 6e5 per metre. Control: a well-shaped panel (q = 0.87 → 0.27, as far as the 002 cage's
+    panels deform) still holds a node under its middle fully (cover 1) with the full push."""
+    ys = np.linspace(-2e-6, 2e-6, 21)
+    cover, force = _cover_and_force(1e-5, ys)
+    bound = 40.0 / (SLIVER_QUALITY * 1.0)  # per metre of the node's move, base 1 m
+    slope = np.abs(np.diff(cover) / np.diff(ys)).max()
+    assert slope < bound, slope
+    # the push k (thickness − d − onset/2) over the normaliser of one panel, 1 + rounding/4
+    k, push = 2e4, (0.04 - ONSET * 0.05 / 2) / (1 + BLEND_ROUNDING / 4)
+    assert np.abs(np.diff(force) / np.diff(ys)).max() < k * push * bound
+    for height in (math.sqrt(3) / 2, 0.27 * math.sqrt(3) / 2 / 0.87):
+        cover, force = _cover_and_force(height, [height / 3])
+        assert cover[0] == pytest.approx(1.0, abs=1e-12)
+        assert force[0] == pytest.approx(-k * push, rel=1e-9)
 
 
 def test_hash_finds_exactly_the_brute_force_pairs():

@@ -50,6 +50,7 @@ BLEND_ROUNDING = 0.25
 #: slope below ~1/(SLIVER_QUALITY × size). Net panels of the 002 scenes keep q ≥ 0.27 (cage)
 #: and ≥ 0.02 (egg net, at its folded lower edge) at every balance; see docs/physics.md §11.4
 SLIVER_QUALITY = 0.05
+QUALITY_SCALE = 2.0 * math.sqrt(3.0)  # q = QUALITY_SCALE |(b−a)×(c−a)| / Σ edge²
 
 
 @ti.func
@@ -304,7 +305,7 @@ class ContactSet:
         shape = 0.0
         if nn > 1e-14:
             edges = (b - a).norm_sqr() + (c - b).norm_sqr() + (a - c).norm_sqr()
-            shape = smoothstep(2.0 * math.sqrt(3.0) * nn / edges / SLIVER_QUALITY)
+            shape = smoothstep(QUALITY_SCALE * nn / edges / SLIVER_QUALITY)
             n_out = -n / nn  # builders wind panels so that −(b−a)×(c−a) points outward
             dist = (X[q] - a).dot(n_out)
             dq = dist * self.side[q]
