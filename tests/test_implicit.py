@@ -11,6 +11,7 @@ its amplitude (Chung & Hulbert 1993: second order, dissipation at high frequency
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -143,7 +144,8 @@ def test_agrees_with_rk4():
     sim = simulation(model)
     k_of[id(sim)] = k
     _, ref = run(sim, RK4(), scene("rk4", 5e-4, 3.0, check_interval=20))
-    res, imp = run(sim, ImplicitSolver(), scene("implicit", 0.01, 3.0, step_rtol=1e-6))
+    res, imp = run(sim, ImplicitSolver(), scene("implicit", 0.01, 3.0, spectral_radius=0.8,
+                                                step_rtol=1e-6))
     assert res.converged and res.extra["dt_s"] == 0.01
     assert imp[:, 0] == pytest.approx(ref[:, 0])
     err = np.hypot(imp[:, 1] - ref[:, 1], imp[:, 2] - ref[:, 2]).max()
@@ -270,3 +272,38 @@ def test_chain_modes_lose_energy_as_rho_sets(rho_inf):
             expected = 1.0 - radius ** (2 * steps[-1])
             assert 0.5 * expected < loss < 1.5 * expected, (loss, expected)
             assert loss < 0.01
+
+
+# ------------------------------------------------------------------ the 001 1:20 cage
+def test_netted_cage_in_waves_agrees_with_the_explicit_run(tmp_path):
+    """The 001 1:20 cage in its Fig. 8 wave (H 0.25 m, T 1.6 s), the first 0.5 s (current and
+    waves ramped over 0.25 s): implicit at Δt = 5 ms (120 explicit limits) against symplectic
+    Euler at 4e-5 s. The issue's measures — the largest upstream anchor tension and collar
+    pitch — within 3 %. The netting's largest tension within a factor 2: the twines' axial
+    modes (periods ~1e-3 s) are not resolved by a 5 ms step, so only their size is a check;
+    with ρ∞ = 0.8 they rang from step to step and the cage net reached 50 N (explicit
+    0.08 N), at ρ∞ = 0 (the default) they are damped out in a step."""
+    from taichi_cage.run import run_scene
+    from taichi_cage.scene import load_scene
+
+    root = Path(__file__).resolve().parents[1]
+    sets = ["waves.height_m=0.25", "waves.period_s=1.6", "solver.t_end_s=0.5",
+            "solver.ramp_s=0.25", "solver.check_interval=1", "output.snapshots=0",
+            "output.render=false"]
+    out = {}
+    for kind, extra in (("explicit", []), ("implicit", ["solver.kind=implicit",
+                                                         "solver.dt_s=5e-3"])):
+        scene = load_scene(root / "scenes" / "gravity_cage_1to20_waves.yaml", sets + extra)
+        out[kind] = run_scene(scene, tmp_path / kind, quiet=True, threads=1)
+    assert not out["implicit"]["solver_step_cuts"], out["implicit"]["message"]
+
+    def measures(s):
+        st = s["statistics"]
+        anchor = max(st[f"anchor_tension_up_{side}_N"]["max"] for side in ("left", "right"))
+        return anchor, st["collar_pitch_deg"]["max"], s["max_tension_by_component_N"]["cage_net"]
+
+    a_ex, p_ex, net_ex = measures(out["explicit"])
+    a_im, p_im, net_im = measures(out["implicit"])
+    assert a_im == pytest.approx(a_ex, rel=0.03)
+    assert p_im == pytest.approx(p_ex, rel=0.03)
+    assert 0.5 * net_ex < net_im < 2.0 * net_ex, (net_im, net_ex)

@@ -590,8 +590,9 @@ class Solver(Strict):
     #: runs without the key take 1/100 of the wave period (Scene._implicit_dt)
     dt_s: float = Field(5e-5, gt=0, lt=1.0)
     #: implicit: generalized-α's spectral radius at infinite frequency ρ∞ (1: no numerical
-    #: dissipation; 0: the highest modes annihilated in one step; docs/physics.md §13.8)
-    spectral_radius: float = Field(0.8, ge=0, le=1)
+    #: dissipation; 0, the default: the unresolved modes — twines' and lines' axial ones —
+    #: annihilated in one step; docs/physics.md §13.8)
+    spectral_radius: float = Field(0.0, ge=0, le=1)
     #: implicit: a step's Newton iterations stop when every free node's residual is below
     #: this fraction of its load scale (weight, buoyancy, fluid load, inertia, spring tensions)
     step_rtol: float = Field(1e-3, gt=0, lt=1)

@@ -31,15 +31,18 @@ forces.drag.drag_velocity_sensitivity` at each node's own relative speed). S is 
 (sparse LU) and the factors reused over iterations and steps; an iteration that shrinks the
 largest relative residual by less than ``REFACTOR_RATE`` factorises again at the present
 iterate, and a step that took more than ``REUSE_ITERATIONS`` leaves fresh factors at its
-converged state for the next. Predictor: the last step's displacement. A step converges when
+converged state for the next. Each iteration's increment is S⁻¹R corrected by GMRES on
+forward-difference products of R itself (:meth:`ImplicitSolver._krylov_step`; S
+preconditions): S alone holds switching twines taut and converged slowly. Predictor: the last step's displacement. A step converges when
 every free node's residual is below ``solver.step_rtol`` × its load scale (weight, buoyancy,
 fluid load, inertia force and the tensions of its springs). A step that does not converge in
 ``MAX_ITERATIONS`` is retried as two half steps (down to 1/``MAX_CUTS`` of Δt).
 
-Status: exact on smooth problems (tests/test_implicit.py); on netting whose twines sit
-barely taut (the 001 1:20 cage) the slack/taut switching makes a step's Newton iterations
-slow and steps are cut, so there it is not yet faster than the explicit schemes.
-Derivations: docs/physics.md §13.8.
+Status: exact on smooth problems; on the 001 1:20 cage at Δt = 5 ms the upstream anchor
+tension and collar pitch follow the explicit run within 0.3 % (tests/test_implicit.py), about
+4 Newton iterations and 40 residual evaluations a step; per step of simulated time it is
+still slower than the explicit scheme (each evaluation is a kernel launch and host
+transfers). Derivations: docs/physics.md §13.8.
 """
 
 import math
@@ -57,7 +60,7 @@ from ..physics.tangent import Tangent
 from .base import Diverged, SolveResult
 from .explicit import steady_start
 from .monitor import Monitor
-from .newton import _factorise
+from .newton import FD_STEP, _factorise, _gmres
 
 #: an iteration that shrinks the largest relative residual by less than this factor asks for
 #: a fresh factorisation at the present iterate
@@ -68,6 +71,10 @@ REUSE_ITERATIONS = 4
 MAX_ITERATIONS = 12
 #: a step is cut at most into this many parts
 MAX_CUTS = 64
+#: most GMRES products of one Newton iteration (each a force evaluation and an LU solve):
+#: on the 001 1:20 cage 10 left half the iterations' linear solves short of 1e-3 and steps
+#: were cut (35 cuts in 0.5 s); 30 left none
+KRYLOV_ITERATIONS = 30
 
 
 def alpha_parameters(rho_inf: float) -> tuple[float, float, float, float]:
@@ -135,7 +142,7 @@ class ImplicitSolver:
         update_shielding(sim)
         self.lu, self.lu_dt = None, None
         self._last = None
-        self.iterations = self.factorisations = self.cuts = 0
+        self.iterations = self.factorisations = self.cuts = self.products = 0
         self.max_iters = 0
         self.worst_rel = 0.0
 
@@ -176,6 +183,7 @@ class ImplicitSolver:
                    "alpha_m": self.am, "alpha_f": self.af, "gamma": self.gamma,
                    "beta": self.beta, "step_rtol": self.rtol,
                    "newton_iterations": self.iterations,
+                   "krylov_products": self.products,
                    "mean_newton_iterations": mean_iters,
                    "max_newton_iterations": self.max_iters,
                    "factorisations": self.factorisations, "step_cuts": self.cuts,
@@ -209,7 +217,8 @@ class ImplicitSolver:
         # δx_{n+1} = β Δt² δa: the matrix acts on the position increment of the step's end
         cx = beta * dt * dt
 
-        def evaluate(a1):
+        def residual(a1):
+            """x_{n+1}, v_{n+1}, v_α, the inertia and R on the free nodes for a_{n+1}."""
             x1 = x_base + cx * a1
             v1 = v_base + (dt * gamma) * a1
             va = (1.0 - af) * v1 + af * v
@@ -217,7 +226,10 @@ class ImplicitSolver:
             self.res.evaluate(ta, ramp)
             m = self.res.inertia.to_numpy()
             aam = (1.0 - am) * a1 + am * a
-            rf = (self.sim.force.to_numpy() - m[:, None] * aam)[free]
+            return x1, v1, va, m, (self.sim.force.to_numpy() - m[:, None] * aam)[free], aam
+
+        def evaluate(a1):
+            x1, v1, va, m, rf, aam = residual(a1)
             self.iterations += 1
             return x1, v1, va, m, rf, self._relative(rf, aam[free], m[free])
 
@@ -252,7 +264,7 @@ class ImplicitSolver:
             else:
                 fresh = False
             prev = rel
-            dx = self.lu.solve(rf.ravel())
+            dx = self._krylov_step(residual, a1, rf, cx, x)
             if not np.all(np.isfinite(dx)):
                 return None
             a1 = a1.copy()
@@ -265,6 +277,32 @@ class ImplicitSolver:
         # not converged on these factors: fresh ones at the last iterate for the retry
         self._factorise(dt, m, va, ramp)
         return None
+
+    def _krylov_step(self, residual, a1, rf, cx, x) -> np.ndarray:
+        """The Newton increment of x_{n+1}: GMRES on products of the step residual's own
+        Jacobian (forward differences along each direction, as the steady solver's
+        :meth:`~taichi_cage.solvers.newton.NewtonSolver._difference_product`), preconditioned
+        by the factors of S and started from S⁻¹ R. S holds the switching netting taut, so
+        alone it converges only linearly and slowly where twines sit barely taut (the 001 1:20
+        cage took 124-413 iterations a step and cut steps by hundreds); the products carry
+        the true branch of every spring."""
+        free = self.free
+        r0 = rf.ravel()
+        h_scale = FD_STEP * (1.0 + float(np.abs(x).max(initial=0.0)))
+
+        def product(p: np.ndarray) -> np.ndarray:
+            size = float(np.abs(p).max(initial=0.0))
+            if size == 0.0:
+                return np.zeros_like(p)
+            h = h_scale / size
+            trial = a1.copy()
+            trial[free] += (h * p).reshape(-1, 3) / cx
+            self.products += 1
+            return (r0 - residual(trial)[4].ravel()) / h
+
+        dx, _converged, _count = _gmres(product, self.lu.solve, r0, self.lu.solve(r0),
+                                        KRYLOV_ITERATIONS)
+        return dx
 
     def _relative(self, rf, aam, m) -> float:
         """Largest free-node residual over its load scale: own static load + fluid load +

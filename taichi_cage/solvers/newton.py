@@ -346,21 +346,21 @@ def _max_residual(f: np.ndarray) -> float:
     return float(np.linalg.norm(f.reshape(-1, 3), axis=1).max(initial=0.0))
 
 
-def _gmres(product, precondition, rhs: np.ndarray, x0: np.ndarray) -> tuple[np.ndarray, bool,
-                                                                          int]:
+def _gmres(product, precondition, rhs: np.ndarray, x0: np.ndarray,
+           iterations: int = KRYLOV_ITERATIONS) -> tuple[np.ndarray, bool, int]:
     """(solution, converged, iterations) of A x = rhs by right-preconditioned GMRES(m)
     started from x0 (A P⁻¹ u = r, correction P⁻¹ u), to KRYLOV_RTOL relative to ‖rhs‖ in at
-    most KRYLOV_ITERATIONS products."""
+    most ``iterations`` products."""
     r = rhs - product(x0)
     beta = float(np.linalg.norm(r))
     target = KRYLOV_RTOL * float(np.linalg.norm(rhs))
     if beta <= target:
         return x0, True, 0
     basis = [r / beta]
-    hess = np.zeros((KRYLOV_ITERATIONS + 1, KRYLOV_ITERATIONS))
+    hess = np.zeros((iterations + 1, iterations))
     zs = []
     y, res = np.zeros(0), beta
-    for k in range(KRYLOV_ITERATIONS):
+    for k in range(iterations):
         z = precondition(basis[k])
         zs.append(z)
         w = product(z)
