@@ -33,7 +33,8 @@ largest relative residual by less than ``REFACTOR_RATE`` factorises again at the
 iterate, and a step that took more than ``REUSE_ITERATIONS`` leaves fresh factors at its
 converged state for the next. Each iteration's increment is S⁻¹R corrected by GMRES on
 forward-difference products of R itself (:meth:`ImplicitSolver._krylov_step`; S
-preconditions): S alone holds switching twines taut and converged slowly. Predictor: the last step's displacement. A step converges when
+preconditions): S alone holds switching twines taut and converged slowly. Predictor: the
+last step's displacement. A step converges when
 every free node's residual is below ``solver.step_rtol`` × its load scale (weight, buoyancy,
 fluid load, inertia force and the tensions of its springs). A step that does not converge in
 ``MAX_ITERATIONS`` is retried as two half steps (down to 1/``MAX_CUTS`` of Δt).
