@@ -195,6 +195,24 @@ def test_newton_and_relaxation_find_the_same_balance():
     assert res.extra["max_relative_residual"] < 1e-6  # and it reports its own stop
 
 
+def test_a_restarted_pseudo_time_path_reaches_the_same_balance(monkeypatch):
+    """The restart of a path whose residual stops halving (``STALL_STEPS``; the egg-net cage
+    at 0.5 m/s / 19.6 N with the recovering wake cycled at 6 N for 3200 steps, and balanced
+    once restarted) sets v = 0 and Δτ back, and nothing else: with restarts forced every
+    20 steps the coarse model cage at 0.3 m/s reaches the balance of the unrestarted path
+    (positions within 1 mm, as for a perturbed start), and says how often it restarted."""
+    import taichi_cage.solvers.newton as newton
+
+    sets = ["cage.meshes_around=12", "cage.meshes_deep=4", "cage.bottom_meshes_radial=3",
+            "current.speed_m_s=0.3", "output.snapshots=0"]
+    _, plain, res = _steady(load_scene(MODEL_CAGE, sets))
+    assert res.extra["restarts"] == 0
+    monkeypatch.setattr(newton, "STALL_STEPS", 20)
+    _, restarted, res2 = _steady(load_scene(MODEL_CAGE, sets))
+    assert res2.extra["restarts"] > 0
+    assert np.abs(plain.positions() - restarted.positions()).max() < 1e-3
+
+
 def test_stop_is_relative_to_each_nodes_load():
     """With the default relative stop every node's residual is below 1e-6 of its own load
     (the PET-light nodes included), far below what an absolute 1 N stop allows."""

@@ -76,6 +76,12 @@ STRAIN_STEP = 0.03
 PSEUDO_DT_MIN = 1e-8
 #: steps between time-series samples
 SAMPLE_EVERY = 10
+#: a pseudo-time path whose largest residual has not halved in this many steps starts again
+#: from where it is (v = 0, Δτ back to its first value), checked at the sampled steps. On the
+#: egg-net cage with the recovering wake at 0.5 m/s / 19.6 N the path cycled at 6 N from step
+#: 800 to 4000 with Δτ ≈ 1 s; restarted from that state it balanced in 31 steps. Runs whose
+#: residual halves at least every STALL_STEPS follow the same path as without the rule
+STALL_STEPS = 500
 
 
 class NewtonSolver:
@@ -120,7 +126,7 @@ class NewtonSolver:
             self.contact_nodes = tagged[free]
             self.contact_step = 0.25 * sim.contact.depth
         self.step, self.rejected = 0, 0
-        self.factorisations, self.krylov_iterations = 0, 0
+        self.factorisations, self.krylov_iterations, self.restarts = 0, 0, 0
         self.dtau = cfg.pseudo_dt_initial_s
         self.rel, self.increment = math.inf, math.inf
         f, _ = self._forces()
@@ -155,6 +161,7 @@ class NewtonSolver:
                                   "rejected_steps": self.rejected,
                                   "factorisations": self.factorisations,
                                   "krylov_iterations": self.krylov_iterations,
+                                  "restarts": self.restarts,
                                   "pseudo_dt_s": self.dtau,
                                   "shielding_last_change": change})
 
@@ -165,6 +172,7 @@ class NewtonSolver:
         f, hydro = self._forces()
         norm = float(np.linalg.norm(f))
         v = np.zeros_like(f)
+        mark_step, mark_resid = self.step, _max_residual(f)
         while self.step < cfg.max_newton_steps:
             diag = self.damp / self.dtau + self.mass / self.dtau**2
             dx = self._linear_step(diag, x, f, f + self.mass * v / self.dtau)
@@ -213,6 +221,13 @@ class NewtonSolver:
                 monitor.check(self.step, float(self.step))
                 row = monitor.sample(self.step, float(self.step), resid, 0.0)
                 monitor.progress(row, "newton")
+                if resid < 0.5 * mark_resid:
+                    mark_step, mark_resid = self.step, resid
+                elif self.step - mark_step >= STALL_STEPS:
+                    v[:] = 0.0
+                    self.dtau = cfg.pseudo_dt_initial_s
+                    self.restarts += 1
+                    mark_step, mark_resid = self.step, resid
             if cfg.stop == "absolute":
                 balanced = resid < cfg.residual_tol_N
             else:
