@@ -47,7 +47,8 @@ scene = load_scene(sys.argv[1], json.loads(sys.argv[2]))
 t = time.perf_counter()
 s = run_scene(scene, sys.argv[3], quiet=True, threads=1)
 s["wall_total_s"] = time.perf_counter() - t
-json.dump(s, open(sys.argv[4], "w"), default=lambda o: o.tolist() if hasattr(o, "tolist") else str(o))
+json.dump(s, open(sys.argv[4], "w"),
+          default=lambda o: o.tolist() if hasattr(o, "tolist") else str(o))
 """
 
 
