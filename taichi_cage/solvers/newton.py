@@ -15,8 +15,9 @@ singular, and limit a step where the tension-only switch makes the full Newton s
 as Δτ grows the step tends to Newton's. Step control: Δτ × ``pseudo_dt_growth`` after a step
 that lowered ‖F‖, up to ``pseudo_dt_max_s``; a step that raises ‖F‖ more than
 ``REJECT_GROWTH`` times is undone and Δτ halved; the pseudo velocity is zeroed when it stops
-doing positive work (F·v < 0). The damping is kept to the end: switching to plain Newton
-steps near the balance stalls on the slack/taut switching of netting.
+doing positive work (F·v < 0); a path whose largest residual has not halved in
+``STALL_STEPS`` starts again from where it is. The damping is kept to the end: switching to
+plain Newton steps near the balance stalls on the slack/taut switching of netting.
 
 Stop (scale-aware): every free node's residual below ``residual_rtol`` × its own load scale
 (weight + buoyancy + the drag on it) and the last step's largest node displacement below
