@@ -49,7 +49,7 @@ example-renders: bootstrap
 	cp runs/example_40m/plots/history.png renders/example_40m_history.png
 	cp runs/example_40m/plots/line_tensions.png renders/example_40m_line_tensions.png
 
-# The egg collection net: 002's whole study (45 steady runs, ~22 min on 2 cores, resumable:
+# The egg collection net: 002's whole study (45 steady runs, ~20 min on 2 cores, resumable:
 # finished runs are kept), then its figures, the Fig. 8 grid and the single-run views.
 EGG = runs/sweep_2025/egg_net
 egg-renders: bootstrap
