@@ -41,14 +41,14 @@ CASES = {
 
 CHILD = r"""
 import json, sys, time
-from taichi_cage.run import run_scene
+from pathlib import Path
+from taichi_cage.run import run_scene, write_json
 from taichi_cage.scene import load_scene
 scene = load_scene(sys.argv[1], json.loads(sys.argv[2]))
 t = time.perf_counter()
 s = run_scene(scene, sys.argv[3], quiet=True, threads=1)
 s["wall_total_s"] = time.perf_counter() - t
-json.dump(s, open(sys.argv[4], "w"),
-          default=lambda o: o.tolist() if hasattr(o, "tolist") else str(o))
+write_json(Path(sys.argv[4]), s)
 """
 
 

@@ -41,7 +41,7 @@ fluid load, inertia force and the tensions of its springs). A step that does not
 
 Status: exact on smooth problems; on the 001 1:20 cage at Δt = 5 ms the upstream anchor
 tension and collar pitch follow the explicit run within 0.3 % (tests/test_implicit.py), about
-4 Newton iterations and 40 residual evaluations a step; per step of simulated time it is
+4 Newton iterations and 60 difference products a step; per step of simulated time it is
 still slower than the explicit scheme (each evaluation is a kernel launch and host
 transfers). Derivations: docs/physics.md §13.8.
 """

@@ -47,8 +47,8 @@ BLEND_ROUNDING = 0.25
 #: contact fades out: a sliver's barycentric coordinates change by ~1/(q × size) per metre a
 #: vertex moves, so a fold's flattened panel (q ~ 1e-3) turned a cover of 1.05 into 0.05 for
 #: a micrometre's move of the other net; smoothstep(q / SLIVER_QUALITY) keeps the cover's
-#: slope below ~1/(SLIVER_QUALITY × size). Net panels of the 002 scenes keep q ≥ 0.27 (cage)
-#: and ≥ 0.02 (egg net, at its folded lower edge) at every balance; see docs/physics.md §11.4
+#: slope below ~40/(SLIVER_QUALITY × size). The 002 cage net's panels keep q ≥ 0.27; see
+#: docs/physics.md §11.3 (Slivers)
 SLIVER_QUALITY = 0.05
 QUALITY_SCALE = 2.0 * math.sqrt(3.0)  # q = QUALITY_SCALE |(b−a)×(c−a)| / Σ edge²
 
