@@ -528,6 +528,30 @@ def test_mooring_line_with_seabed_touchdown_matches_the_catenary(make_scene):
     assert -depth - x[:, 2].min() < 2 * w / (3e6 * dia)  # sinks into it by ~ w / (k d) only
 
 
+def test_seabed_damping_sets_in_over_its_onset_depth():
+    """A line landing flat on the seabed at 0.3 m/s (docs/physics.md §10.1): the seabed's
+    damping is c s(δ) v A with s = min(1, δ/δ_on), so the contact force starts from zero at
+    touchdown (1 µm in: 1e-3 of MoorDyn's c v A, which switched on whole) and is MoorDyn's at
+    and beyond δ_on; the spring part k δ A is untouched."""
+    depth, n, length, dia, c, onset, speed = 20.0, 4, 8.0, 0.05, 3e5, 1e-3, 0.3
+    model = chain([0.0, 0.0, -depth], [length, 0.0, -depth], n, length, 1e7, 20.0,
+                  20.0 / 7850.0, drag_width_m=dia, normal_cd=0.0, tangential_cd=0.0)
+    s = simulation(model, seabed={"depth_m": depth, "stiffness_Pa_m": 3e6,
+                                  "damping_Pa_s_m": c, "damping_onset_m": onset})
+    area = dia * length / n  # an interior node's contact area
+    inner = slice(1, n)
+    for pen, share in ((1e-6, 1e-3), (0.5 * onset, 0.5), (onset, 1.0), (3 * onset, 1.0)):
+        x = model.position_m.copy()
+        x[:, 2] = -depth - pen
+        v = np.zeros_like(x)
+        v[inner, 2] = -speed
+        still, _, _ = s.forces_at(x, np.zeros_like(x), use_vel=1)
+        moving, _, _ = s.forces_at(x, v, use_vel=1)
+        damping = (moving - still)[inner, 2]
+        # the difference of two forces of ~1e3 N: round-off ~1e-13 N, tolerance 1e-6
+        np.testing.assert_allclose(damping, share * c * speed * area, rtol=1e-6)
+
+
 def test_floating_tube_rests_at_its_hydrostatic_draft(make_scene):
     """A free HDPE ring (Ø 315 mm, 28.6 mm wall, 950 kg/m³: 24.7 kg/m against 79.9 kg/m of
     displaced water), 24 nodes on a 10 m circle, released with its centre line on the still

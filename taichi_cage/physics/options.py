@@ -35,6 +35,8 @@ class SeabedOptions:
     depth_m: float
     stiffness_Pa_m: float
     damping_Pa_s_m: float
+    #: penetration over which the damping sets in (docs/physics.md §10.1)
+    damping_onset_m: float = 1.0e-3
     friction_coefficient: float = 0.0
     friction_velocity_m_s: float = 0.01
 

@@ -146,6 +146,7 @@ def seabed_options(scene: Scene) -> SeabedOptions | None:
     b = scene.water.seabed
     return SeabedOptions(depth_m=scene.water.depth_m, stiffness_Pa_m=b.stiffness_Pa_m,
                          damping_Pa_s_m=b.damping_Pa_s_m,
+                         damping_onset_m=b.damping_onset_m,
                          friction_coefficient=b.friction_coefficient,
                          friction_velocity_m_s=b.friction_velocity_m_s)
 

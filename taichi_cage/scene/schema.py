@@ -23,10 +23,13 @@ class Seabed(Strict):
     ``friction_coefficient`` μ: Coulomb friction μ N against the node's horizontal velocity,
     regularised below ``friction_velocity_m_s`` (0 = frictionless; DNV-OS-E301 Ch.2 Sec.4
     gives μ ≈ 0.7 sliding, 1.0 static for chain on sand). Transients only: the steady solver
-    finds an equilibrium without velocities."""
+    finds an equilibrium without velocities. ``damping_onset_m``: the damping sets in over
+    this penetration, c × min(1, δ/δ_on) (docs/physics.md §10.1: MoorDyn's law switches it on
+    whole at touchdown, a force jump that the implicit transient cannot solve across)."""
 
     stiffness_Pa_m: float = Field(3.0e6, gt=0, lt=1e12)
     damping_Pa_s_m: float = Field(3.0e5, ge=0, lt=1e12)
+    damping_onset_m: float = Field(1.0e-3, gt=0, le=1)
     friction_coefficient: float = Field(0.0, ge=0, le=2)
     friction_velocity_m_s: float = Field(0.01, gt=0, le=1)
 

@@ -1,5 +1,7 @@
 """A flat seabed at z = −depth (docs/physics.md §10): MoorDyn's penalty model (Hall 2015) — a
-node below it is pushed up by (k δ − c v_z) × its contact area — and optional Coulomb friction
+node below it is pushed up by (k δ − c s(δ) v_z) × its contact area, s = min(1, δ/δ_on) the
+damping's onset (Hunt & Crossley 1975's penetration-scaled damping, so the force is continuous
+at touchdown) — and optional Coulomb friction
 μ N against the horizontal velocity, regularised linearly below ``friction_velocity_m_s``
 (DNV-OS-E301's seabed friction)."""
 
@@ -20,6 +22,7 @@ class Seabed:
         self.z = -float(options.depth_m)
         self.k = float(options.stiffness_Pa_m)
         self.c = float(options.damping_Pa_s_m)
+        self.onset = float(options.damping_onset_m)
         self.mu = float(options.friction_coefficient)
         self.v_reg = float(options.friction_velocity_m_s)
         self.has_friction = self.mu > 0.0
@@ -28,11 +31,12 @@ class Seabed:
 
     @ti.func
     def reaction(self, i, z, vz):
-        """Upward reaction on node i at height z (penetration δ = z_bed − z > 0)."""
+        """Upward reaction on node i at height z (penetration δ = z_bed − z > 0); the damping
+        grows from 0 at touchdown to c at δ_on."""
         r = 0.0
         pen = self.z - z
         if pen > 0.0:
-            r = self.area[i] * (self.k * pen - self.c * vz)
+            r = self.area[i] * (self.k * pen - self.c * ti.min(1.0, pen / self.onset) * vz)
         return r
 
     @ti.func
