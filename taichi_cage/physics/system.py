@@ -176,6 +176,47 @@ class Simulation:
                 k += self.seabed.tangent(i, X[i])
             self.k_node[i] = k
 
+    @ti.kernel
+    def _forces_from_arrays(self, x: ti.types.ndarray(), v: ti.types.ndarray(),
+                            t: float, set_time: ti.i32, ramp: float, use_vel: ti.i32,
+                            force: ti.types.ndarray(), hydro: ti.types.ndarray(),
+                            inertia: ti.types.ndarray()):
+        """:meth:`compute_forces` at host arrays (x, v), written into host arrays: one launch
+        in all (the arrays are passed by reference on the CPU), where uploading the state,
+        computing and downloading the results were five to seven."""
+        X, V = ti.static(self.state.x, self.state.v)
+        for i in range(self.n):
+            for d in ti.static(range(3)):
+                X[i][d] = x[i, d]
+                V[i][d] = v[i, d]
+        if set_time:
+            self.flow.flow_time[None] = t
+        self.prepass(X, V, ramp, use_vel)
+        for i in range(self.n):
+            f, fh = self.node_force(i, X, V, ramp, use_vel)
+            self.force[i] = f
+            self.hydro[i] = fh
+            for d in ti.static(range(3)):
+                force[i, d] = f[d]
+                hydro[i, d] = fh[d]
+            inertia[i] = self.inertia(i, X)
+
+    def forces_at(self, x: np.ndarray, v: np.ndarray | None = None, *, ramp: float = 1.0,
+                  use_vel: int = 0, time_s: float | None = None
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(force, fluid part, inertia) at the state (x, v) (v = 0 if None), on the present
+        contact candidate lists, with the flow at ``time_s`` (None: at the flow's own time);
+        leaves the simulation's state at (x, v) and ``force``/``hydro`` filled, as
+        :meth:`set_state` and :meth:`compute_forces` would."""
+        x = np.ascontiguousarray(x, np.float64)
+        v = np.zeros_like(x) if v is None else np.ascontiguousarray(v, np.float64)
+        force, hydro = np.empty_like(x), np.empty_like(x)
+        inertia = np.empty(self.n)
+        self._forces_from_arrays(x, v, 0.0 if time_s is None else float(time_s),
+                                 int(time_s is not None), float(ramp), int(use_vel),
+                                 force, hydro, inertia)
+        return force, hydro, inertia
+
     def evaluate_forces(self, ramp: float, use_vel: int, state: State | None = None) -> None:
         """:meth:`compute_forces` on ``state`` (the simulation's own by default) with fresh
         contact candidate lists."""

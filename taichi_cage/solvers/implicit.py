@@ -41,18 +41,17 @@ fluid load, inertia force and the tensions of its springs). A step that does not
 
 Status: exact on smooth problems; on the 001 1:20 cage at Δt = 5 ms the upstream anchor
 tension and collar pitch follow the explicit run within 0.3 % (tests/test_implicit.py), about
-4 Newton iterations and 60 difference products a step; per step of simulated time it is
-still slower than the explicit scheme (each evaluation is a kernel launch and host
-transfers). Derivations: docs/physics.md §13.8.
+4 Newton iterations and 60 difference products a step (each one launch of
+:meth:`~taichi_cage.physics.system.Simulation.forces_at` and one LU solve, ~1.4 ms on
+that 520-node cage); per step of simulated time it is still slower than the explicit
+scheme. Derivations: docs/physics.md §13.8.
 """
 
 import math
 
 import numpy as np
 import scipy.sparse as sp
-import taichi as ti
 
-from ..physics import runtime
 from ..physics.forces.drag import drag_velocity_sensitivity
 from ..physics.forces.flow import ramp_factor
 from ..physics.forces.springs import spring_geometry
@@ -76,6 +75,15 @@ MAX_CUTS = 64
 #: on the 001 1:20 cage 10 left half the iterations' linear solves short of 1e-3 and steps
 #: were cut (35 cuts in 0.5 s); 30 left none
 KRYLOV_ITERATIONS = 30
+#: fractions of a Newton increment tried in turn until one lowers the merit (the root sum
+#: of squares of the nodes' relative residuals); the last is taken whatever it gives. On the
+#: 000 cage a full increment overshot the mooring lines' tension-only segments and each
+#: iteration moved the largest residual one node down a line (15 iterations a step)
+LINE_SEARCH = (1.0, 0.5, 0.25)
+#: an increment is taken if it raises the merit by at most this factor (a full Newton
+#: increment on the 1:20 cage's netting often raises it a little on the way to a balance:
+#: with 1 the run took 12 % more products, with 2 or 4 as many as without the search)
+LINE_SEARCH_GROWTH = 2.0
 
 
 def alpha_parameters(rho_inf: float) -> tuple[float, float, float, float]:
@@ -87,29 +95,6 @@ def alpha_parameters(rho_inf: float) -> tuple[float, float, float, float]:
     gamma = 0.5 - am + af
     beta = 0.25 * (1.0 - am + af) ** 2
     return am, af, gamma, beta
-
-
-@ti.data_oriented
-class _Residual:
-    """The force kernel at one state and time, with each node's inertia (mass plus added mass
-    while submerged) beside it: one launch an iteration."""
-
-    def __init__(self, sim):
-        self.sim = sim
-        with runtime.allocation():
-            self.inertia = ti.field(runtime.real(), sim.n)
-
-    @ti.kernel
-    def evaluate(self, t: float, ramp: float):
-        sim = self.sim
-        x, v = ti.static(sim.state.x, sim.state.v)
-        sim.flow.flow_time[None] = t
-        sim.prepass(x, v, ramp, 1)
-        for i in range(sim.n):
-            f, fh = sim.node_force(i, x, v, ramp, 1)
-            sim.force[i] = f
-            sim.hydro[i] = fh
-            self.inertia[i] = sim.inertia(i, x)
 
 
 class ImplicitSolver:
@@ -126,7 +111,6 @@ class ImplicitSolver:
         self.rtol = cfg.step_rtol
         self.am, self.af, self.gamma, self.beta = alpha_parameters(cfg.spectral_radius)
         self.tangent = Tangent(sim)
-        self.res = _Residual(sim)
         model = sim.model
         free = self.tangent.free
         self.free = free
@@ -137,6 +121,7 @@ class ImplicitSolver:
         #: drag's sensitivity to velocity per unit relative speed [N·s/m per m/s]
         self.damp_unit = drag_velocity_sensitivity(model, o.water_density, 1.0)
         self.springs = model.springs
+        self.bed_area = (sim.seabed.area.to_numpy() if sim.seabed is not None else None)
         self.has_contact = sim.contact is not None
         sim.set_current(o.current_m_s)
         sim.flow.waves_on[None] = 1
@@ -144,6 +129,7 @@ class ImplicitSolver:
         self.lu, self.lu_dt = None, None
         self._last = None
         self.iterations = self.factorisations = self.cuts = self.products = 0
+        self.backtracks = 0
         self.max_iters = 0
         self.worst_rel = 0.0
 
@@ -168,7 +154,7 @@ class ImplicitSolver:
                 continue
             sim.set_state(x, v)
             monitor.check(step, t)
-            ke = float(0.5 * (self.res.inertia.to_numpy()[:, None] * v * v).sum())
+            ke = float(0.5 * (self.inertia[:, None] * v * v).sum())
             row = monitor.sample(step, t, math.nan, ke)
             monitor.progress(row, self.name)
         sim.set_state(x, v)
@@ -185,6 +171,7 @@ class ImplicitSolver:
                    "beta": self.beta, "step_rtol": self.rtol,
                    "newton_iterations": self.iterations,
                    "krylov_products": self.products,
+                   "line_search_backtracks": self.backtracks,
                    "mean_newton_iterations": mean_iters,
                    "max_newton_iterations": self.max_iters,
                    "factorisations": self.factorisations, "step_cuts": self.cuts,
@@ -223,16 +210,15 @@ class ImplicitSolver:
             x1 = x_base + cx * a1
             v1 = v_base + (dt * gamma) * a1
             va = (1.0 - af) * v1 + af * v
-            self.sim.set_state((1.0 - af) * x1 + af * x, va)
-            self.res.evaluate(ta, ramp)
-            m = self.res.inertia.to_numpy()
+            force, hydro, m = self.sim.forces_at((1.0 - af) * x1 + af * x, va, ramp=ramp,
+                                                 use_vel=1, time_s=ta)
             aam = (1.0 - am) * a1 + am * a
-            return x1, v1, va, m, (self.sim.force.to_numpy() - m[:, None] * aam)[free], aam
+            return x1, v1, va, m, (force - m[:, None] * aam)[free], aam, hydro
 
         def evaluate(a1):
-            x1, v1, va, m, rf, aam = residual(a1)
-            self.iterations += 1
-            return x1, v1, va, m, rf, self._relative(rf, aam[free], m[free])
+            x1, v1, va, m, rf, aam, hydro = residual(a1)
+            self.inertia = m
+            return (x1, v1, va, m, rf) + self._relative(rf, aam[free], m[free], hydro[free])
 
         if self.lu_dt != dt:
             self.lu = None
@@ -244,7 +230,8 @@ class ImplicitSolver:
             a1[~free] = 0.0
         else:
             a1 = a.copy()  # first step: the acceleration carries over
-        x1, v1, va, m, rf, rel = evaluate(a1)
+        x1, v1, va, m, rf, rel, merit = evaluate(a1)
+        self.iterations += 1
         fresh = self.lu is None
         if fresh:
             self._factorise(dt, m, va, ramp)
@@ -268,9 +255,18 @@ class ImplicitSolver:
             dx = self._krylov_step(residual, a1, rf, cx, x)
             if not np.all(np.isfinite(dx)):
                 return None
-            a1 = a1.copy()
-            a1[free] += dx.reshape(-1, 3) / cx
-            x1, v1, va, m, rf, rel = evaluate(a1)
+            step = dx.reshape(-1, 3) / cx
+            for fraction in LINE_SEARCH:
+                trial = a1.copy()
+                trial[free] += fraction * step
+                out = evaluate(trial)
+                if out[6] <= LINE_SEARCH_GROWTH * merit:
+                    break
+                if fraction != LINE_SEARCH[-1]:
+                    self.backtracks += 1
+            self.iterations += 1
+            a1 = trial
+            x1, v1, va, m, rf, rel, merit = out
             strain, _ = spring_geometry(self.sim.model, x1)
             if self.soft is not None and np.any(strain[self.soft] > 0.0):
                 self._factorise(dt, m, va, ramp)  # a spring slack in the matrix turned taut
@@ -305,19 +301,22 @@ class ImplicitSolver:
                                         KRYLOV_ITERATIONS)
         return dx
 
-    def _relative(self, rf, aam, m) -> float:
-        """Largest free-node residual over its load scale: own static load + fluid load +
-        inertia force + the tensions of its springs (floored at 1e-9 of the largest)."""
+    def _relative(self, rf, aam, m, hydro) -> tuple[float, float]:
+        """(largest, root-sum-square) of the free nodes' residuals over their load scales:
+        own static load + fluid load + inertia force + the tensions of its springs (floored
+        at 1e-9 of the largest). The first is the stop, the second the line search's
+        merit."""
         s = self.sim
         tension = np.linalg.norm(s.springs.tension.to_numpy(), axis=1)
         ends = self.springs
         n = s.n
         spring = (np.bincount(ends[:, 0], tension, n) + np.bincount(ends[:, 1], tension, n))
         scale = (self.own + spring[self.free]
-                 + np.linalg.norm(s.hydro.to_numpy()[self.free], axis=1)
+                 + np.linalg.norm(hydro, axis=1)
                  + m * np.linalg.norm(aam, axis=1))
         scale = np.maximum(scale, 1e-9 * max(float(scale.max(initial=0.0)), 1e-12))
-        return float((np.linalg.norm(rf, axis=1) / scale).max(initial=0.0))
+        rel = np.linalg.norm(rf, axis=1) / scale
+        return float(rel.max(initial=0.0)), float(np.linalg.norm(rel))
 
     def _factorise(self, dt, m, va, ramp) -> None:
         """Factorise the step matrix at the present iterate (the simulation's state is x_α,
@@ -326,12 +325,14 @@ class ImplicitSolver:
         free = self.free
         k = -self.tangent.matrix(ramp, self._slack_stiffness(self.sim.positions(), va, dt))
         rel_speed = np.linalg.norm(self._flow_velocity(ramp) - va, axis=1)
-        c = self.damp_unit * rel_speed
+        bed_c, bed_k = self._seabed_terms(va, dt)
+        c = (self.damp_unit * rel_speed)[:, None] + bed_c
         mass = m[free]
         mass = np.maximum(mass, 1e-9 * max(float(mass.max(initial=0.0)), 1e-12))
-        diag = ((1.0 - am) * mass / (beta * dt * dt)
+        diag = ((1.0 - am) * mass[:, None] / (beta * dt * dt)
                 + (1.0 - af) * gamma * c[free] / (beta * dt))
-        a = (1.0 - af) * k + sp.diags(np.repeat(diag, 3))
+        diag[:, 2] += (1.0 - af) * bed_k[free]
+        a = (1.0 - af) * k + sp.diags(diag.ravel())
         self.lu = _factorise(a)
         self.lu_dt = dt
         self.factorisations += 1
@@ -360,6 +361,39 @@ class ImplicitSolver:
                      0.0)
         return c[:, None, None] * e[:, :, None] * e[:, None, :]
 
+    def _seabed_terms(self, v, dt) -> tuple[np.ndarray, np.ndarray]:
+        """The seabed's parts of the step matrix at the present iterate, per node and axis:
+        its damping −∂f/∂v [N·s/m] — c s(δ) × area in z below the bed (§10: s = min(1,
+        δ/δ_on) the damping's onset) and, with friction, μN / √(|v_h|² + v_reg²)
+        horizontally (its regularised slope, exact at v_h = 0) — and what it adds to the
+        static tangent's stiffness in z: the onset's c |v_z| s'(δ) × area on a node landing
+        within it, and on a node above the bed that may reach it within the step (2|v_z|Δt
+        + δ_on) the bed's k × area and that onset stiffness (held in contact, as slack
+        springs that may turn taut are held taut: a matrix without the bed let the first
+        increment drive grounded nodes of the 000 lines a millimetre into it, relative
+        residuals of 5-50). Terms that would soften the matrix (a node lifting off)
+        are left out. On those nodes c × area is ~3e5 N·s/m, thousands of times the
+        inertia term M/(βΔt²) at Δt = 0.05 s."""
+        damping, stiffness = np.zeros((self.sim.n, 3)), np.zeros(self.sim.n)
+        bed = self.sim.seabed
+        if bed is None:
+            return damping, stiffness
+        x = self.sim.positions()
+        pen = bed.z - x[:, 2]
+        below = pen > 0.0
+        near = ~below & (pen > -(2.0 * np.abs(v[:, 2]) * dt + bed.onset))
+        onset = np.clip(pen / bed.onset, 0.0, 1.0)
+        damping[:, 2] = bed.c * self.bed_area * onset
+        landing = (below & (pen < bed.onset)) | near
+        stiffness[:] = (np.where(landing, bed.c * np.maximum(-v[:, 2], 0.0) / bed.onset, 0.0)
+                        + np.where(near, bed.k, 0.0)) * self.bed_area
+        if bed.has_friction:
+            normal = np.maximum(self.bed_area * (bed.k * pen - bed.c * onset * v[:, 2]),
+                                0.0) * below
+            speed = np.sqrt(v[:, 0] ** 2 + v[:, 1] ** 2 + bed.v_reg ** 2)
+            damping[:, :2] += (bed.mu * normal / speed)[:, None]
+        return damping, stiffness
+
     def _flow_velocity(self, ramp) -> np.ndarray:
         """Water velocity at the nodes at the last evaluation."""
         flow = self.sim.flow
@@ -371,9 +405,9 @@ class ImplicitSolver:
 
     def _acceleration(self, x, v, t) -> np.ndarray:
         """a = F / M at (x, v, t) (zero on fixed nodes): the scheme's starting acceleration."""
-        self.sim.set_state(x, v)
-        self.res.evaluate(t, ramp_factor(t, self.ramp_s))
-        m = self.res.inertia.to_numpy()
-        a = self.sim.force.to_numpy() / np.maximum(m, 1e-300)[:, None]
+        force, _, m = self.sim.forces_at(x, v, ramp=ramp_factor(t, self.ramp_s), use_vel=1,
+                                         time_s=t)
+        self.inertia = m
+        a = force / np.maximum(m, 1e-300)[:, None]
         a[~self.free] = 0.0
         return a

@@ -286,9 +286,8 @@ class NewtonSolver:
             if size == 0.0:
                 return np.zeros_like(p)
             h = FD_STEP * scale / size
-            sim.set_state(x + tangent.node_array(h * p))
-            sim.compute_forces(sim.state.x, sim.state.v, 1.0, 0)
-            df = tangent.free_vector(sim.force.to_numpy()) - f
+            force, _, _ = sim.forces_at(x + tangent.node_array(h * p))
+            df = tangent.free_vector(force) - f
             out = -df / h + diag * p
             return out if extra is None else out + extra @ p
 
