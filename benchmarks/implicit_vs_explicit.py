@@ -11,7 +11,9 @@ explicit run's interval.
     PYTHONPATH=. python benchmarks/implicit_vs_explicit.py [--cases g20 med] [--t-end S]
         [--ramp S] [--dt-g20 5e-3] [--dt-med 0.05]
 
-writes ``benchmarks/results/implicit_vs_explicit.json`` and prints the table.
+writes the cases run into ``benchmarks/results/implicit_vs_explicit.json`` (beside the
+others there, each with its own ``t_end_s`` and ``ramp_s``: None = the scene's) and prints the
+table.
 """
 
 from __future__ import annotations
@@ -80,8 +82,10 @@ def main() -> int:
     ap.add_argument("--dt-g20", type=float, default=5e-3)
     ap.add_argument("--dt-med", type=float, default=0.05)
     args = ap.parse_args()
-    report: dict = {"machine": machine_info(),
-                    "t_end_s": args.t_end, "ramp_s": args.ramp, "cases": {}}
+    # cases run before (other cases, other settings) stay in the file beside these
+    report = json.loads(RESULTS.read_text()) if RESULTS.exists() else {}
+    report.pop("t_end_s", None), report.pop("ramp_s", None)
+    report = {"machine": machine_info(), "cases": report.get("cases", {})}
     with tempfile.TemporaryDirectory() as tmp:
         for name in args.cases:
             case = CASES[name]
@@ -100,6 +104,7 @@ def main() -> int:
                 return (a - b) / b if a is not None and b not in (None, 0) else math.nan
 
             report["cases"][name] = {
+                "t_end_s": args.t_end, "ramp_s": args.ramp,
                 "explicit": explicit, "implicit": implicit,
                 "wall_ratio_implicit_over_explicit": implicit["wall_s"] / explicit["wall_s"],
                 "peak_tension_rel_diff": rel(implicit["peak_tension_N"],
