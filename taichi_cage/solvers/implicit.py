@@ -24,27 +24,31 @@ scheme whatever the Jacobian; only the rate of convergence depends on it):
 
     S = (1 − α_m) M + (1 − α_f) γ Δt C + (1 − α_f) β Δt² K,   S Δa = R
 
-K = −∂F/∂x the static tangent (:class:`~taichi_cage.physics.tangent.Tangent`) with the slack
-tension-only springs that may turn taut within the step held taut (:meth:`ImplicitSolver.
-_slack_stiffness`), C the drag linearised in velocity (diagonal: :func:`~taichi_cage.physics.
-forces.drag.drag_velocity_sensitivity` at each node's own relative speed). S is factorised
+K = −∂F/∂x the static tangent (:class:`~taichi_cage.physics.tangent.Tangent`) at the iterate
+— after a step that failed on it, for ``HOLD_STEPS`` steps, with the slack tension-only
+springs that may turn taut within the step held taut (:meth:`ImplicitSolver.
+_slack_stiffness`) — plus the seabed's stiffness where a node lands; C the drag linearised
+in velocity (diagonal: :func:`~taichi_cage.physics.forces.drag.drag_velocity_sensitivity`
+at each node's own relative speed) and the seabed's damping. S is factorised
 (sparse LU) and the factors reused over iterations and steps; an iteration that shrinks the
 largest relative residual by less than ``REFACTOR_RATE`` factorises again at the present
 iterate, and a step that took more than ``REUSE_ITERATIONS`` leaves fresh factors at its
 converged state for the next. Each iteration's increment is S⁻¹R corrected by GMRES on
 forward-difference products of R itself (:meth:`ImplicitSolver._krylov_step`; S
-preconditions): S alone holds switching twines taut and converged slowly. Predictor: the
-last step's displacement. A step converges when
+preconditions; the products carry the true branch of every spring), then tried whole,
+halved or quartered until it does not raise the residuals' root sum of squares more than
+twofold (``LINE_SEARCH``). Predictor: the last step's displacement. A step converges when
 every free node's residual is below ``solver.step_rtol`` × its load scale (weight, buoyancy,
 fluid load, inertia force and the tensions of its springs). A step that does not converge in
 ``MAX_ITERATIONS`` is retried as two half steps (down to 1/``MAX_CUTS`` of Δt).
 
 Status: exact on smooth problems; on the 001 1:20 cage at Δt = 5 ms the upstream anchor
-tension and collar pitch follow the explicit run within 0.3 % (tests/test_implicit.py), about
-4 Newton iterations and 60 difference products a step (each one launch of
-:meth:`~taichi_cage.physics.system.Simulation.forces_at` and one LU solve, ~1.4 ms on
-that 520-node cage); per step of simulated time it is still slower than the explicit
-scheme. Derivations: docs/physics.md §13.8.
+tension and collar pitch follow the explicit run within 1 % over its 20 s
+(tests/test_implicit.py holds its first 0.5 s to 3 %), with a few Newton iterations and
+tens of difference products a step (each one launch of
+:meth:`~taichi_cage.physics.system.Simulation.forces_at` and one LU solve, ~1.4 ms on that
+520-node cage); per step of simulated time it is still slower than the explicit scheme, whose
+whole step is one kernel. Derivations: docs/physics.md §13.8.
 """
 
 import math
@@ -80,6 +84,13 @@ KRYLOV_ITERATIONS = 30
 #: 000 cage a full increment overshot the mooring lines' tension-only segments and each
 #: iteration moved the largest residual one node down a line (15 iterations a step)
 LINE_SEARCH = (1.0, 0.5, 0.25)
+#: a step that fails on the tangent at its iterates (slack springs slack) is retried with
+#: the switching springs held taut, and so are the next HOLD_STEPS steps. With the line
+#: search and the Krylov correction the tangent alone converges on the 001 1:20 cage's
+#: netting in a third of the products (2159 against 6192 in its first 0.5 s); on the 000
+#: cage it failed at t = 1.2 s (a relative residual stuck at 0.017), and retrying every step
+#: that fails cost a fifth more time than holding taut from then on
+HOLD_STEPS = 20
 #: an increment is taken if it raises the merit by at most this factor (a full Newton
 #: increment on the 1:20 cage's netting often raises it a little on the way to a balance:
 #: with 1 the run took 12 % more products, with 2 or 4 as many as without the search)
@@ -129,7 +140,8 @@ class ImplicitSolver:
         self.lu, self.lu_dt = None, None
         self._last = None
         self.iterations = self.factorisations = self.cuts = self.products = 0
-        self.backtracks = 0
+        self.backtracks = self.retries = self.steps_done = self.hold_until = 0
+        self.hold_taut = False
         self.max_iters = 0
         self.worst_rel = 0.0
 
@@ -172,6 +184,7 @@ class ImplicitSolver:
                    "newton_iterations": self.iterations,
                    "krylov_products": self.products,
                    "line_search_backtracks": self.backtracks,
+                   "taut_retries": self.retries,
                    "mean_newton_iterations": mean_iters,
                    "max_newton_iterations": self.max_iters,
                    "factorisations": self.factorisations, "step_cuts": self.cuts,
@@ -181,8 +194,18 @@ class ImplicitSolver:
     def _advance(self, x, v, a, t, dt, depth):
         """One step of ``dt`` from (x, v, a) at time t; cut into two half steps (recursively)
         when Newton does not converge."""
+        # held taut after a step that needed it (HOLD_STEPS), the tangent itself otherwise
+        held = self.steps_done < self.hold_until
+        if held != self.hold_taut:
+            self.hold_taut, self.lu = held, None
         out = self._step(x, v, a, t, dt)
+        if out is None and not self.hold_taut:
+            self.hold_taut, self.lu = True, None
+            out = self._step(x, v, a, t, dt)
+            self.retries += 1
+            self.hold_until = self.steps_done + HOLD_STEPS
         if out is not None:
+            self.steps_done += 1
             return out
         if 2 ** (depth + 1) > MAX_CUTS:
             raise Diverged(f"implicit step at t = {t:.6g} s did not converge in "
@@ -338,18 +361,20 @@ class ImplicitSolver:
         self.factorisations += 1
 
     def _slack_stiffness(self, x, v, dt) -> np.ndarray | None:
-        """Axial stiffness added to the Jacobian of the slack tension-only springs that may
-        turn taut within a step: their taut stiffness (EA/l0) e eᵀ. Netting and lines sit
-        barely taut (strains of 1e-5), so a step's iterates switch many of them between
-        slack and taut; a matrix that holds such a spring slack lets an iterate stretch it
-        without resistance and diverges, one that holds it taut is at least as stiff as the
-        true one in its direction, so the iteration contracts. A spring shortened by more
+        """In the steps held taut (:meth:`_advance`), the axial stiffness added to the
+        Jacobian of the slack tension-only springs that may turn taut within a step: their
+        taut stiffness (EA/l0) e eᵀ; None otherwise (the matrix is the tangent at the
+        iterate, slack springs slack). Netting and lines sit barely taut (strains of 1e-5),
+        so a step's iterates switch many of them between slack and taut; a matrix that holds
+        such a spring slack lets an iterate stretch it without resistance, one that holds it
+        taut is at least as stiff as the true one in its direction, so the iteration
+        contracts — but more slowly where many twines switch. A spring shortened by more
         than twice its end's relative motion in a step stays slack in the matrix (held
         taut, folded netting would converge slowly); :meth:`_step` factorises again if one
         of those turns taut (docs/physics.md §13.8)."""
         md = self.sim.model
         self.soft = None
-        if not md.tension_only.any():
+        if not md.tension_only.any() or not self.hold_taut:
             return None
         strain, e = spring_geometry(md, x)
         i, j = md.springs[:, 0], md.springs[:, 1]
