@@ -300,3 +300,22 @@ def test_krylov_product_stays_on_a_nearly_taut_bars_branch(slack_by_m):
     along = np.array([1.0, 0.0, 0.0])  # stretches the first bar towards its switch
     slack_branch = 2 * slack * ea / 1.0  # both bars slack: [-K p]_x = 2 s EA / l
     assert abs(product(along)[0] - slack_branch) < 0.01 * slack_branch
+
+
+def test_gmres_keeps_its_corrections_when_a_product_is_not_finite():
+    """A Krylov product at a state the force cannot take (NaN: a trial that overflows) ends the
+    linear solve with the corrections made so far, finite, instead of an SVD failure in the
+    least-squares step that stopped a 000 implicit run with a traceback."""
+    from taichi_cage.solvers.newton import _gmres
+
+    a = np.diag(np.linspace(1.0, 10.0, 8))
+    rhs = np.ones(8)
+    calls = []
+
+    def product(p):
+        calls.append(1)
+        return a @ p if len(calls) <= 3 else np.full_like(p, np.nan)
+
+    x, converged, used = _gmres(product, lambda r: r, rhs, np.zeros(8), 10)
+    assert not converged and used == 2 and np.all(np.isfinite(x))
+    assert np.linalg.norm(rhs - a @ x) < np.linalg.norm(rhs)

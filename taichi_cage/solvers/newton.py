@@ -368,6 +368,8 @@ def _gmres(product, precondition, rhs: np.ndarray, x0: np.ndarray,
     most ``iterations`` products."""
     r = rhs - product(x0)
     beta = float(np.linalg.norm(r))
+    if not math.isfinite(beta):
+        return x0, False, 0
     target = KRYLOV_RTOL * float(np.linalg.norm(rhs))
     if beta <= target:
         return x0, True, 0
@@ -377,15 +379,22 @@ def _gmres(product, precondition, rhs: np.ndarray, x0: np.ndarray,
     y, res = np.zeros(0), beta
     for k in range(iterations):
         z = precondition(basis[k])
-        zs.append(z)
         w = product(z)
+        if not np.all(np.isfinite(w)):
+            break  # a product at a state the force cannot take: keep the corrections so far
+        zs.append(z)
         for i, b in enumerate(basis):
             hess[i, k] = float(w @ b)
             w = w - hess[i, k] * b
         hess[k + 1, k] = float(np.linalg.norm(w))
         e1 = np.zeros(k + 2)
         e1[0] = beta
-        y, *_ = np.linalg.lstsq(hess[: k + 2, : k + 1], e1, rcond=None)
+        try:
+            y_k, *_ = np.linalg.lstsq(hess[: k + 2, : k + 1], e1, rcond=None)
+        except np.linalg.LinAlgError:
+            zs.pop()  # an overflowing product: keep the corrections so far
+            break
+        y = y_k
         res = float(np.linalg.norm(hess[: k + 2, : k + 1] @ y - e1))
         if res <= target or hess[k + 1, k] <= 1e-14 * beta:
             break
