@@ -79,8 +79,9 @@ MAX_CUTS = 64
 #: on the 001 1:20 cage 10 left half the iterations' linear solves short of 1e-3 and steps
 #: were cut (35 cuts in 0.5 s); 30 left none
 KRYLOV_ITERATIONS = 30
-#: fractions of a Newton increment tried in turn until one lowers the merit (the root sum
-#: of squares of the nodes' relative residuals); the last is taken whatever it gives. On the
+#: fractions of a Newton increment tried in turn until one raises the merit (the root sum
+#: of squares of the nodes' relative residuals) at most LINE_SEARCH_GROWTH-fold; the last
+#: is taken whatever it gives. On the
 #: 000 cage a full increment overshot the mooring lines' tension-only segments and each
 #: iteration moved the largest residual one node down a line (15 iterations a step)
 LINE_SEARCH = (1.0, 0.5, 0.25)
