@@ -83,9 +83,8 @@ def main() -> int:
     ap.add_argument("--dt-med", type=float, default=0.05)
     args = ap.parse_args()
     # cases run before (other cases, other settings) stay in the file beside these
-    report = json.loads(RESULTS.read_text()) if RESULTS.exists() else {}
-    report.pop("t_end_s", None), report.pop("ramp_s", None)
-    report = {"machine": machine_info(), "cases": report.get("cases", {})}
+    previous = json.loads(RESULTS.read_text()) if RESULTS.exists() else {}
+    report = {"machine": machine_info(), "cases": previous.get("cases", {})}
     with tempfile.TemporaryDirectory() as tmp:
         for name in args.cases:
             case = CASES[name]

@@ -150,16 +150,21 @@ class Simulation:
     def inertia(self, i, X):
         return self.node_loads.inertia(i, X)
 
-    @ti.kernel
-    def compute_forces(self, X: ti.template(), V: ti.template(), ramp: float,
-                       use_vel: ti.i32):
-        """Forces at state (X, V) into ``force`` (total) and ``hydro`` (fluid part); on fixed
-        nodes ``force`` is minus the load the structure puts on its support."""
+    @ti.func
+    def force_pass(self, X, V, ramp, use_vel):
+        """The prepass and the node gather at state (X, V), into ``force`` and ``hydro``."""
         self.prepass(X, V, ramp, use_vel)
         for i in range(self.n):
             f, fh = self.node_force(i, X, V, ramp, use_vel)
             self.force[i] = f
             self.hydro[i] = fh
+
+    @ti.kernel
+    def compute_forces(self, X: ti.template(), V: ti.template(), ramp: float,
+                       use_vel: ti.i32):
+        """Forces at state (X, V) into ``force`` (total) and ``hydro`` (fluid part); on fixed
+        nodes ``force`` is minus the load the structure puts on its support."""
+        self.force_pass(X, V, ramp, use_vel)
 
     @ti.kernel
     def compute_tangent(self, X: ti.template(), ramp: float):
@@ -191,14 +196,11 @@ class Simulation:
                 V[i][d] = v[i, d]
         if set_time:
             self.flow.flow_time[None] = t
-        self.prepass(X, V, ramp, use_vel)
+        self.force_pass(X, V, ramp, use_vel)
         for i in range(self.n):
-            f, fh = self.node_force(i, X, V, ramp, use_vel)
-            self.force[i] = f
-            self.hydro[i] = fh
             for d in ti.static(range(3)):
-                force[i, d] = f[d]
-                hydro[i, d] = fh[d]
+                force[i, d] = self.force[i][d]
+                hydro[i, d] = self.hydro[i][d]
             inertia[i] = self.inertia(i, X)
 
     def forces_at(self, x: np.ndarray, v: np.ndarray | None = None, *, ramp: float = 1.0,

@@ -347,9 +347,10 @@ class ImplicitSolver:
         v_α and the flow is evaluated there): S / ((1 − α_f) β Δt²) acting on δx_{n+1}."""
         am, af, gamma, beta = self.am, self.af, self.gamma, self.beta
         free = self.free
-        k = -self.tangent.matrix(ramp, self._slack_stiffness(self.sim.positions(), va, dt))
+        x = self.sim.positions()
+        k = -self.tangent.matrix(ramp, self._slack_stiffness(x, va, dt))
         rel_speed = np.linalg.norm(self._flow_velocity(ramp) - va, axis=1)
-        bed_c, bed_k = self._seabed_terms(va, dt)
+        bed_c, bed_k = self._seabed_terms(x, va, dt)
         c = (self.damp_unit * rel_speed)[:, None] + bed_c
         mass = m[free]
         mass = np.maximum(mass, 1e-9 * max(float(mass.max(initial=0.0)), 1e-12))
@@ -387,7 +388,7 @@ class ImplicitSolver:
                      0.0)
         return c[:, None, None] * e[:, :, None] * e[:, None, :]
 
-    def _seabed_terms(self, v, dt) -> tuple[np.ndarray, np.ndarray]:
+    def _seabed_terms(self, x, v, dt) -> tuple[np.ndarray, np.ndarray]:
         """The seabed's parts of the step matrix at the present iterate, per node and axis:
         its damping −∂f/∂v [N·s/m] — c s(δ) × area in z below the bed (§10: s = min(1,
         δ/δ_on) the damping's onset) and, with friction, μN / √(|v_h|² + v_reg²)
@@ -404,7 +405,6 @@ class ImplicitSolver:
         bed = self.sim.seabed
         if bed is None:
             return damping, stiffness
-        x = self.sim.positions()
         pen = bed.z - x[:, 2]
         below = pen > 0.0
         near = ~below & (pen > -(2.0 * np.abs(v[:, 2]) * dt + bed.onset))
