@@ -151,7 +151,8 @@ def _cmd_sweep(args) -> int:
     try:
         rows = run_sweep(args.sweep, args.out, workers=args.workers, quiet=args.quiet,
                          backend=args.backend, keep=args.keep, confirm=args.yes,
-                         max_retries=args.max_retries, **ray_options)
+                         max_retries=args.max_retries, overrides=args.overrides,
+                         **ray_options)
     except SweepInterrupted as exc:
         print(f"interrupted: {exc}", file=sys.stderr)
         return 128 + exc.signum
@@ -334,6 +335,10 @@ def build_parser() -> argparse.ArgumentParser:
     w = sub.add_parser("sweep", help="run every combination of a sweep file in parallel")
     w.add_argument("sweep", help="sweep YAML (base scene + values to vary)")
     w.add_argument("--out", required=True, help="output folder (results.csv, one folder a run)")
+    w.add_argument("--set", dest="overrides", action="append", default=[],
+                   metavar="dotted.key=value",
+                   help="override a scene value in every run (repeatable; not a key the sweep "
+                        "sets or varies), e.g. solver.kind=implicit")
     w.add_argument("--workers", type=int, default=None,
                    help="worker processes (default: cores; with a Ray address: ignored)")
     w.add_argument("--backend", choices=["pool", "ray"], default="pool",

@@ -11,7 +11,9 @@
         vary:
           current.speed_m_s: [0.2, 0.3, 0.4, 0.5, 0.6]
 
-Before the first run the whole sweep is checked: group names (:data:`GROUP_NAME`), keys
+``taichi-cage sweep ... --set solver.kind=implicit`` gives every run one more override (a key
+the sweep itself sets or varies is refused). Before the first run the whole sweep is checked:
+group names (:data:`GROUP_NAME`), keys
 (:data:`KEY`), every combination loaded as a scene (a typo in a key is one error, not one
 failed run per combination), and a size estimate (runs × nodes × steps) printed; above
 :data:`MAX_RUNS` runs or :data:`MAX_NODE_STEPS` node-steps the sweep needs ``confirm=True``
@@ -231,12 +233,31 @@ def _steps(scene) -> int:
     return math.ceil(s.t_end_s / s.dt_s) + (s.max_iterations if s.start_from == "steady" else 0)
 
 
+def _sweep_overrides(sweep_path: Path, groups: list[dict], overrides) -> list[str]:
+    """The ``dotted.key=value`` overrides given for every run of the sweep (``--set``),
+    checked: a key the sweep itself sets or varies is refused (which one should win would be
+    a guess)."""
+    items = [str(o) for o in overrides or ()]
+    for item in items:
+        key = item.split("=", 1)[0].strip()
+        if "=" not in item or not KEY.fullmatch(key):
+            raise SceneError(f"--set {item!r}: expected dotted.key=value")
+        for gi, g in enumerate(groups):
+            for part in ("set", "vary"):
+                if key in (g.get(part) or {}):
+                    raise SceneError(f"--set {key}: {sweep_path}: groups.{gi}.{part} "
+                                     f"({g['name']}) also gives it: remove one")
+    return items
+
+
 def _plan(sweep_path: str | Path, out_dir: str | Path, confirm: bool = False,
-          quiet: bool = True) -> tuple[list[Job], list[tuple[str, int]], dict]:
+          quiet: bool = True, overrides=()) -> tuple[list[Job], list[tuple[str, int]], dict]:
     """Jobs of the sweep, every combination checked; also (structure key, steps) per job and
-    one scene per structure key (for :func:`size_estimate`)."""
+    one scene per structure key (for :func:`size_estimate`). ``overrides`` (``--set``) apply
+    to every run, before the group's own."""
     sweep_path = Path(sweep_path)
     base, groups = load_sweep(sweep_path)
+    everywhere = _sweep_overrides(sweep_path, groups, overrides)
     n = count_runs(groups)
     if n > MAX_RUNS and not confirm:
         sizes = "; ".join(f"{g['name']}: " + " x ".join(str(len(v)) for v in
@@ -254,7 +275,8 @@ def _plan(sweep_path: str | Path, out_dir: str | Path, confirm: bool = False,
     folders: dict[Path, str] = {}
     for gi, g in enumerate(groups):
         scenes_seen: dict[str, str] = {}
-        fixed = [f"{k}={_yaml_value(v)}" for k, v in (g.get("set") or {}).items()]
+        fixed = everywhere + [f"{k}={_yaml_value(v)}"
+                              for k, v in (g.get("set") or {}).items()]
         vary = g.get("vary") or {}
         keys = list(vary)
         group_dir = (root / g["name"]).resolve()
@@ -294,10 +316,11 @@ def _plan(sweep_path: str | Path, out_dir: str | Path, confirm: bool = False,
     return jobs, work, structures
 
 
-def expand(sweep_path: str | Path, out_dir: str | Path, confirm: bool = False) -> list[Job]:
+def expand(sweep_path: str | Path, out_dir: str | Path, confirm: bool = False,
+           overrides=()) -> list[Job]:
     """Every run of the sweep, checked (see the module notes); raises :class:`SceneError`
     with one line naming the group, the combination and the key."""
-    return _plan(sweep_path, out_dir, confirm)[0]
+    return _plan(sweep_path, out_dir, confirm, overrides=overrides)[0]
 
 
 #: at most this many distinct models are built for the size estimate (the rest are counted
@@ -479,16 +502,18 @@ def progress_line(done: int, total: int, label: dict, state: str, elapsed_s: flo
 
 def run_sweep(sweep_path: str | Path, out_dir: str | Path, workers: int | None = None,
               quiet: bool = False, backend: str = "pool", keep: str = "snapshots",
-              confirm: bool = False, max_retries: int = 2, **ray_options) -> list[dict]:
+              confirm: bool = False, max_retries: int = 2, overrides=(),
+              **ray_options) -> list[dict]:
     """Run a sweep on the local process pool (``backend="pool"``) or on Ray (``"ray"``,
     ``ray_options`` for :func:`taichi_cage.cluster.run_jobs_ray`: address, task_cpus,
-    task_gpus). Both give the same table. The sweep is checked whole first (raises
+    task_gpus). Both give the same table. ``overrides`` (``dotted.key=value``, the CLI's
+    ``--set``) apply to every run. The sweep is checked whole first (raises
     :class:`SceneError`); on SIGINT/SIGTERM the running runs are stopped, the table written
     with every combination, and :class:`SweepInterrupted` raised."""
     if backend not in ("pool", "ray"):
         raise ValueError(f"unknown backend {backend!r} (pool or ray)")
     out = Path(out_dir)
-    jobs, work, structures = _plan(sweep_path, out, confirm, quiet)
+    jobs, work, structures = _plan(sweep_path, out, confirm, quiet, overrides)
     size = size_estimate(work, structures)
     if not quiet:
         print(f"sweep: {describe_size(size)}", file=sys.stderr, flush=True)

@@ -341,3 +341,22 @@ def _spawned_workers(driver: int) -> list[int]:
         if b"spawn_main" in cmd:
             out.append(pid)
     return sorted(out)
+
+
+def test_sweep_wide_overrides_reach_every_run_and_may_not_fight_the_groups(tmp_path):
+    sweep = _sweep(tmp_path, _group("a", "      current.speed_m_s: [0.2, 0.3]\n")
+                   + _group("b", "      cage.meshes_deep: [4]\n"))
+    jobs = expand(sweep, tmp_path / "out", overrides=["solver.kind=relaxation"])
+    assert len(jobs) == 3
+    assert all(j.overrides[0] == "solver.kind=relaxation" for j in jobs)
+    plain = {j.out_dir: j.inputs for j in expand(sweep, tmp_path / "out")}
+    # the override is part of each run's inputs: a resume never reuses the other kind's result
+    assert all(j.inputs["scene_sha256"] != plain[j.out_dir]["scene_sha256"] for j in jobs)
+    with pytest.raises(SceneError, match=r"--set cage\.meshes_deep: .*groups\.0\.set \(a\)"):
+        expand(sweep, tmp_path / "out", overrides=["cage.meshes_deep=5"])
+    with pytest.raises(SceneError, match=r"--set current\.speed_m_s: .*groups\.0\.vary"):
+        expand(sweep, tmp_path / "out", overrides=["current.speed_m_s=0.5"])
+    with pytest.raises(SceneError, match=r"--set 'solver': expected dotted\.key=value"):
+        expand(sweep, tmp_path / "out", overrides=["solver"])
+    with pytest.raises(SceneError, match=r"solver\.kind"):
+        expand(sweep, tmp_path / "out", overrides=["solver.kind=warp_drive"])
