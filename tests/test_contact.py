@@ -12,7 +12,12 @@ from sim_helpers import simulation
 from taichi_cage.build import build_structure
 from taichi_cage.build.model import ModelBuilder
 from taichi_cage.components import Component
-from taichi_cage.physics.forces.contact import BLEND_ROUNDING, ONSET, SLIVER_QUALITY
+from taichi_cage.physics.forces.contact import (
+    BLEND_ROUNDING,
+    EDGE_BLEND,
+    ONSET,
+    SLIVER_QUALITY,
+)
 from taichi_cage.physics.forces.springs import spring_tensions
 from taichi_cage.physics.system import make_simulation
 from taichi_cage.run import run_scene
@@ -328,6 +333,35 @@ def test_hash_finds_exactly_the_brute_force_pairs():
     assert len(want) > 50
     assert got == want
     assert not cs.overflow[None]
+
+
+def test_a_node_in_a_sharp_panels_corner_fringe_is_a_candidate():
+    """The push reaches into the blend fringe beyond a panel's edges (barycentric coordinates
+    down to −EDGE_BLEND), which beyond a sharp vertex sticks out by up to 2 EDGE_BLEND × the
+    panel's extent. A node there, in the layer, gets k × push × s (s the product of the edge
+    fades; alone on the panel, its blend normaliser is 1), so the candidate box must hold it.
+    Boxed with the panel's extent × EDGE_BLEND instead, the node was no candidate: no force,
+    and a jump when it moved into the box."""
+    thickness, depth, k = 0.02, 0.03, 2e4
+    b = ModelBuilder(1025.0, 1.0)
+    tip = b.add_nodes([(0.0, 0.0, -5.0), (1.0, 0.1, -5.0), (1.0, -0.1, -5.0)],
+                      Component.CAGE_NET, fixed=True)
+    b.add_triangles(np.array([tip]), 0.3, Component.CAGE_NET)  # −(b−a)×(c−a) = +z
+    t = 0.6 * EDGE_BLEND  # λ = (1 + 2t, −t, −t): past the sharp vertex, inside the fringe
+    at = np.array([-2.0 * t, 0.0, -5.0 + 0.01])  # 1 cm into the 2 cm layer
+    node = b.add_nodes([at], Component.EGG_NET)
+    b.add_point_mass(node, 0.2, 0.0, added_mass_coefficient=0.0)
+    b.set_contact_side(node, +1.0)
+    b.set_contact_side(tip, -1.0)
+    sysm = _system(b.finish(), thickness=thickness, depth=depth, stiffness=k, gravity=0.0)
+    sysm.evaluate_forces(1.0, 0)
+    force = sysm.force.to_numpy()[int(node[0])]
+    u = 1.0 - t / EDGE_BLEND
+    s = (u * u * (3.0 - 2.0 * u)) ** 2  # two edge fades at 1 - t/EDGE_BLEND, the third 1
+    width = ONSET * thickness
+    push = (thickness - 0.01) - 0.5 * width
+    assert force[2] == pytest.approx(k * push * s, rel=1e-9)
+    assert abs(force[0]) < 1e-9 * abs(force[2]) and abs(force[1]) < 1e-9 * abs(force[2])
 
 
 @pytest.fixture(scope="module")

@@ -137,7 +137,9 @@ class ContactSet:
             ext = (x[tris].max(axis=1) - x[tris].min(axis=1)).max()
         else:
             ext = 1.0
-        self.cell = float((1.25 + 2 * EDGE_BLEND) * ext + 2 * depth)
+        #: how far from its plane a panel reaches a node (``box``)
+        self.reach = max(self.depth, self.thickness)
+        self.cell = float((1.0 + 3 * EDGE_BLEND) * ext + 2 * self.reach)
         self.table = _hash_table_size(8 * nt)
         # node → contact panel CSR with the node's vertex slot (0, 1, 2)
         ends = tris.ravel()
@@ -203,17 +205,22 @@ class ContactSet:
 
     @ti.func
     def box(self, X, t):
+        """The region where panel t can push or cover a node: the panel grown to its
+        edge-blend fringe (barycentric coordinates ≥ −EDGE_BLEND: the triangle scaled by
+        1 + 3 EDGE_BLEND about its centroid, corners a + EDGE_BLEND (2a − b − c)), boxed and
+        padded by the reach along the normal (the search depth behind it, the layer's
+        thickness in front). A node that the panel pushes is always among its candidates,
+        so the force has no jump where a node enters the box. (Padding the panel's own box
+        by EDGE_BLEND × its largest extent missed the fringe's corners at a sharp or
+        right-angled vertex, where they reach 2 EDGE_BLEND × the extent beyond it.)"""
         a = X[self.tri[t][0]]
         b = X[self.tri[t][1]]
         c = X[self.tri[t][2]]
-        lo = ti.min(a, ti.min(b, c))
-        hi = ti.max(a, ti.max(b, c))
-        # room for the search depth behind the panel and the edge-blend fringe beyond its
-        # edges (EDGE_BLEND in barycentric units is at most that fraction of its extent): a
-        # node that the panel pushes is always among its candidates, so the force has no
-        # jump where a node enters the box
-        pad = self.depth + EDGE_BLEND * (hi - lo).max()
-        return lo - pad, hi + pad
+        ga = a + EDGE_BLEND * (2.0 * a - b - c)
+        gb = b + EDGE_BLEND * (2.0 * b - c - a)
+        gc = c + EDGE_BLEND * (2.0 * c - a - b)
+        pad = self.reach
+        return ti.min(ga, ti.min(gb, gc)) - pad, ti.max(ga, ti.max(gb, gc)) + pad
 
     @ti.kernel
     def build(self, X: ti.template()):
@@ -245,6 +252,8 @@ class ContactSet:
                 slot = self.cell_fill[h]
                 if slot < 27 * self.nt:
                     self.cell_items[slot] = t
+                else:
+                    self.overflow[None] = 1  # boxes stretched over > 3 cells an axis
                 self.cell_fill[h] = slot + 1
         for q in range(self.n):
             self.cand_n[q] = 0
@@ -492,9 +501,9 @@ class ContactSet:
         tris = self.tri.to_numpy()
         tgroup = self.tri_group.to_numpy()
         group = self.group.to_numpy()
-        lo, hi = x[tris].min(axis=1), x[tris].max(axis=1)
-        pad = self.depth + EDGE_BLEND * (hi - lo).max(axis=1, keepdims=True)
-        lo, hi = lo - pad, hi + pad
+        corners = x[tris]
+        grown = corners + EDGE_BLEND * (3.0 * corners - corners.sum(axis=1, keepdims=True))
+        lo, hi = grown.min(axis=1) - self.reach, grown.max(axis=1) + self.reach
         pairs = set()
         for node in np.flatnonzero(group > 0):
             inside = np.all((x[node] >= lo) & (x[node] <= hi), axis=1)
