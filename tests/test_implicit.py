@@ -20,7 +20,8 @@ from sim_helpers import G, simulation
 from taichi_cage.build.model import ModelBuilder
 from taichi_cage.components import Component
 from taichi_cage.scene import SceneError, scene_from_dict
-from taichi_cage.solvers import RK4, ImplicitSolver, Monitor
+from taichi_cage.solvers import RK4, ImplicitSolver, Monitor, implicit
+from taichi_cage.solvers.base import Diverged
 from taichi_cage.solvers.implicit import alpha_parameters
 
 PIVOT_Z = 10.0  # well above the water: no buoyancy, drag or added mass
@@ -150,6 +151,29 @@ def test_agrees_with_rk4():
     assert imp[:, 0] == pytest.approx(ref[:, 0])
     err = np.hypot(imp[:, 1] - ref[:, 1], imp[:, 2] - ref[:, 2]).max()
     assert err < 1e-3, err
+
+
+def test_a_step_matrix_without_diagonal_pivots_falls_back_then_cuts(monkeypatch):
+    """Where the symmetric-mode LU meets a zero pivot (an iterate at which the tangent is
+    indefinite beyond the inertia term), the step matrix is factorised with partial pivoting
+    and the run goes on unchanged; where even that fails the step is cut, and at the last cut
+    the run stops with a one-line reason instead of a traceback."""
+    model, k = pendulum(0.1)
+    sim = simulation(model)
+    k_of[id(sim)] = k
+    sc = scene("implicit", 0.01, 0.5, spectral_radius=0.8, step_rtol=1e-8)
+    _, plain = run(sim, ImplicitSolver(), sc)
+
+    def zero_pivot(a):
+        raise RuntimeError("Factor is exactly singular")
+
+    monkeypatch.setattr(implicit, "_factorise", zero_pivot)
+    res, pivoted = run(sim, ImplicitSolver(), sc)
+    assert res.converged and res.extra["singular_matrices"] == 0
+    assert np.abs(pivoted[:, 1:3] - plain[:, 1:3]).max() < 1e-6 * LENGTH
+    monkeypatch.setattr(implicit.spla, "splu", zero_pivot)
+    with pytest.raises(Diverged, match=r"t = 0 s .*cut to .*its step matrix was singular"):
+        run(sim, ImplicitSolver(), sc)
 
 
 def test_implicit_scene_keys():

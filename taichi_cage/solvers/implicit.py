@@ -29,17 +29,18 @@ K = −∂F/∂x the static tangent (:class:`~taichi_cage.physics.tangent.Tangen
 springs that may turn taut within the step held taut (:meth:`ImplicitSolver.
 _slack_stiffness`) — plus the seabed's stiffness where a node lands; C the drag linearised
 in velocity (diagonal: :func:`~taichi_cage.physics.forces.drag.drag_velocity_sensitivity`
-at each node's own relative speed) and the seabed's damping. S is factorised
-(sparse LU) and the factors reused over iterations and steps; an iteration that shrinks the
+at each node's own relative speed) and the seabed's damping. S is factorised (sparse LU;
+with partial pivoting where the symmetric mode meets a zero pivot, and the step cut where S
+is singular) and the factors reused over iterations and steps; an iteration that shrinks the
 largest relative residual by less than ``REFACTOR_RATE`` factorises again at the present
 iterate, and a step that took more than ``REUSE_ITERATIONS`` leaves fresh factors at its
 converged state for the next. Each iteration's increment is S⁻¹R corrected by GMRES on
 forward-difference products of R itself (:meth:`ImplicitSolver._krylov_step`; S
-preconditions; the products carry the true branch of every spring), then tried whole,
-halved or quartered until it does not raise the residuals' root sum of squares more than
-twofold (``LINE_SEARCH``). Predictor: the last step's displacement. A step converges when
-every free node's residual is below ``solver.step_rtol`` × its load scale (weight, buoyancy,
-fluid load, inertia force and the tensions of its springs). A step that does not converge in
+preconditions; the products carry the true branch of every spring), then tried whole, halved
+or quartered until it does not raise the residuals' root sum of squares more than twofold
+(``LINE_SEARCH``). Predictor: the last step's displacement. A step converges when every free
+node's residual is below ``solver.step_rtol`` × its load scale (weight, buoyancy, fluid
+load, inertia force and the tensions of its springs). A step that does not converge in
 ``MAX_ITERATIONS`` is retried as two half steps (down to 1/``MAX_CUTS`` of Δt).
 
 Status: exact on smooth problems; on the 001 1:20 cage at Δt = 5 ms the upstream anchor
@@ -55,6 +56,7 @@ import math
 
 import numpy as np
 import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 
 from ..physics.forces.drag import drag_velocity_sensitivity
 from ..physics.forces.flow import ramp_factor
@@ -77,7 +79,12 @@ MAX_ITERATIONS = 12
 MAX_CUTS = 64
 #: most GMRES products of one Newton iteration (each a force evaluation and an LU solve):
 #: on the 001 1:20 cage 10 left half the iterations' linear solves short of 1e-3 and steps
-#: were cut (35 cuts in 0.5 s); 30 left none
+#: were cut (35 cuts in 0.5 s); 30 left none. Without the correction (0: the step S⁻¹R
+#: alone) the same 0.5 s took 17,523 iterations and 815 cuts against 362 and none: at
+#: t = 0.3 s the iteration on S alone diverges (spectral radius of I − S⁻¹J 165, J the
+#: Jacobian by differences; 0.26-0.39 with J's position part in S). What S misses is the
+#: kink of cage-net twines within 1e-7 of zero strain, which the iterates cross; its drag
+#: damping (diagonal, isotropic) costs little
 KRYLOV_ITERATIONS = 30
 #: fractions of a Newton increment tried in turn until one raises the merit (the root sum
 #: of squares of the nodes' relative residuals) at most LINE_SEARCH_GROWTH-fold; the last
@@ -107,6 +114,10 @@ def alpha_parameters(rho_inf: float) -> tuple[float, float, float, float]:
     gamma = 0.5 - am + af
     beta = 0.25 * (1.0 - am + af) ** 2
     return am, af, gamma, beta
+
+
+class SingularStep(Exception):
+    """The step matrix could not be factorised at an iterate (the step is retried cut)."""
 
 
 class ImplicitSolver:
@@ -142,6 +153,7 @@ class ImplicitSolver:
         self._last = None
         self.iterations = self.factorisations = self.cuts = self.products = 0
         self.backtracks = self.retries = self.steps_done = self.hold_until = 0
+        self.singular, self.last_rel = 0, math.nan
         self.hold_taut = False
         self.max_iters = 0
         self.worst_rel = 0.0
@@ -186,6 +198,7 @@ class ImplicitSolver:
                    "krylov_products": self.products,
                    "line_search_backtracks": self.backtracks,
                    "taut_retries": self.retries,
+                   "singular_matrices": self.singular,
                    "mean_newton_iterations": mean_iters,
                    "max_newton_iterations": self.max_iters,
                    "factorisations": self.factorisations, "step_cuts": self.cuts,
@@ -199,23 +212,35 @@ class ImplicitSolver:
         held = self.steps_done < self.hold_until
         if held != self.hold_taut:
             self.hold_taut, self.lu = held, None
-        out = self._step(x, v, a, t, dt)
+        out = self._try_step(x, v, a, t, dt)
         if out is None and not self.hold_taut:
             self.hold_taut, self.lu = True, None
-            out = self._step(x, v, a, t, dt)
+            out = self._try_step(x, v, a, t, dt)
             self.retries += 1
             self.hold_until = self.steps_done + HOLD_STEPS
         if out is not None:
             self.steps_done += 1
             return out
         if 2 ** (depth + 1) > MAX_CUTS:
+            why = ("its step matrix was singular" if self.last_singular else
+                   f"largest relative residual {self.last_rel:.3g}")
             raise Diverged(f"implicit step at t = {t:.6g} s did not converge in "
                            f"{MAX_ITERATIONS} Newton iterations even cut to {dt:.3g} s "
-                           f"(largest relative residual {self.last_rel:.3g}); try a smaller "
-                           "solver.dt_s or a smaller solver.spectral_radius")
+                           f"({why}); try a smaller solver.dt_s or a smaller "
+                           "solver.spectral_radius")
         self.cuts += 1
         x, v, a = self._advance(x, v, a, t, 0.5 * dt, depth + 1)
         return self._advance(x, v, a, t + 0.5 * dt, 0.5 * dt, depth + 1)
+
+    def _try_step(self, x, v, a, t, dt):
+        """:meth:`_step`, None also where the step matrix was singular at an iterate."""
+        self.last_singular = False
+        try:
+            return self._step(x, v, a, t, dt)
+        except SingularStep:
+            self.singular += 1
+            self.last_singular = True
+            return None
 
     def _step(self, x, v, a, t, dt):
         """Newton iterations on a_{n+1}; (x, v, a) at t + dt, or None if not converged."""
@@ -358,7 +383,17 @@ class ImplicitSolver:
                 + (1.0 - af) * gamma * c[free] / (beta * dt))
         diag[:, 2] += (1.0 - af) * bed_k[free]
         a = (1.0 - af) * k + sp.diags(diag.ravel())
-        self.lu = _factorise(a)
+        try:
+            self.lu = _factorise(a)
+        except RuntimeError:
+            # a zero pivot in the symmetric mode (diagonal pivots only): an iterate where
+            # the tangent is indefinite beyond the inertia term; partial pivoting, and if S
+            # is singular even so, the step is retried cut (_advance)
+            try:
+                self.lu = spla.splu(a.tocsc())
+            except RuntimeError:
+                self.lu = None
+                raise SingularStep from None
         self.lu_dt = dt
         self.factorisations += 1
 
