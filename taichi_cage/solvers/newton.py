@@ -14,7 +14,8 @@ mass and damping terms keep every step regular where slack netting or touching n
 singular, and limit a step where the tension-only switch makes the full Newton step overshoot;
 as Δτ grows the step tends to Newton's. Step control: Δτ × ``pseudo_dt_growth`` after a step
 that lowered ‖F‖, up to ``pseudo_dt_max_s``; a step that raises ‖F‖ more than
-``REJECT_GROWTH`` times is undone and Δτ halved; the pseudo velocity is zeroed when it stops
+``REJECT_GROWTH`` times is undone and Δτ halved; where nets touch, one that raised it more
+than ``SHRINK_GROWTH`` times shrinks Δτ in proportion; the pseudo velocity is zeroed when it stops
 doing positive work (F·v < 0); a path whose largest residual has not halved in
 ``STALL_STEPS`` starts again from where it is. The damping is kept to the end: switching to
 plain Newton steps near the balance stalls on the slack/taut switching of netting.
@@ -54,9 +55,16 @@ from .monitor import Monitor
 #: these fractions, then, if it still does, undone and Δτ halved
 REJECT_GROWTH = 3.0
 LINE_SEARCH = (1.0, 0.5, 0.25)
-#: an accepted step that raised ‖F‖ more than this factor shrinks Δτ by ‖F_old‖/‖F_new‖
-#: (switched evolution relaxation, only for large rises: a structure accelerating into the
-#: current raises ‖F‖ a little on the way, and shrinking then cost 2.4-10x more steps)
+#: where nets touch, an accepted step that raised ‖F‖ more than this factor shrinks Δτ by
+#: ‖F_old‖/‖F_new‖ (switched evolution relaxation, only for large rises: a structure
+#: accelerating into the current raises ‖F‖ a little on the way, and shrinking then cost
+#: 2.4-10x more steps). Without contact the rule is off: there it kept Δτ at 0.03-0.5 s for
+#: hundreds of steps while slack netting crawled (the 002 cage alone at 0.2-0.6 m/s: 2226
+#: steps for the five speeds with it, 742 without, the same balances to 8 digits; the 000
+#: moored cage in its current did not converge in 2000 steps with it and did in 511
+#: without; the model cage 273 → 174, the 40 m example 486 → 316). With the egg net it
+#: stays: three 002 cases took 2329 steps with it and 2336 without (0.6 m/s / 78.5 N
+#: 499 → 769)
 SHRINK_GROWTH = 2.0
 #: Newton–Krylov (contact scenes): relative residual of the linear step and the most GMRES
 #: iterations (each one force evaluation and one LU solve)
@@ -209,7 +217,7 @@ class NewtonSolver:
                 v[:] = 0.0  # the pseudo motion stopped doing positive work
             if norm_new < norm and alpha == 1.0:
                 self.dtau = min(self.dtau * cfg.pseudo_dt_growth, cfg.pseudo_dt_max_s)
-            elif norm_new > SHRINK_GROWTH * norm:
+            elif self.touching and norm_new > SHRINK_GROWTH * norm:
                 # the residual more than doubled: a shorter pseudo step, in proportion
                 self.dtau *= max(0.5, norm / norm_new)
             x, f, hydro, norm = x_new, f_new, hydro_new, norm_new
