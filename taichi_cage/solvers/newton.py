@@ -43,6 +43,7 @@ import math
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from scipy.spatial import cKDTree
 
 from ..physics.forces.drag import drag_velocity_sensitivity
 from ..physics.forces.springs import spring_geometry
@@ -134,6 +135,9 @@ class NewtonSolver:
             tagged |= model.contact_side != 0
             self.contact_nodes = tagged[free]
             self.contact_step = 0.25 * sim.contact.depth
+            group = sim.contact.group.to_numpy()
+            self.net_of = group[free]  # 1 cage net, 2 egg net, 0 neither (or fixed)
+            self.contact_panels = sim.contact.tri.to_numpy()[:sim.contact.nt]
         self.step, self.rejected = 0, 0
         self.factorisations, self.krylov_iterations, self.restarts = 0, 0, 0
         self.dtau = cfg.pseudo_dt_initial_s
@@ -190,7 +194,7 @@ class NewtonSolver:
                 # no node moves more than one virtual mesh in a step (beyond that the tangent
                 # of a net says little); then backtrack along the step before giving it up (a
                 # force evaluation costs a fraction of a factorisation)
-                dx = self._contact_filter(dx)
+                dx = self._contact_filter(x, dx)
                 longest = float(np.linalg.norm(dx.reshape(-1, 3), axis=1).max(initial=0.0))
                 trust = min(1.0, self.max_node_step / longest) if longest > 0 else 1.0
                 if self.touching:
@@ -341,15 +345,43 @@ class NewtonSolver:
         axial = k[:, None, None] * e[:, :, None] * e[:, None, :]
         return self.tangent.axial_step_matrix(axial), self.tangent.free_vector(pull)
 
-    def _contact_filter(self, dx: np.ndarray) -> np.ndarray:
-        """Shorten the step of each contact node to at most ``contact_step``."""
+    def _contact_filter(self, x: np.ndarray, dx: np.ndarray) -> np.ndarray:
+        """Shorten the step of each contact node that may meet the other net in this step to
+        at most ``contact_step``. A node may not where its nearest node of the other net is
+        farther than two trust-region moves (``max_node_step``: the step is scaled so that no
+        node moves more) plus the search depth plus the longest contact panel edge: neither
+        it nor a panel it is a vertex of can come within the depth of the other net. (The
+        cap on every contact node held the 002 cage's lower net, 8-12 m below the egg net,
+        to 8 cm a step while it rose 7 m.)"""
         if self.contact_step is None:
             return dx
         d = dx.reshape(-1, 3).copy()
         length = np.linalg.norm(d, axis=1)
         cut = self.contact_nodes & (length > self.contact_step)
+        if np.any(cut) and math.isfinite(self.max_node_step):
+            cut &= self._near_the_other_net(x, cut)
         d[cut] *= (self.contact_step / length[cut])[:, None]
         return d.ravel()
+
+    def _near_the_other_net(self, x: np.ndarray, asked: np.ndarray) -> np.ndarray:
+        """Of the free nodes ``asked``, those within reach of the other net this step (see
+        :meth:`_contact_filter`); a node of neither net counts as near."""
+        tri = x[self.contact_panels]  # x: every node's position
+        edge = float(np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2).max(initial=0.0))
+        pos = x[self.tangent.free]
+        reach = 2.0 * self.max_node_step + self.sim.contact.depth + edge
+        near = np.ones(len(asked), bool)
+        for net, other in ((1, 2), (2, 1)):
+            mine = asked & (self.net_of == net)
+            theirs = self.net_of == other
+            if not np.any(mine):
+                continue
+            if not np.any(theirs):
+                near[mine] = False
+                continue
+            dist, _ = cKDTree(pos[theirs]).query(pos[mine], distance_upper_bound=reach)
+            near[np.flatnonzero(mine)] = np.isfinite(dist)
+        return near
 
     def _forces(self) -> tuple[np.ndarray, np.ndarray]:
         """(static force on the free DOFs, per-node fluid load) at the present positions."""
