@@ -60,12 +60,12 @@ LINE_SEARCH = (1.0, 0.5, 0.25)
 #: ‖F_old‖/‖F_new‖ (switched evolution relaxation, only for large rises: a structure
 #: accelerating into the current raises ‖F‖ a little on the way, and shrinking then cost
 #: 2.4-10x more steps). Without contact the rule is off: there it kept Δτ at 0.03-0.5 s for
-#: hundreds of steps while slack netting crawled (the 002 cage alone at 0.2-0.6 m/s: 2226
-#: steps for the five speeds with it, 742 without, the same balances to 8 digits; the 000
-#: moored cage in its current did not converge in 2000 steps with it and did in 511
-#: without; the model cage 273 → 174, the 40 m example 486 → 316). With the egg net it
-#: stays: three 002 cases took 2329 steps with it and 2336 without (0.6 m/s / 78.5 N
-#: 499 → 769)
+#: hundreds of steps while slack netting crawled. Measured with the strain trust region on,
+#: without the rule against with it: the egg scene's cage alone at 0.2-0.6 m/s 997 against
+#: 1891 steps for the five speeds, scenes/tuna_cage.yaml 633 against 995, the same balances
+#: to 8 digits; the 000 moored cage in its current 777 steps, where with the rule (and no
+#: strain trust) it had not converged in 2000. With the egg net it stays: three 002 cases
+#: took 2329 steps with it and 2336 without (0.6 m/s / 78.5 N 499 → 769)
 SHRINK_GROWTH = 2.0
 #: Newton–Krylov (contact scenes): relative residual of the linear step and the most GMRES
 #: iterations (each one force evaluation and one LU solve)
@@ -124,10 +124,16 @@ class NewtonSolver:
         #: solve stalled there
         self.contact_step = None
         #: nets in contact: GMRES on the force's products, the taut branch of slack bars a
-        #: step pulls taut and the strain trust region. Measured on the 002 cage alone
-        #: (0.2-0.6 m/s) the last two cost 1.5-3x more steps (132-306 against 63-158), on
-        #: the egg-net cage at 0.6 m/s / 78.5 N they saved a third (465-481 against 750-812)
-        #: and without them the coarse unweighted egg net did not converge in 2000 steps
+        #: step pulls taut and the Δτ shrink on a rise (SHRINK_GROWTH). With the strain
+        #: trust region (every scene) the first two saved a third of the steps on the
+        #: egg-net cage at 0.6 m/s / 78.5 N (465-481 against 750-812), and without them the
+        #: coarse unweighted egg net did not converge in 2000 steps. The strain trust region
+        #: was once kept to contact scenes too (on the 002 cage alone it cost 1.5-3x more
+        #: steps with the shrink rule on); with the shrink off there, it keeps slack bars
+        #: from running away: without it the 002 cage (scenes/tuna_cage.yaml) at 0.5 m/s
+        #: stretched bottom-net bars by 100-146 % at Δτ = 1000 s until the stall restart
+        #: (568 steps; 120 with it; the five speeds 633 steps against 943, the egg scene's
+        #: cage alone 997 against 742, the 000 moored cage 777 against 511)
         self.touching = sim.contact is not None
         if sim.contact is not None:
             tagged = np.zeros(sim.n, bool)
@@ -197,8 +203,7 @@ class NewtonSolver:
                 dx = self._contact_filter(x, dx)
                 longest = float(np.linalg.norm(dx.reshape(-1, 3), axis=1).max(initial=0.0))
                 trust = min(1.0, self.max_node_step / longest) if longest > 0 else 1.0
-                if self.touching:
-                    trust *= self._strain_trust(x, tangent.node_array(trust * dx))
+                trust *= self._strain_trust(x, tangent.node_array(trust * dx))
                 for alpha in (trust * c for c in LINE_SEARCH):
                     x_new = x + tangent.node_array(alpha * dx)
                     sim.set_state(x_new)
