@@ -147,6 +147,8 @@ def run_job(job: Job, keep: str = "snapshots", arch: str = "cpu") -> dict:
     if keep not in KEEP_CHOICES:
         raise ValueError(f"keep must be one of {KEEP_CHOICES}, not {keep!r}")
     out = Path(job.out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    os.utime(out)  # first: the folder's time marks the run started (cluster._cancelled)
     work = out if keep == "snapshots" else Path(tempfile.mkdtemp(prefix="taichi-cage-run-"))
     try:
         inputs = job_inputs(job)

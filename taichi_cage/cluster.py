@@ -142,6 +142,7 @@ def run_jobs_ray(jobs: Iterable[Job], *, address: str | None = None,
         remote = ray.remote(_task).options(num_cpus=task_cpus, num_gpus=task_gpus,
                                            max_retries=max_retries, retry_exceptions=False)
         arch = "gpu" if task_gpus > 0 else "cpu"
+        since = time.time() - 1.0  # folder times have a coarse clock on some file systems
         with StopSignals() as stop:
             pending = {}
             for k in todo:
@@ -160,9 +161,12 @@ def run_jobs_ray(jobs: Iterable[Job], *, address: str | None = None,
                     ready, _ = ray.wait(list(pending), num_returns=1, timeout=0.5)
                     for ref in ready:
                         k = pending.pop(ref)
-                        finish(k, _result(ray, ref, jobs[k], max_retries, cancelled=True))
+                        finish(k, _result(ray, ref, jobs[k], max_retries,
+                                          cancelled=(deadline, since)))
+                # a run still writing its state: as long again for its summary
+                late = time.monotonic() + STOP_GRACE_S
                 for k in pending.values():
-                    results.setdefault(k, _cancelled(jobs[k]))
+                    results.setdefault(k, _cancelled(jobs[k], late, since))
                 raise Interrupted(stop.signum, results)
     finally:
         if started_here:
@@ -172,23 +176,36 @@ def run_jobs_ray(jobs: Iterable[Job], *, address: str | None = None,
     return [results[k] for k in range(len(jobs))]
 
 
-def _cancelled(job: Job) -> dict | None:
+def _cancelled(job: Job, deadline: float = 0.0, since: float | None = None) -> dict | None:
     """A cancelled task: the interrupted summary its run left (same inputs), else a task that
-    had not started (or whose worker's disk is not this one)."""
-    on_disk = finished_summary(job.out_dir)
-    if on_disk and on_disk.get("interrupted") and \
-            (on_disk.get("inputs") or {}).get("sha256") == job.inputs.get("sha256"):
-        on_disk.setdefault("error", "interrupted")
-        return on_disk
+    had not started (or whose worker's disk is not this one). A stopped run writes that
+    summary last, after its state, and on a loaded machine it came after the stop's grace
+    (the run read as never started): where the run's folder was touched at or after
+    ``since`` (``time.time()``; a run touches it first), wait for the summary until
+    ``deadline`` (``time.monotonic()``)."""
+    folder = Path(job.out_dir)
+    while True:
+        on_disk = finished_summary(job.out_dir)
+        if on_disk and on_disk.get("interrupted") and \
+                (on_disk.get("inputs") or {}).get("sha256") == job.inputs.get("sha256"):
+            on_disk.setdefault("error", "interrupted")
+            return on_disk
+        started = since is not None and folder.is_dir() and folder.stat().st_mtime >= since
+        if time.monotonic() >= deadline or not started:
+            break
+        time.sleep(0.2)
     return {"converged": False, "cancelled": True, "error": "cancelled before it started"}
 
 
-def _result(ray, ref, job: Job, max_retries: int, cancelled: bool = False) -> dict:
+def _result(ray, ref, job: Job, max_retries: int,
+            cancelled: tuple[float, float] | None = None) -> dict:
+    """The task's summary; ``cancelled``: (the stop's deadline, the batch's start) where the
+    task was cancelled (:func:`_cancelled`)."""
     try:
         summary = ray.get(ref)
     except Exception as exc:  # noqa: BLE001 - a failed task is a failed row
-        if cancelled and "Cancel" in type(exc).__name__:
-            return _cancelled(job)
+        if cancelled is not None and "Cancel" in type(exc).__name__:
+            return _cancelled(job, *cancelled)
         return {"converged": False, "error": _failure_reason(exc, max_retries)}
     # the driver's copy (inputs included) marks the run for a resume, also where the
     # workers' disks are not this one
