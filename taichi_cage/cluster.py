@@ -157,14 +157,14 @@ def run_jobs_ray(jobs: Iterable[Job], *, address: str | None = None,
                 for ref in pending:
                     ray.cancel(ref)  # queued: dropped; running: KeyboardInterrupt in the run
                 deadline = time.monotonic() + STOP_GRACE_S
+                # a started run still writing its state: as long again for its summary
+                late = deadline + STOP_GRACE_S
                 while pending and time.monotonic() < deadline:
                     ready, _ = ray.wait(list(pending), num_returns=1, timeout=0.5)
                     for ref in ready:
                         k = pending.pop(ref)
                         finish(k, _result(ray, ref, jobs[k], max_retries,
-                                          cancelled=(deadline, since)))
-                # a run still writing its state: as long again for its summary
-                late = time.monotonic() + STOP_GRACE_S
+                                          cancelled=(late, since)))
                 for k in pending.values():
                     results.setdefault(k, _cancelled(jobs[k], late, since))
                 raise Interrupted(stop.signum, results)
