@@ -182,7 +182,8 @@ def _cancelled(job: Job, deadline: float = 0.0, since: float | None = None) -> d
     summary last, after its state, and on a loaded machine it came after the stop's grace
     (the run read as never started): where the run's folder was touched at or after
     ``since`` (``time.time()``; a run touches it first), wait for the summary until
-    ``deadline`` (``time.monotonic()``)."""
+    ``deadline`` (``time.monotonic()``), and past it report the run interrupted with its
+    state lost (written to its folder, so a resume reruns it): it did run."""
     folder = Path(job.out_dir)
     while True:
         on_disk = finished_summary(job.out_dir)
@@ -191,8 +192,16 @@ def _cancelled(job: Job, deadline: float = 0.0, since: float | None = None) -> d
             on_disk.setdefault("error", "interrupted")
             return on_disk
         started = since is not None and folder.is_dir() and folder.stat().st_mtime >= since
-        if time.monotonic() >= deadline or not started:
+        if not started:
             break
+        if time.monotonic() >= deadline:
+            # it ran but its worker did not stop in time (Ray's interrupt came late or not
+            # at all): interrupted, its state lost, and marked so that a resume reruns it
+            lost = {"converged": False, "interrupted": True, "inputs": job.inputs,
+                    "error": "interrupted: its worker did not write its state within "
+                             f"{2 * STOP_GRACE_S:g} s of the stop"}
+            write_summary(folder / "summary.json", lost)
+            return lost
         time.sleep(0.2)
     return {"converged": False, "cancelled": True, "error": "cancelled before it started"}
 
