@@ -176,7 +176,7 @@ def run_jobs_ray(jobs: Iterable[Job], *, address: str | None = None,
     return [results[k] for k in range(len(jobs))]
 
 
-def _cancelled(job: Job, deadline: float = 0.0, since: float | None = None) -> dict | None:
+def _cancelled(job: Job, deadline: float, since: float) -> dict | None:
     """A cancelled task: the interrupted summary its run left (same inputs), else a task that
     had not started (or whose worker's disk is not this one). A stopped run writes that
     summary last, after its state, and on a loaded machine it came after the stop's grace
@@ -191,7 +191,7 @@ def _cancelled(job: Job, deadline: float = 0.0, since: float | None = None) -> d
                 (on_disk.get("inputs") or {}).get("sha256") == job.inputs.get("sha256"):
             on_disk.setdefault("error", "interrupted")
             return on_disk
-        started = since is not None and folder.is_dir() and folder.stat().st_mtime >= since
+        started = folder.is_dir() and folder.stat().st_mtime >= since
         if not started:
             break
         if time.monotonic() >= deadline:

@@ -80,7 +80,13 @@ KRYLOV_ITERATIONS = 10
 #: 1e-9 balances in 57 steps. Round-off stays far below: ε|F|/h ≈ 1e-16 × 1e4 N / 3e-8 m
 #: ≈ 3e-5 N/m against bar stiffnesses of 1e2-1e6 N/m (f64; Newton runs in f64)
 FD_STEP = 1e-9
-#: largest rise of a spring's tensile strain in one step (a trust region in strain)
+#: largest rise of a spring's tensile strain in one step (a trust region in strain), in
+#: every scene. Once kept to contact scenes (on the 002 cage alone it cost 1.5-3x more steps
+#: with the shrink rule on); with the shrink off there it keeps slack bars from running away:
+#: without it the 002 cage (scenes/tuna_cage.yaml) at 0.5 m/s stretched bottom-net bars by
+#: 100-146 % at Δτ = 1000 s until the stall restart (568 steps, 120 with it; the five speeds
+#: 633 steps against 943, the egg scene's cage alone 997 against 742, the 000 moored cage
+#: 777 against 511)
 STRAIN_STEP = 0.03
 #: smallest pseudo step before the solver gives up [s]
 PSEUDO_DT_MIN = 1e-8
@@ -125,15 +131,9 @@ class NewtonSolver:
         self.contact_step = None
         #: nets in contact: GMRES on the force's products, the taut branch of slack bars a
         #: step pulls taut and the Δτ shrink on a rise (SHRINK_GROWTH). With the strain
-        #: trust region (every scene) the first two saved a third of the steps on the
-        #: egg-net cage at 0.6 m/s / 78.5 N (465-481 against 750-812), and without them the
-        #: coarse unweighted egg net did not converge in 2000 steps. The strain trust region
-        #: was once kept to contact scenes too (on the 002 cage alone it cost 1.5-3x more
-        #: steps with the shrink rule on); with the shrink off there, it keeps slack bars
-        #: from running away: without it the 002 cage (scenes/tuna_cage.yaml) at 0.5 m/s
-        #: stretched bottom-net bars by 100-146 % at Δτ = 1000 s until the stall restart
-        #: (568 steps; 120 with it; the five speeds 633 steps against 943, the egg scene's
-        #: cage alone 997 against 742, the 000 moored cage 777 against 511)
+        #: trust region (every scene, STRAIN_STEP) the first two saved a third of the steps
+        #: on the egg-net cage at 0.6 m/s / 78.5 N (465-481 against 750-812), and without
+        #: them the coarse unweighted egg net did not converge in 2000 steps
         self.touching = sim.contact is not None
         if sim.contact is not None:
             tagged = np.zeros(sim.n, bool)
