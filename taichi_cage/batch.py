@@ -40,6 +40,7 @@ import time
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
+from functools import partial
 from multiprocessing.connection import wait as wait_ready
 from pathlib import Path
 
@@ -136,16 +137,21 @@ def write_summary(path: Path, data: dict) -> None:
     write_text(path, json.dumps(data, indent=2, default=_json_default) + "\n")
 
 
-def run_job(job: Job, keep: str = "snapshots", arch: str = "cpu") -> dict:
+def run_job(job: Job, keep: str = "snapshots", arch: str = "cpu",
+            stop_file: str | None = None) -> dict:
     """Run one job in this process (one thread); returns its summary, which (also on disk)
     carries the job's ``inputs``. A failed run (diverged, bad scene) returns ``converged:
     False`` and ``error``; a stopped one also ``interrupted: True``; other exceptions
-    propagate."""
+    propagate. Where ``stop_file`` exists the run stops at its next solver check as on
+    Ctrl-C (its state kept): the Ray driver's stop (:mod:`taichi_cage.cluster`)."""
     from .run import RunFailed, run_scene
     from .scene import SceneError, load_scene
 
     if keep not in KEEP_CHOICES:
         raise ValueError(f"keep must be one of {KEEP_CHOICES}, not {keep!r}")
+    if stop_file is not None and os.path.exists(stop_file):
+        # started after the stop (a queued task the cluster had already sent out)
+        return {"converged": False, "cancelled": True, "error": "cancelled before it started"}
     out = Path(job.out_dir)
     out.mkdir(parents=True, exist_ok=True)
     os.utime(out)  # first: the folder's time marks the run started (cluster._cancelled)
@@ -156,7 +162,9 @@ def run_job(job: Job, keep: str = "snapshots", arch: str = "cpu") -> dict:
             scene = load_scene(job.scene_path, job.overrides)
             summary = run_scene(scene, work, quiet=True, threads=1, arch=arch,
                                 scene_path=job.scene_path,
-                                render=None if keep == "snapshots" else False)
+                                render=None if keep == "snapshots" else False,
+                                stop_requested=None if stop_file is None else
+                                partial(os.path.exists, stop_file))
         except (RunFailed, SceneError) as exc:
             summary = finished_summary(work) or {}
             summary.update(converged=False, error=str(exc))

@@ -21,9 +21,12 @@ Jobs API is started; and token authentication is on (``RAY_AUTH_MODE=token`` wit
 token kept in this process's environment, which Ray's processes inherit; needs Ray >= 2.52,
 the pinned minimum). Joining a cluster (``address``) uses the cluster's own settings: see the
 README, "Sweeps on a cluster", for a private network, a firewall and a token. On SIGINT or
-SIGTERM, no further task starts, queued and running tasks are cancelled (a running run gets
-KeyboardInterrupt, keeps its state and is marked interrupted) and
-:class:`taichi_cage.batch.Interrupted` is raised.
+SIGTERM, no further task starts, queued tasks are cancelled, running runs are asked to stop
+(each keeps its state and is marked interrupted) and :class:`taichi_cage.batch.Interrupted`
+is raised. The ask is a stop file in the sweep's folder, which every run looks for at each
+solver check, and Ray's cancel (KeyboardInterrupt in the task) for workers that do not share
+the driver's disk. Ray's interrupt alone did not always arrive: on a loaded two-core machine a
+cancelled run computed on until the driver gave up on it, its state lost.
 """
 
 from __future__ import annotations
@@ -102,8 +105,8 @@ def start_local_ray(ray, num_cpus: int) -> dict[str, str]:
     return added
 
 
-def _task(job: Job, keep: str, arch: str) -> dict:
-    summary = run_job(job, keep, arch)
+def _task(job: Job, keep: str, arch: str, stop_file: str) -> dict:
+    summary = run_job(job, keep, arch, stop_file)
     summary["worker_pid"] = os.getpid()
     return summary
 
@@ -133,6 +136,8 @@ def run_jobs_ray(jobs: Iterable[Job], *, address: str | None = None,
         else:
             added_env = start_local_ray(ray, workers or os.cpu_count() or 1)
 
+    stop_file = _stop_file(jobs)
+
     def finish(k: int, summary: dict) -> None:
         results[k] = summary
         if on_result:
@@ -147,15 +152,20 @@ def run_jobs_ray(jobs: Iterable[Job], *, address: str | None = None,
             pending = {}
             for k in todo:
                 job_inputs(jobs[k])  # the task records them in its summary
-                pending[remote.remote(jobs[k], keep, arch)] = k
+                pending[remote.remote(jobs[k], keep, arch, str(stop_file))] = k
             while pending and stop.signum is None:
                 ready, _ = ray.wait(list(pending), num_returns=1, timeout=0.5)
                 for ref in ready:
                     k = pending.pop(ref)
                     finish(k, _result(ray, ref, jobs[k], max_retries))
             if stop.signum is not None:
-                for ref in pending:
-                    ray.cancel(ref)  # queued: dropped; running: KeyboardInterrupt in the run
+                stop_file.touch()  # running runs stop at their next check, state kept
+                for ref, k in pending.items():
+                    if not _started(jobs[k], since):
+                        # queued: dropped; running on a worker that does not share this
+                        # disk: KeyboardInterrupt. A started run here is left to the stop
+                        # file: an interrupt landing while it writes its state would lose it
+                        ray.cancel(ref)
                 deadline = time.monotonic() + STOP_GRACE_S
                 # a started run still writing its state: as long again for its summary
                 late = deadline + STOP_GRACE_S
@@ -165,15 +175,35 @@ def run_jobs_ray(jobs: Iterable[Job], *, address: str | None = None,
                         k = pending.pop(ref)
                         finish(k, _result(ray, ref, jobs[k], max_retries,
                                           cancelled=(late, since)))
-                for k in pending.values():
+                for ref, k in pending.items():
+                    ray.cancel(ref)  # still running past the grace: Ray's interrupt as well
                     results.setdefault(k, _cancelled(jobs[k], late, since))
                 raise Interrupted(stop.signum, results)
     finally:
+        stop_file.unlink(missing_ok=True)
         if started_here:
             ray.shutdown()
             for name in added_env:
                 os.environ.pop(name, None)
     return [results[k] for k in range(len(jobs))]
+
+
+def _stop_file(jobs: list[Job]) -> Path:
+    """The file whose existence asks this driver's runs to stop: in the folder that holds
+    every run's folder (inside the sweep's ``--out``), named for this driver alone, so that a
+    file left by a killed driver never stops a resume."""
+    root = Path(os.path.commonpath([os.path.abspath(j.out_dir) for j in jobs]))
+    if len(jobs) == 1:
+        root = root.parent
+    root.mkdir(parents=True, exist_ok=True)
+    return root / f".stop-{os.getpid()}-{secrets.token_hex(4)}"
+
+
+def _started(job: Job, since: float) -> bool:
+    """Whether the job's run has begun since ``since`` (``time.time()``; a run touches its
+    folder first), as far as this machine's disk shows."""
+    folder = Path(job.out_dir)
+    return folder.is_dir() and folder.stat().st_mtime >= since
 
 
 def _cancelled(job: Job, deadline: float, since: float) -> dict | None:
@@ -191,8 +221,7 @@ def _cancelled(job: Job, deadline: float, since: float) -> dict | None:
                 (on_disk.get("inputs") or {}).get("sha256") == job.inputs.get("sha256"):
             on_disk.setdefault("error", "interrupted")
             return on_disk
-        started = folder.is_dir() and folder.stat().st_mtime >= since
-        if not started:
+        if not _started(job, since):
             break
         if time.monotonic() >= deadline:
             # it ran but its worker did not stop in time (Ray's interrupt came late or not
@@ -216,6 +245,8 @@ def _result(ray, ref, job: Job, max_retries: int,
         if cancelled is not None and "Cancel" in type(exc).__name__:
             return _cancelled(job, *cancelled)
         return {"converged": False, "error": _failure_reason(exc, max_retries)}
+    if summary.get("cancelled"):
+        return summary  # it saw the stop before it began: nothing of it to keep
     # the driver's copy (inputs included) marks the run for a resume, also where the
     # workers' disks are not this one
     write_summary(Path(job.out_dir) / "summary.json", summary)

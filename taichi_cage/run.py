@@ -181,8 +181,10 @@ def metrics(model, x: np.ndarray, scene: Scene) -> dict:
 
 def run_scene(scene: Scene, out_dir: str | Path, *, render: bool | None = None,
               quiet: bool = False, arch: str = "cpu", threads: int | None = None,
-              scene_path: str | None = None) -> dict:
+              scene_path: str | None = None, stop_requested=None) -> dict:
     """Run ``scene`` and write its results into ``out_dir``; returns the summary dict.
+    ``stop_requested``: a callable asked at every solver check; True interrupts the run as
+    Ctrl-C does (the state is kept).
 
     Raises :class:`~taichi_cage.scene.SceneError` before anything is compiled or written for
     a time step above the explicit solvers' stability limit, and :class:`RunFailed` (after
@@ -190,7 +192,7 @@ def run_scene(scene: Scene, out_dir: str | Path, *, render: bool | None = None,
     ``completed: false``) when the run diverges or is interrupted.
     """
     outcome = simulate(scene, out_dir, quiet=quiet, arch=arch, threads=threads,
-                       scene_path=scene_path)
+                       scene_path=scene_path, stop_requested=stop_requested)
     out = Path(out_dir)
     summary = outcome.summary
     if outcome.failure:
@@ -231,7 +233,7 @@ class Outcome:
 
 def simulate(scene: Scene, out_dir: str | Path | None = None, *, quiet: bool = False,
              arch: str = "cpu", threads: int | None = None,
-             scene_path: str | None = None) -> Outcome:
+             scene_path: str | None = None, stop_requested=None) -> Outcome:
     """Run ``scene``; with ``out_dir`` its files are written there as the run goes (the
     intermediate snapshots included), without it nothing is written. Returns an
     :class:`Outcome` whether the run finished or failed (``outcome.failure``); raises
@@ -289,7 +291,8 @@ def simulate(scene: Scene, out_dir: str | Path | None = None, *, quiet: bool = F
             monitor.snapshot_every = spacing
             monitor._next_snapshot = (step // spacing + 1) * spacing
 
-    monitor = make_monitor(system, scene, snapshot_hook=hook if n_snap else None, quiet=quiet)
+    monitor = make_monitor(system, scene, snapshot_hook=hook if n_snap else None, quiet=quiet,
+                           stop_requested=stop_requested)
     monitor.snapshot_every = _snapshot_spacing(scene, n_snap)
     if not quiet:
         print(f"{scene.name}: {model.n_nodes} nodes, {model.n_springs} springs, "

@@ -6,6 +6,7 @@ started are signalled."""
 from __future__ import annotations
 
 import csv
+import json
 import os
 import signal
 import subprocess
@@ -231,7 +232,9 @@ def test_run_whose_worker_dies_is_a_failed_row_then_resumed(pool_sweep, tmp_path
 def test_sigterm_to_the_ray_driver_stops_the_sweep_with_a_complete_table(tmp_path):
     """One Ray worker, three runs that would not converge for minutes: SIGTERM to the driver
     while the first is in its solver cancels the queued ones and stops the running one, which
-    keeps its state; results.csv has every combination; exit code 128 + 15."""
+    keeps its state (its time series and its last state on disk, not a summary that says the
+    state was lost); results.csv has every combination; exit code 128 + 15; the stop file is
+    gone."""
     sweep = tmp_path / "long.yaml"
     # the relaxation with a tolerance far below reach never converges (Newton, the scene's
     # solver, would finish the tiny cage within a second of its first snapshot and race the
@@ -257,6 +260,11 @@ def test_sigterm_to_the_ray_driver_stops_the_sweep_with_a_complete_table(tmp_pat
     assert [r["status"] for r in rows] == ["interrupted", "not started", "not started"]
     summaries = list(out.glob("model/*/summary.json"))
     assert len(summaries) == 1 and '"interrupted": true' in summaries[0].read_text()
+    summary = json.loads(summaries[0].read_text())
+    assert summary["error"].startswith("interrupted after step"), summary["error"]
+    run = summaries[0].parent
+    assert (run / "snapshots" / "last_good.vtu").is_file() and (run / "timeseries.csv").is_file()
+    assert not list(out.rglob(".stop-*"))
 
 
 def test_task_lookup_sees_only_this_drivers_processes():

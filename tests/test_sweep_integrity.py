@@ -296,6 +296,53 @@ def test_ctrl_c_and_sigterm_stop_the_sweep_and_leave_a_complete_table(tmp_path):
     assert time.monotonic() - t_signal < 60
 
 
+def test_a_run_asked_to_stop_keeps_its_state_and_one_asked_before_it_begins_never_starts(
+        tmp_path, monkeypatch):
+    """The Ray driver's stop (the whole path is tested in test_cluster.py): a run whose stop
+    callback says so at a solver check stops as on Ctrl-C, keeping its time series and last
+    state; a job whose stop file exists before it begins writes nothing and reads as not
+    started; a job given a stop file asks for exactly that file."""
+    from taichi_cage import run as run_module
+    from taichi_cage.batch import run_job
+    from taichi_cage.scene import load_scene
+
+    overrides = [ln.strip().replace(": ", "=", 1) for ln in COARSE_SET.splitlines()]
+    overrides += ["solver.kind=relaxation", "solver.residual_tol_N=1e-12",
+                  "solver.volume_tol=1e-14", "solver.max_iterations=100000000"]
+    asked = []
+
+    def third_check():
+        asked.append(1)
+        assert len(asked) <= 10, "the run went on after it was asked to stop"
+        return len(asked) >= 3
+
+    with pytest.raises(run_module.RunFailed, match="interrupted after step"):
+        run_module.run_scene(load_scene(str(MODEL_CAGE), overrides), tmp_path / "run",
+                             quiet=True, threads=1, render=False, stop_requested=third_check)
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["interrupted"] is True and len(asked) == 3
+    assert (tmp_path / "run" / "snapshots" / "last_good.vtu").is_file()
+
+    stop = tmp_path / ".stop-test"
+    stop.touch()
+    job = Job(str(MODEL_CAGE), str(tmp_path / "queued"), overrides)
+    assert run_job(job, "summaries", stop_file=str(stop))["cancelled"] is True
+    assert not (tmp_path / "queued").exists()
+
+    seen = {}
+
+    def fake_run_scene(scene, out, **kwargs):
+        seen["before"] = kwargs["stop_requested"]()
+        stop.touch()
+        seen["after"] = kwargs["stop_requested"]()
+        return {"converged": True}
+
+    stop.unlink()
+    monkeypatch.setattr(run_module, "run_scene", fake_run_scene)
+    run_job(job, "summaries", stop_file=str(stop))
+    assert seen == {"before": False, "after": True}
+
+
 def test_a_killed_worker_does_not_fail_the_queue(tmp_path):
     """SIGKILL to a worker in the middle of its run: the pool starts another worker, the run is
     retried, and the queued runs still run: every row converged."""

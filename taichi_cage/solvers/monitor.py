@@ -23,8 +23,11 @@ class Monitor:
     """Collects the time series, prints progress lines, and calls snapshot hooks."""
 
     def __init__(self, sim, scene, snapshot_hook=None, quiet: bool = False,
-                 transient: bool | None = None):
+                 transient: bool | None = None, stop_requested=None):
         self.system = sim
+        #: called at every check; True stops the run as Ctrl-C does (KeyboardInterrupt, the
+        #: state kept): a sweep's driver asks its runs to stop this way
+        self.stop_requested = stop_requested
         self.scene = scene
         self.transient = (scene.solver.kind in TRANSIENT_KINDS if transient is None
                           else bool(transient))
@@ -87,7 +90,8 @@ class Monitor:
 
     # --------------------------------------------------------------- guard
     def check(self, step: int, time_s: float) -> None:
-        """Raise :class:`Diverged` (restoring the last good state) if the state is bad."""
+        """Raise :class:`Diverged` (restoring the last good state) if the state is bad, and
+        KeyboardInterrupt (the state is good and kept) if :attr:`stop_requested` says so."""
         s = self.system
         x = s.positions()
         v = s.velocities()
@@ -112,3 +116,5 @@ class Monitor:
         self.last_good = (x, v)
         self.last_good_step = step
         self.last_good_time = time_s
+        if self.stop_requested is not None and self.stop_requested():
+            raise KeyboardInterrupt
