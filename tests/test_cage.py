@@ -180,6 +180,46 @@ def test_shielding_counts_layers_from_geometry():
     assert np.isclose(kim2009_factor(0.2135), 0.8404, atol=5e-4)  # 002 §2.1: ≈ 0.84
 
 
+def test_a_net_edge_on_to_the_current_does_not_shield_by_round_off():
+    """The bottom net as built lies in the plane of the horizontal current: its panels are
+    edge-on, the rays from its nodes run inside that plane, and it leaves no wake to cross.
+    Perturbing every position by a random 1e-9 relative (another CPU's last bits) tilts the
+    panels by about that much: the factors stay within 1e-4 of the exact shape's (with the
+    panels counted fully once tilted, 22 nodes of the model cage moved by up to 0.24). A
+    single panel inclined α to the flow counts sin α / sin 1° below 1°, fully above."""
+    from taichi_cage.physics.shielding import shielding_factors, shielding_for
+    from taichi_cage.scene.options import physics_options
+
+    scene = load_scene(MODEL_CAGE)
+    model = build_structure(scene)
+    options = physics_options(scene)
+    x = model.position_m
+    exact = shielding_for(model, options, x)
+    from taichi_cage.components import Component
+
+    bottom = model.node_component == int(Component.BOTTOM_NET)
+    assert bottom.sum() > 10 and np.ptp(x[bottom, 2]) == 0.0  # flat: in the current's plane
+    for seed in (1, 2):
+        tilted = x * (1.0 + 1e-9 * np.random.default_rng(seed).standard_normal(x.shape))
+        # 1e-4 moves a node's drag by 2e-4 relative: far below what the round-off checks
+        # allow a balance (README, round-off); the tilt itself moves the factors by ~1e-6
+        assert np.abs(shielding_for(model, options, tilted) - exact).max() < 1e-4
+
+    def factor(alpha_deg: float) -> float:
+        a = np.radians(alpha_deg)
+        panel = np.array([[0.0, -1.0, 0.0], [0.0, 1.0, 0.0],
+                          [-2.0 * np.cos(a), 0.0, 2.0 * np.sin(a)]])
+        node = np.array([[5.0, 0.0, 0.6 * np.sin(a)]])  # inside the panel's shadow
+        return shielding_factors(np.vstack([panel, node]), np.array([[0, 1, 2]]), [0.2],
+                                 np.array([1.0, 0.0, 0.0]), mode="constant",
+                                 constant_factor=0.85)[3]
+
+    assert factor(2.0) == pytest.approx(0.85, rel=1e-12)
+    for alpha in (0.5, 1e-7):
+        weight = np.sin(np.radians(alpha)) / np.sin(np.radians(1.0))
+        assert factor(alpha) == pytest.approx(0.85 ** weight, rel=1e-9)
+
+
 def test_divergence_guard_keeps_last_good_state(tmp_path):
     out = tmp_path / "diverged"
     scene = load_scene(MODEL_CAGE, COARSE + [

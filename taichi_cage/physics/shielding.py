@@ -7,7 +7,9 @@ net's solidity; or a constant factor per layer, 000: 0.85 model scale / 0.93 ful
 002's egg-net band the current so crosses egg → cage → cage → egg, each layer seeing what the
 layers upstream of it left. A ray at the free edge of a net is partly covered: the shadow
 fades over a fringe of a quarter of a panel (``SHADOW_EDGE_BLEND``), so the load of a node
-moving across a shadow's edge changes continuously. With ``hydrodynamics.wake: recovering``
+moving across a shadow's edge changes continuously; a panel turned edge-on to the flow fades
+out below 1° of inclination (``EDGE_ON_SIN``), so a flat net in the plane of the current
+does not shield by round-off. With ``hydrodynamics.wake: recovering``
 each layer's deficit spreads and recovers with the distance behind it relative to its depth
 (:func:`wake_recovery`). Numpy only; recomputed every ``solver.shielding_interval`` steps.
 
@@ -43,6 +45,15 @@ def _basis(direction: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 #: node at the edge of a shadow (the downstream egg net's lower edge) jump as it moves, which
 #: a relaxation cannot settle and which amplifies round-off into asymmetric shapes.
 SHADOW_EDGE_BLEND = 0.25
+#: panels turned edge-on to the flow: a panel inclined at α to the current counts with a
+#: weight sin α / sin 1° below 1° (full above). A net parallel to the flow leaves no wake to
+#: cross, and without the fade the flat bottom of every cage as built (its panels exactly in
+#: the plane of a horizontal current, rays from its nodes running inside that plane) was
+#: skipped in the exact shape but counted, up to several times over, once round-off tilted
+#: its panels: under a 1e-9 relative perturbation the initial factors of 250-625 bottom nodes
+#: of the 000, 002 and 40 m cages moved by up to 0.65 (now by at most 5e-5). 1° keeps the
+#: fade to panels whose projection across the flow is below 1.7 % of their area.
+EDGE_ON_SIN = float(np.sin(np.radians(1.0)))
 
 
 def crossed_layers(positions, triangles, direction, query_nodes=None, min_gap=0.0,
@@ -59,7 +70,8 @@ def _layers(positions, triangles, direction, query_nodes=None, min_gap=0.0,
     the distance [m] along the flow from the layer's representative crossing to the node.
 
     Panels are tested in the plane normal to the flow; a ray inside a panel counts fully, one
-    within ``edge_blend`` (barycentric units) outside it with a weight falling to zero. The
+    within ``edge_blend`` (barycentric units) outside it with a weight falling to zero, and a
+    panel within 1° of edge-on to the flow in part (:func:`_facing`). The
     crossings of one net along one ray within ``min_gap`` of each other (a ray through shared
     edges, the blend fringes of neighbouring panels, a fold) are one layer whose coverage is
     the sum of its weights capped at 1: inside a net 1, fading to 0 across its free edges.
@@ -124,6 +136,7 @@ def _layers(positions, triangles, direction, query_nodes=None, min_gap=0.0,
     low = np.minimum(l0, np.minimum(l1, l2))
     weight = np.clip(1.0 + low / edge_blend, 0.0, 1.0) if edge_blend > 0 else \
         (low >= 0).astype(float)
+    weight = weight * _facing(x, tris, u)[pair_tri]
     s_hit = l0 * s[t[:, 0]] + l1 * s[t[:, 1]] + l2 * s[t[:, 2]]
     same_net = np.ones(len(pair_node), bool)
     if node_net is not None and triangle_net is not None:
@@ -145,6 +158,14 @@ def _layers(positions, triangles, direction, query_nodes=None, min_gap=0.0,
     best = np.lexsort((-w, layer))
     first = best[np.r_[True, layer[best][1:] != layer[best][:-1]]] if len(pn) else best
     return pn[first], pt[first], coverage, s[pn[first]] - sh[first]
+
+
+def _facing(x: np.ndarray, tris: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Each panel's weight as a screen across the flow ``u``: sin α / sin 1° capped at 1, α
+    its inclination to the flow (:data:`EDGE_ON_SIN`)."""
+    normal = np.cross(x[tris[:, 1]] - x[tris[:, 0]], x[tris[:, 2]] - x[tris[:, 0]])
+    sin_incl = np.abs(normal @ u) / np.maximum(np.linalg.norm(normal, axis=1), 1e-300)
+    return np.clip(sin_incl / EDGE_ON_SIN, 0.0, 1.0)
 
 
 #: eddy viscosity of a plane turbulent wake, ε = κ U C_D L (Schlichting, Boundary-Layer
