@@ -331,3 +331,53 @@ def test_netted_cage_in_waves_agrees_with_the_explicit_run(tmp_path):
     assert a_im == pytest.approx(a_ex, rel=0.03)
     assert p_im == pytest.approx(p_ex, rel=0.03)
     assert 0.5 * net_ex < net_im < 2.0 * net_ex, (net_im, net_ex)
+
+
+# ------------------------------------------------------------------ landing on the seabed
+#: a 5 m line of six nodes (20 kg/m, Ø 0.1 m) released horizontally 0.3 m above a seabed
+#: 10 m down (MoorDyn's penalty, docs/physics.md §10: k 3e6 Pa/m, c 3e5 Pa·s/m)
+BED = {"depth_m": 10.0, "stiffness_Pa_m": 3.0e6, "damping_Pa_s_m": 3.0e5}
+LINE_MU, LINE_D, LINE_DROP = 20.0, 0.1, 0.3
+
+
+def falling_line():
+    b = ModelBuilder(1025.0, 1.0)
+    nodes = b.add_nodes([[k, 0.0, -BED["depth_m"] + LINE_DROP] for k in range(6)],
+                        Component.MOORING)
+    b.add_springs(nodes[:-1], nodes[1:], component=Component.MOORING, axial_stiffness_N=1e7,
+                  tension_only=True, linear_mass_kg_m=LINE_MU,
+                  linear_volume_m3_m=math.pi * LINE_D ** 2 / 4, drag_width_m=LINE_D)
+    return b.finish()
+
+
+def test_a_line_dropped_on_the_seabed_lands_as_rk4_says_and_rests_on_its_penalty():
+    """The implicit scheme through a landing: the seabed's penalty per node (k × area
+    3e5 N/m on ~30 kg with added mass, a period of 0.06 s) is stiffer than the step. At
+    Δt = 0.01 s the line reaches the bed within a step of when RK4 at 2e-4 s does; at 0.01
+    and at 0.05 s it comes to rest with every node pressed in by its submerged weight over
+    k × its contact area (the penalty's statics) within 1 %. It guards the scheme's forces
+    through the landing (with the loads taken at the step's first velocity instead of v_α
+    the nodes rest 15 % too high), not the seabed's terms in the step matrix: on this small
+    line the Krylov correction converges whatever they are (the 000 lines needed them,
+    physics §13.8)."""
+    w_sub = (LINE_MU - 1025.0 * math.pi * LINE_D ** 2 / 4) * G  # N per metre
+    resting = w_sub / (BED["stiffness_Pa_m"] * LINE_D)  # the same at every node
+
+    def landing(kind, dt, **solver):
+        sim = simulation(falling_line(), seabed=BED)
+        sc = scene(kind, dt, 2.0, **solver)
+        res, rows = tracked(sim, RK4() if kind == "rk4" else ImplicitSolver(), sc,
+                            lambda t, x, v: (t, x[:, 2].min() + BED["depth_m"],
+                                             *(x[:, 2] + BED["depth_m"]),
+                                             np.abs(v).max()))
+        assert res.converged, res.message
+        touch = rows[np.argmax(rows[:, 1] <= 0.0), 0]
+        return touch, rows[-1]
+
+    touch_rk4, _ = landing("rk4", 2e-4, check_interval=50)
+    for dt in (0.01, 0.05):
+        touch, last = landing("implicit", dt)
+        if dt == 0.01:
+            assert abs(touch - touch_rk4) <= dt + 1e-9, (touch, touch_rk4)
+        assert np.allclose(-last[2:-1], resting, rtol=0.01), (last[2:-1], resting)
+        assert last[-1] < 1e-3  # at rest: m/s
