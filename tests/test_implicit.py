@@ -357,7 +357,7 @@ def test_a_line_dropped_on_the_seabed_lands_as_rk4_says_and_rests_on_its_penalty
     and at 0.05 s it comes to rest with every node pressed in by its submerged weight over
     k × its contact area (the penalty's statics) within 1 %. It guards the scheme's forces
     through the landing (with the loads taken at the step's first velocity instead of v_α
-    the nodes rest 15 % too high), not the seabed's terms in the step matrix: on this small
+    the nodes sink in 15 % too little), not the seabed's terms in the step matrix: on this small
     line the Krylov correction converges whatever they are (the 000 lines needed them,
     physics §13.8)."""
     w_sub = (LINE_MU - 1025.0 * math.pi * LINE_D ** 2 / 4) * G  # N per metre
