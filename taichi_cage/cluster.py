@@ -192,9 +192,8 @@ def _stop_file(jobs: list[Job]) -> Path:
     """The file whose existence asks this driver's runs to stop: in the folder that holds
     every run's folder (inside the sweep's ``--out``), named for this driver alone, so that a
     file left by a killed driver never stops a resume."""
-    root = Path(os.path.commonpath([os.path.abspath(j.out_dir) for j in jobs]))
-    if len(jobs) == 1:
-        root = root.parent
+    root = Path(os.path.commonpath([os.path.dirname(os.path.abspath(j.out_dir))
+                                     for j in jobs]))
     root.mkdir(parents=True, exist_ok=True)
     return root / f".stop-{os.getpid()}-{secrets.token_hex(4)}"
 

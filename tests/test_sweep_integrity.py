@@ -306,9 +306,7 @@ def test_a_run_asked_to_stop_keeps_its_state_and_one_asked_before_it_begins_neve
     from taichi_cage.batch import run_job
     from taichi_cage.scene import load_scene
 
-    overrides = [ln.strip().replace(": ", "=", 1) for ln in COARSE_SET.splitlines()]
-    overrides += ["solver.kind=relaxation", "solver.residual_tol_N=1e-12",
-                  "solver.volume_tol=1e-14", "solver.max_iterations=100000000"]
+    job = expand(_long_sweep(tmp_path, "[0.1]"), tmp_path / "sweep")[0]  # never converges
     asked = []
 
     def third_check():
@@ -317,7 +315,7 @@ def test_a_run_asked_to_stop_keeps_its_state_and_one_asked_before_it_begins_neve
         return len(asked) >= 3
 
     with pytest.raises(run_module.RunFailed, match="interrupted after step"):
-        run_module.run_scene(load_scene(str(MODEL_CAGE), overrides), tmp_path / "run",
+        run_module.run_scene(load_scene(job.scene_path, job.overrides), tmp_path / "run",
                              quiet=True, threads=1, render=False, stop_requested=third_check)
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert summary["interrupted"] is True and len(asked) == 3
@@ -325,7 +323,7 @@ def test_a_run_asked_to_stop_keeps_its_state_and_one_asked_before_it_begins_neve
 
     stop = tmp_path / ".stop-test"
     stop.touch()
-    job = Job(str(MODEL_CAGE), str(tmp_path / "queued"), overrides)
+    job = Job(job.scene_path, str(tmp_path / "queued"), job.overrides)
     assert run_job(job, "summaries", stop_file=str(stop))["cancelled"] is True
     assert not (tmp_path / "queued").exists()
 
