@@ -24,9 +24,9 @@ README, "Sweeps on a cluster", for a private network, a firewall and a token. On
 SIGTERM, no further task starts, queued tasks are cancelled, running runs are asked to stop
 (each keeps its state and is marked interrupted) and :class:`taichi_cage.batch.Interrupted`
 is raised. The ask is a stop file beside the run folders (in --out), which every run looks
-for at each solver check, and Ray's cancel (KeyboardInterrupt in the task) for workers that do not share
-the driver's disk. Ray's interrupt alone did not always arrive: on a loaded two-core machine a
-cancelled run computed on until the driver gave up on it, its state lost.
+for at each solver check, and Ray's cancel (KeyboardInterrupt in the task) for workers that
+do not share the driver's disk. Ray's interrupt alone did not always arrive: on a loaded
+two-core machine a cancelled run computed on until the driver gave up on it, its state lost.
 """
 
 from __future__ import annotations
