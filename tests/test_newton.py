@@ -228,6 +228,41 @@ def test_stop_is_relative_to_each_nodes_load():
     assert res.extra["stop_criterion"] == "relative residual and increment"
 
 
+def test_a_run_stopped_short_says_which_node_holds_the_largest_residual():
+    """A solve cut off after 8 steps reports where the balance is worst: the free node with
+    the largest residual relative to its own load (the node the relative stop measures), its
+    part of the structure and its position, in the result and its message; a converged run
+    reports the same node data, below the stop."""
+    from taichi_cage.components import Component
+
+    sets = ["cage.meshes_around=12", "cage.meshes_deep=4", "cage.bottom_meshes_radial=3",
+            "current.speed_m_s=0.3", "output.snapshots=0"]
+    scene = load_scene(MODEL_CAGE, sets + ["solver.max_newton_steps=8"])
+    model = build_structure(scene)
+    sim = make_simulation(model, physics_options(scene))
+    res = make_solver("steady").run(sim, scene, Monitor(sim, scene, quiet=True))
+    assert not res.converged
+    worst = res.extra["worst_node"]
+    sim.evaluate_forces(1.0, 0)
+    free = ~model.fixed
+    resid = np.linalg.norm(sim.force.to_numpy(), axis=1)
+    own = scene.water.gravity_m_s2 * (model.mass_kg + scene.water.density_kg_m3
+                                      * model.volume_m3)
+    rel = np.where(free, resid / (own + np.linalg.norm(sim.hydro.to_numpy(), axis=1)), -1.0)
+    node = int(rel.argmax())
+    assert worst["node"] == node
+    assert worst["relative_residual"] == pytest.approx(rel[node], rel=1e-9)
+    assert worst["relative_residual"] == pytest.approx(res.extra["max_relative_residual"],
+                                                       rel=1e-9)
+    assert worst["residual_N"] == pytest.approx(resid[node], rel=1e-9)
+    assert worst["component"] == Component(int(model.node_component[node])).name.lower()
+    assert np.allclose(worst["position_m"], sim.positions()[node], rtol=0, atol=1e-12)
+    assert f"at node {node} ({worst['component']})" in res.message
+    _, _, done = _steady(load_scene(MODEL_CAGE, sets))
+    assert done.extra["worst_node"]["relative_residual"] < 1e-6
+    assert "at node" not in done.message
+
+
 def test_numpy_spring_tensions_are_the_kernels_with_damping():
     """The one tension law: the numpy reporter (``spring_tensions`` with velocities) equals
     the tension the kernel applies, for a line with internal damping moving, slack segments

@@ -45,6 +45,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy.spatial import cKDTree
 
+from ..components import Component
 from ..physics.forces.drag import drag_velocity_sensitivity
 from ..physics.forces.springs import spring_geometry
 from ..physics.shielding import update_shielding
@@ -162,13 +163,19 @@ class NewtonSolver:
             if not converged:
                 break
         sim.state.v.fill(0)
-        f, _ = self._forces()
+        f, hydro = self._forces()
         monitor.check(self.step, float(self.step))
         row = monitor.sample(self.step, float(self.step), _max_residual(f), 0.0)
         monitor.progress(row, "newton", force=True)
         if converged and shielded:
             message += (f"; shielding refreshed {stages - 1} times from balanced shapes"
                         + (f" (last change {change:.2g})" if change is not None else ""))
+        worst = self._worst_node(f, hydro)
+        if not converged and worst is not None:
+            p = worst["position_m"]
+            message += (f"; largest relative residual {worst['relative_residual']:.2g} "
+                        f"({worst['residual_N']:.3g} N) at node {worst['node']} "
+                        f"({worst['component']}) at ({p[0]:.2f}, {p[1]:.2f}, {p[2]:.2f}) m")
         return SolveResult(self.name, converged, self.step, 0.0, message,
                            residual_N=row["residual_N"], kinetic_energy_J=0.0,
                            extra={"stop_criterion": ("absolute residual"
@@ -181,6 +188,7 @@ class NewtonSolver:
                                   "factorisations": self.factorisations,
                                   "krylov_iterations": self.krylov_iterations,
                                   "restarts": self.restarts,
+                                  "worst_node": worst,
                                   "pseudo_dt_s": self.dtau,
                                   "shielding_last_change": change})
 
@@ -256,6 +264,23 @@ class NewtonSolver:
                               f"{resid:.3g} N ({self.rel:.2g} of its node's load), last "
                               f"increment {self.increment:.2g} m")
         return False, f"not converged after {cfg.max_newton_steps} Newton steps"
+
+    def _worst_node(self, f: np.ndarray, hydro: np.ndarray) -> dict | None:
+        """Where the balance is worst: the free node with the largest residual relative to
+        its own load scale (the scale-aware stop's node), its part of the structure, position
+        and residual; None without free nodes. Reported for every run, so a run that stops
+        short says where it stalled."""
+        if not len(f):
+            return None
+        sim = self.sim
+        resid = np.linalg.norm(f.reshape(-1, 3), axis=1)
+        rel = resid / self._load_scale(hydro)
+        i = int(rel.argmax())
+        node = int(np.flatnonzero(self.tangent.free)[i])
+        return {"node": node,
+                "component": Component(int(sim.model.node_component[node])).name.lower(),
+                "position_m": [float(c) for c in sim.positions()[node]],
+                "relative_residual": float(rel[i]), "residual_N": float(resid[i])}
 
     def _linear_step(self, diag: np.ndarray, x: np.ndarray, f: np.ndarray,
                      rhs: np.ndarray) -> np.ndarray | None:
