@@ -32,3 +32,15 @@ def test_scene_reference_has_every_leaf_key(no_taichi):
         assert f"| `{key}` |" in text or f"## `{key}" in text, key
     assert "| `current.profile.exponent` | number | `0.142857` | > 0, ≤ 1 |" in text
     assert "| `moorings.lines.<i>.length_m` | number | required |" in text
+
+
+def test_scene_reference_keeps_the_notes_of_every_schema_module(no_taichi):
+    """The keys' notes come from the ``#:`` comments of each module that defines scene
+    models (the structure's, the moorings' and the run's), not of schema.py alone."""
+    text = reference.render()
+    for key, words in {"cage.meshes_around": "virtual meshes around",
+                       "moorings.safety_factor": "a run warns when",
+                       "solver.spectral_radius": "spectral radius"}.items():
+        row = next(line for line in text.splitlines() if line.startswith(f"| `{key}` |"))
+        note = row.strip().strip("|").split("|")[-1].strip()
+        assert words in note, row

@@ -17,12 +17,22 @@ import annotated_types as at
 from pydantic import BaseModel
 from pydantic_core import PydanticUndefined
 
-from . import schema
+from . import mooring_schema, run_schema, schema
+
+#: the modules whose classes make up the scene (their ``#:`` comments are the keys' notes)
+SCHEMA_MODULES = (schema, mooring_schema, run_schema)
 
 
 def _comments() -> dict[tuple[str, str], str]:
-    """(class, field) → the ``#:`` comment lines above the field and its inline comment."""
-    src = inspect.getsource(schema)
+    """(class, field) → the ``#:`` comment lines above the field and its inline comment, from
+    every module that defines scene models."""
+    out: dict[tuple[str, str], str] = {}
+    for module in SCHEMA_MODULES:
+        out.update(_module_comments(inspect.getsource(module)))
+    return out
+
+
+def _module_comments(src: str) -> dict[tuple[str, str], str]:
     lines = src.splitlines()
     out: dict[tuple[str, str], str] = {}
     for node in ast.walk(ast.parse(src)):
@@ -150,7 +160,8 @@ def render() -> str:
         "# Scene reference",
         "",
         "Every key of a scene file with its type, default and allowed values, generated from "
-        "`taichi_cage/scene/schema.py` by `python -m taichi_cage.scene.reference` "
+        "`taichi_cage/scene/schema.py` (with `mooring_schema.py` and `run_schema.py`) by "
+        "`python -m taichi_cage.scene.reference` "
         "(`tests/test_docs.py` fails when this file and the schema differ). Keys are "
         "dotted as in `--set` and in a sweep's `set`/`vary`; `<i>` is a list index, `<name>` "
         "a name you choose. SI units, named in each key. A value out of range stops the run "

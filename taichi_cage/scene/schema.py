@@ -10,11 +10,27 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import Field, field_validator, model_validator
 
-
-class Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, validate_assignment=True)
+from .mooring_schema import (  # noqa: F401  (re-exported: one import path for scene models)
+    Anchor,
+    Attachment,
+    Bridle,
+    FloatingBody,
+    LinePoint,
+    LineType,
+    MooringLine,
+    Moorings,
+)
+from .run_schema import (  # noqa: F401
+    IMPLICIT_DT_PERIOD_FRACTION,
+    IMPLICIT_DT_S,
+    TRANSIENT_KINDS,
+    Limits,
+    Output,
+    Solver,
+)
+from .strict import Strict
 
 
 class Seabed(Strict):
@@ -434,241 +450,6 @@ class Hydrodynamics(Strict):
     #: recovers with distance relative to the layer's depth, Løland 1991's free wake with
     #: Schlichting's plane-wake viscosity; docs/physics.md §6.4)
     wake: Literal["chained", "recovering"] = "chained"
-
-
-# ------------------------------------------------------------------------------- moorings
-class LineType(Strict):
-    """Properties of a mooring line (per unstretched metre). Unset keys come from the preset:
-
-    * ``studless_chain`` (nominal link diameter d): mass in air 19.9e3 d² kg/m, EA
-      0.854e8 d² kN (OrcaFlex line-type wizard / Vicinay and Ramnäs catalogues, studless
-      chain), steel 7850 kg/m³ (so weight in water 0.87 × weight in air); drag on the nominal
-      diameter C_n = 2.4, C_t = 1.15 and added mass C_a = 1 (DNV-OS-E301 Ch.2 Sec.2 Table,
-      as 004 Table 4).
-    * ``rope``: solid circular section of ``density_kg_m3`` (PE 940 by default, like the
-      cage's ropes) and EA of the 60 % × 60 % effective area/modulus rule of 000 (PE 1.22 GPa);
-      C_n = 1.2, C_t = 0.1 (docs/physics.md §5.6), C_a = 1 (circular cylinder, potential flow).
-    * ``model_line_001``: 001's model mooring line, Ø 1.2 mm, T = 343.83 ε² + 79.14 ε N
-      (001 eq. 27); 001 gives no material: nylon, 1140 kg/m³ (Morton & Hearle), rope drag.
-
-    Strength: ``minimum_breaking_load_N`` (MBL) if given; else a studless chain's MBL from
-    its ``grade`` by the DNV-OS-E302 / ISO 1704 formula (see ``build.mooring.chain_mbl_N``);
-    a rope or 001's model line has none unless the scene gives it (its utilisation is then
-    not reported, and the summary warns).
-    """
-
-    preset: Literal["studless_chain", "rope", "model_line_001"] = "studless_chain"
-    #: nominal diameter: drag and seabed contact width (chain: the link's bar diameter)
-    diameter_m: float | None = Field(None, gt=0, lt=2.0)
-    #: mass in air per metre; or give ``submerged_mass_kg_m`` (mass in water, 004 Table 4)
-    mass_kg_m: float | None = Field(None, gt=0, lt=1e5)
-    submerged_mass_kg_m: float | None = Field(None, gt=0, lt=1e5)
-    #: material density: the displaced volume per metre is mass / density
-    density_kg_m3: float | None = Field(None, gt=0, lt=30000)
-    axial_stiffness_N: float | None = Field(None, gt=0, lt=1e13)
-    #: quadratic term of a nonlinear law T = EA ε + EA₂ ε² (001: EA₂ = 343.83 N)
-    quadratic_stiffness_N: float | None = Field(None, ge=0, lt=1e13)
-    normal_cd: float | None = Field(None, ge=0, lt=10)
-    tangential_cd: float | None = Field(None, ge=0, lt=10)
-    added_mass_coefficient: float | None = Field(None, ge=0, lt=10)
-    #: structural damping of the line's segments as a fraction ζ of a segment's critical
-    #: axial damping (BA = ζ · 2 l sqrt(EA m) per segment of length l, mass m per metre; as
-    #: MoorDyn's negative BA, Hall 2015): numerical, it takes out the axial chatter of stiff,
-    #: light lines in transients; 0 = none
-    internal_damping_ratio: float = Field(0.0, ge=0, le=1)
-    #: minimum breaking load; None = the chain grade's (ropes: none)
-    minimum_breaking_load_N: float | None = Field(None, gt=0, lt=1e10)
-    #: studless chain grade for its MBL: offshore grades R3, R3S, R4, R4S, R5 (DNV-OS-E302
-    #: Ch.2 Sec.2) or ISO 1704 grades 2 and 3 (ships' chain cable)
-    grade: Literal["R3", "R3S", "R4", "R4S", "R5", "2", "3"] = "R3"
-
-    @field_validator("grade", mode="before")
-    @classmethod
-    def _grade_text(cls, v):
-        return str(v) if isinstance(v, int) and not isinstance(v, bool) else v
-
-
-class Anchor(Strict):
-    """A fixed node: ``position_m`` ([x, y] puts it on the seabed, [x, y, z] anywhere), or
-    ``radius_m`` and ``angle_deg`` about ``moorings.centre_m`` (on the seabed)."""
-
-    position_m: list[float] | None = Field(None, min_length=2, max_length=3)
-    radius_m: float | None = Field(None, gt=0, lt=1e5)
-    angle_deg: float = Field(0.0, ge=-360, le=360)
-
-
-class Attachment(Strict):
-    """Where a line's top is fastened: the structure node of ``node_set`` (e.g.
-    ``upper_rim.tube0``; ``collar.outer`` once the floating collar exists) nearest in angle
-    to ``angle_deg`` about the set's centre; the floating ``body``; or a point
-    ``position_m`` (a fixed node)."""
-
-    node_set: str | None = None
-    angle_deg: float = Field(0.0, ge=-360, le=360)
-    body: bool = False
-    position_m: list[float] | None = Field(None, min_length=3, max_length=3)
-
-
-class Bridle(Strict):
-    """Two or more legs from the line's top (a free bridle node) to structure nodes."""
-
-    legs: list[Attachment] = Field(min_length=2, max_length=16)
-    leg_length_m: float = Field(gt=0, lt=1e5)
-    leg_segments: int = Field(2, ge=1, le=1000)
-    #: leg line type (a key of ``moorings.line_types``); default: the line's own
-    line_type: str | None = None
-
-
-class LinePoint(Strict):
-    """A buoy (``buoy``: net buoyancy) or clump weight (``clump``: weight in water) on the
-    line, at the node nearest ``distance_m`` (unstretched, from the anchor)."""
-
-    kind: Literal["buoy", "clump"]
-    distance_m: float = Field(ge=0, lt=1e5)
-    #: net buoyancy (buoy) or weight in water (clump), positive
-    net_force_N: float = Field(gt=0, lt=1e9)
-    #: body density: required for a buoy; a clump is steel (7850 kg/m³) unless given
-    density_kg_m3: float | None = Field(None, gt=0, lt=30000)
-    #: sphere drag C_d (subcritical sphere ≈ 0.5, DNV-RP-C205 Table 6-1 / Hoerner)
-    drag_coefficient: float = Field(0.5, ge=0, lt=5)
-
-
-class MooringLine(Strict):
-    name: str | None = Field(None, pattern=r"^[A-Za-z0-9_]+$")
-    #: a key of ``moorings.line_types``
-    line_type: str
-    length_m: float = Field(gt=0, lt=1e5)
-    segments: int = Field(20, ge=1, le=5000)
-    anchor: Anchor
-    fairlead: Attachment | None = None
-    bridle: Bridle | None = None
-    points: list[LinePoint] = Field(default_factory=list, max_length=100)
-
-
-class FloatingBody(Strict):
-    """A point body to moor without a cage (e.g. 004's semi-submersible cage + turbine):
-    mass, displaced volume, sphere-drag area C_d A and added mass C_a ρ V (sphere, potential
-    flow: 0.5). With ``waterplane_area_m2`` the body gets the heave stiffness ρ g A_wp of a
-    surface-piercing hull: its buoyancy sits on a float node at the still-water surface above
-    the body, joined to it by a rigid link. ``steady_load_N``: a mean environmental load (wind
-    thrust, mean drift) held constant on the body (see ``build.mooring``)."""
-
-    position_m: list[float] = Field(min_length=3, max_length=3)
-    mass_kg: float = Field(gt=0, lt=1e12)
-    volume_m3: float = Field(ge=0, lt=1e10)
-    cda_m2: float = Field(0.0, ge=0, lt=1e6)
-    added_mass_coefficient: float = Field(0.5, ge=0, lt=10)
-    waterplane_area_m2: float | None = Field(None, gt=0, lt=1e6)
-    steady_load_N: list[float] | None = Field(None, min_length=3, max_length=3)
-    fixed: bool = False
-
-
-class Moorings(Strict):
-    """Mooring lines of lumped masses (see ``build.mooring``)."""
-
-    #: centre for anchors given by radius and angle (default: the body, else the origin)
-    centre_m: list[float] | None = Field(None, min_length=2, max_length=2)
-    line_types: dict[str, LineType] = Field(default_factory=dict)
-    lines: list[MooringLine] = Field(default_factory=list, max_length=1000)
-    body: FloatingBody | None = None
-    #: a run warns when a line's MBL / largest tension falls below this. Default 1.67: API RP
-    #: 2SK (3rd ed.) intact condition, dynamic analysis (tension limit 60 % of MBL; 2.0 for a
-    #: quasi-static analysis)
-    safety_factor: float = Field(1.67, ge=1, le=100)
-
-
-#: solver kinds whose clock is physical time (the others solve for the current's steady state)
-TRANSIENT_KINDS = ("rk4", "symplectic_euler", "implicit")
-#: the implicit solver's default time step: this fraction of the wave period (regular waves;
-#: the peak period of an irregular sea), or IMPLICIT_DT_S without waves
-IMPLICIT_DT_PERIOD_FRACTION = 0.01
-IMPLICIT_DT_S = 0.01
-
-
-class Solver(Strict):
-    #: steady: the current's equilibrium (relaxation: FIRE dynamic relaxation); rk4 and
-    #: symplectic_euler: explicit transients; implicit: generalized-α transient
-    kind: Literal["steady", "relaxation", "rk4", "symplectic_euler", "implicit"] = "steady"
-    #: transient time step (002 uses RK4 with 5e-5 s); steady solver ignores it. Implicit
-    #: runs without the key take 1/100 of the wave period (Scene._implicit_dt)
-    dt_s: float = Field(5e-5, gt=0, lt=1.0)
-    #: implicit: generalized-α's spectral radius at infinite frequency ρ∞ (1: no numerical
-    #: dissipation; 0, the default: the unresolved modes — twines' and lines' axial ones —
-    #: annihilated in one step; docs/physics.md §13.8)
-    spectral_radius: float = Field(0.0, ge=0, le=1)
-    #: implicit: a step's Newton iterations stop when every free node's residual is below
-    #: this fraction of its load scale (weight, buoyancy, fluid load, inertia, spring tensions)
-    step_rtol: float = Field(1e-3, gt=0, lt=1)
-    t_end_s: float = Field(60.0, gt=0, lt=1e6)
-    #: seconds over which the current ramps up in transient runs (avoids an impulsive start)
-    ramp_s: float = Field(5.0, ge=0, lt=1e5)
-    #: transients: start from the undeformed structure (``rest``: current and waves ramp up
-    #: together) or from the steady state in the current (``steady``: solved first with the
-    #: steady solver's settings; then only the waves ramp up over ramp_s)
-    start_from: Literal["rest", "steady"] = "rest"
-    #: steady state (dynamic relaxation): stop when the largest out-of-balance force on a free
-    #: node is below residual_tol_N and the volume changed by less than volume_tol (relative)
-    #: over the last check interval
-    residual_tol_N: float = Field(1.0, gt=0, lt=1e6)
-    volume_tol: float = Field(1e-5, gt=0, lt=1)
-    max_iterations: int = Field(200000, ge=10, le=100_000_000)
-    check_interval: int = Field(500, ge=1, le=1_000_000)
-    #: how often the shielding factors are recomputed from the deformed geometry (iterations or
-    #: steps)
-    shielding_interval: int = Field(2000, ge=1, le=10_000_000)
-    #: steady solver: water damping of the relaxation's pseudo motion, as this multiple of the
-    #: drag's sensitivity to velocity (see solvers.relaxation.FireIntegrator.reset; numerical,
-    #: the balance does not depend on it). With 100 the coarse egg-net case at 0.3 m/s
-    #: converges, with 0 its streaming egg net flutters; 1000 overdamps (creeps)
-    relax_drag_velocity_scale: float = Field(100.0, ge=0, le=1e5)
-    #: steady (Newton) solver, docs/physics.md §13.7: stop when every free node's residual
-    #: force is below residual_rtol × its own load scale (weight + buoyancy + drag) and the
-    #: largest node displacement of the last step below displacement_tol_m; ``absolute``: the
-    #: largest residual below residual_tol_N instead of the relative test
-    stop: Literal["relative", "absolute"] = "relative"
-    residual_rtol: float = Field(1e-6, gt=0, lt=1)
-    displacement_tol_m: float = Field(1e-6, gt=0, lt=1)
-    max_newton_steps: int = Field(2000, ge=1, le=1_000_000)
-    #: pseudo-transient continuation (backward Euler on the physical masses and the water's
-    #: drag damping, one Newton step per pseudo step; Kelley & Keyes 1998): first step, growth
-    #: after a step that lowered the residual, largest step [s]
-    pseudo_dt_initial_s: float = Field(0.05, gt=0, lt=1e6)
-    pseudo_dt_growth: float = Field(1.6, gt=1, le=10)
-    pseudo_dt_max_s: float = Field(1000.0, gt=0, le=1e9)
-    #: steady (Newton): balances solved again with the shielding factors of the previous
-    #: balanced shape (the first uses the initial shape's)
-    shielding_refreshes: int = Field(3, ge=0, le=100)
-    #: slack-spring regularisation: compressed netting/rope keeps this fraction of its axial
-    #: stiffness (0 = pure tension-only); 1e-5 moves the 002 volume ratios by < 0.1 pp
-    slack_stiffness_fraction: float = Field(1e-5, ge=0, le=1)
-    #: every initial position multiplied by (1 + this × a seeded standard normal): a check
-    #: that an answer does not hang on the last bits of its input (as on another CPU);
-    #: 1e-9 in the README's round-off study
-    initial_perturbation: float = Field(0.0, ge=0, le=1e-3)
-    perturbation_seed: int = Field(0, ge=0, le=2**32 - 1)
-    #: stop when speeds or displacements exceed these (divergence guard)
-    max_speed_m_s: float = Field(50.0, gt=0)
-    threads: int | None = Field(None, ge=1, le=256)
-
-
-class Output(Strict):
-    #: intermediate VTK snapshots (plus initial, final), spread over the whole run
-    snapshots: int = Field(5, ge=0, le=100000)
-    progress_interval_s: float = Field(5.0, gt=0)  # wall seconds between progress lines
-    render: bool = False
-    #: steady runs: also the statistics (max, mean) of the line tensions over the relaxation's
-    #: iterations (a path of the numerical method, not of time: off by default)
-    steady_statistics: bool = False
-
-
-class Limits(Strict):
-    """Sane bounds checked before anything is allocated (estimates from the scene's keys);
-    raise one to run a larger case on purpose (``--set limits.max_nodes=...``)."""
-
-    max_nodes: int = Field(2_000_000, ge=1)
-    max_memory_GB: float = Field(16.0, gt=0)  # estimated host memory of the model and system
-    max_steps: float = Field(1e9, gt=0)  # time steps (transient) or iterations (steady)
-    max_output_GB: float = Field(5.0, gt=0)  # estimated size of the snapshots
 
 
 class Scene(Strict):
