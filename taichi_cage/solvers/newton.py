@@ -46,7 +46,7 @@ import scipy.sparse.linalg as spla
 from scipy.spatial import cKDTree
 
 from ..components import Component
-from ..physics.forces.contact import ONSET, onset_array
+from ..physics.forces.contact import ONSET
 from ..physics.forces.drag import drag_velocity_sensitivity
 from ..physics.forces.springs import spring_geometry
 from ..physics.shielding import update_shielding
@@ -289,8 +289,7 @@ class NewtonSolver:
         nets touch, GMRES preconditioned by it (:func:`_gmres`): the assembled tangent
         holds the panels' normals and edge-blend weights fixed, the force does not; and if
         the LU's step pulls slack tension-only springs taut, the step is that of their taut
-        branch (:meth:`_taut_branch`), and a contact pair it drives into the penalty layer
-        takes the law's secant over the step (:meth:`_contact_secant`). None if A
+        branch (:meth:`_taut_branch`). None if A
         is singular even with the pseudo-time terms. (Keeping a factorisation over several
         steps as the preconditioner was measured on the egg-net cage: the extra GMRES
         iterations cost what the saved factorisations did.)"""
@@ -416,10 +415,8 @@ class NewtonSolver:
             return None
         width = ONSET * cs.thickness
         k = k_near[q, slot]
-        push0, slope0 = onset_array(p0, width)
-        push1, _ = onset_array(p1, width)
-        secant = k * (push1 - push0) / np.where(deeper, p1 - p0, 1.0)
-        more = np.where(deeper, secant - k * slope0, 0.0)
+        secant = k * (_push(p1, width) - _push(p0, width)) / np.where(deeper, p1 - p0, 1.0)
+        more = np.where(deeper, secant - k * _push_slope(p0, width), 0.0)
         use = more > 0.0
         if not np.any(use):
             return None
@@ -477,6 +474,16 @@ class NewtonSolver:
         own = o.gravity * (m.mass_kg + o.water_density * m.volume_m3)
         scale = (own + np.linalg.norm(hydro, axis=1))[self.tangent.free]
         return np.maximum(scale, 1e-9 * max(float(scale.max(initial=0.0)), 1e-12))
+
+
+def _push(pen: np.ndarray, width: float) -> np.ndarray:
+    """The penalty's push measure (numpy twin of contact.onset, for the step's secant)."""
+    return np.where(pen > width, pen - 0.5 * width,
+                    np.where(pen > 0.0, 0.5 * pen * pen / width, 0.0))
+
+
+def _push_slope(pen: np.ndarray, width: float) -> np.ndarray:
+    return np.where(pen > width, 1.0, np.where(pen > 0.0, pen / width, 0.0))
 
 
 def _max_residual(f: np.ndarray) -> float:

@@ -81,14 +81,6 @@ def onset(pen, width):
     return push, slope
 
 
-def onset_array(pen: np.ndarray, width: float) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`onset` on arrays (the Newton step's secant of the law, solvers/newton.py)."""
-    push = np.where(pen > width, pen - 0.5 * width,
-                    np.where(pen > 0.0, 0.5 * pen * pen / width, 0.0))
-    slope = np.where(pen > width, 1.0, np.where(pen > 0.0, pen / width, 0.0))
-    return push, slope
-
-
 @ti.func
 def soft_at_least_one(total):
     """max(total, 1) rounded off over ±BLEND_ROUNDING (C¹): the blend normaliser, so that a
