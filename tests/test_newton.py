@@ -10,7 +10,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import scipy.sparse as sp
 from sim_helpers import simulation
 from test_contact import _two_panels
 
@@ -355,48 +354,3 @@ def test_gmres_keeps_its_corrections_when_a_product_is_not_finite():
     x, converged, used = _gmres(product, lambda r: r, rhs, np.zeros(8), 10)
     assert not converged and used == 2 and np.all(np.isfinite(x))
     assert np.linalg.norm(rhs - a @ x) < np.linalg.norm(rhs)
-
-
-@pytest.mark.parametrize("start_mm,end_mm", [(-3.0, 6.0), (-3.0, 20.0), (1.0, 9.0)])
-def test_a_step_into_the_contact_layer_sees_the_force_at_its_end(start_mm, end_mm):
-    """A node of the upper (egg) panel moved straight down from ``start_mm`` to ``end_mm``
-    of penetration into the lower panel's 50 mm layer (onset 12.5 mm: inside it, past it,
-    and from a light press): the step matrix with the contact secant (``_contact_secant``)
-    predicts the change of the contact force on the node over the step (the law's secant,
-    normal and blend held: exact on a flat panel), where the tangent at the start predicts
-    nothing (outside the layer) or a fraction of it."""
-    from test_contact import _contact_force_along, _system
-
-    import taichi_cage.solvers.newton as newton
-
-    thickness = 0.05
-    model, low, up = _two_panels(0.5, mass=0.2)
-    node = int(up[2, 2])
-    sysm = _system(model, thickness=thickness, depth=0.3, stiffness=2e4, gravity=0.0)
-    top = float(model.position_m[low.ravel(), 2].max())
-    start = model.position_m[node].copy()
-    start[2] = top + thickness - 1e-3 * start_mm
-    end = start.copy()
-    end[2] = top + thickness - 1e-3 * end_mm
-    f0, f1 = _contact_force_along(sysm, model, node, start, end, 2)
-    x0 = model.position_m.copy()
-    x0[node] = start
-    sysm.set_state(x0)
-    sysm.contact.build(sysm.x)
-    solver = newton.NewtonSolver()
-    solver.sim, solver.tangent = sysm, Tangent(sysm)
-    tangent = solver.tangent.step_matrix(np.zeros(solver.tangent.n_dof))
-    step = np.zeros_like(x0)
-    step[node] = end - start
-    r, c, v = solver.tangent._contact_entries()
-    contact = -sp.csr_matrix((v, (r, c)), shape=tangent.shape)
-    secant = solver._contact_secant(step)
-    assert secant is not None
-    dof = 3 * int(solver.tangent.node_dof[node])
-    s = solver.tangent.free_vector(step)
-    predicted = -((contact + secant) @ s)[dof:dof + 3]
-    tangent_only = -(contact @ s)[dof:dof + 3]
-    change = f1 - f0
-    assert abs(change[2]) > 1.0  # the push is really in play
-    assert np.allclose(predicted, change, rtol=1e-6, atol=1e-9 * abs(change[2]))
-    assert abs(tangent_only[2]) < 0.9 * abs(change[2])

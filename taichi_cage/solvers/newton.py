@@ -46,7 +46,6 @@ import scipy.sparse.linalg as spla
 from scipy.spatial import cKDTree
 
 from ..components import Component
-from ..physics.forces.contact import ONSET
 from ..physics.forces.drag import drag_velocity_sensitivity
 from ..physics.forces.springs import spring_geometry
 from ..physics.shielding import update_shielding
@@ -308,9 +307,6 @@ class NewtonSolver:
         if extra is not None:
             rhs = rhs + offset
             dx = lu.solve(rhs)
-        secant = self._contact_secant(self.tangent.node_array(dx))
-        if secant is not None:
-            extra = secant if extra is None else extra + secant
         product = self._difference_product(x, f, diag, extra)
         dx, _converged, iterations = _gmres(product, lu.solve, rhs, dx)
         self.krylov_iterations += iterations
@@ -379,51 +375,6 @@ class NewtonSolver:
         axial = k[:, None, None] * e[:, :, None] * e[:, None, :]
         return self.tangent.axial_step_matrix(axial), self.tangent.free_vector(pull)
 
-    def _contact_secant(self, step: np.ndarray) -> sp.csr_matrix | None:
-        """The step matrix's change that gives each contact pair the step drives deeper into
-        the penalty layer the secant stiffness of its law over that step instead of the
-        tangent at the present state; None where no pair needs it.
-
-        The push sets in quadratically (contact.onset), so a pair just touching, or not yet
-        in the layer, has little or no stiffness in the tangent, and Newton's step drives it
-        far in: the force there is many times what the tangent predicted. On the egg-net cage
-        at 0.6 m/s without sinkers (egg net shielding) one cage-net node pressing lightly on
-        an egg-net panel near the surface was pushed 500 N deep at every Δτ above 0.05 s;
-        every such step was rejected and Δτ held there for 3000 steps while the heavy bottom
-        net crawled. The secant k (push(p₁) − push(p₀))/(p₁ − p₀) over the predicted
-        penetrations p₀ → p₁ is the stiffness the pair shows over the step (a secant step of
-        its law, as the taut branch is for slack bars, :meth:`_taut_branch`). A pair that
-        does not go deeper keeps its tangent, and at a balance (no step) nothing changes, so
-        the balance solved for is the law's own."""
-        cs = self.sim.contact
-        cs.approach(self.sim.state.x)
-        k_near = cs.near_k.to_numpy()
-        q, slot = np.nonzero(k_near > 0.0)
-        if not len(q):
-            return None
-        d0 = cs.near_d.to_numpy()[q, slot]
-        n = cs.pair_n.to_numpy()[q, slot]
-        lam = cs.pair_l.to_numpy()[q, slot]
-        verts = cs.tri.to_numpy()[cs.cand.to_numpy()[q, slot]]
-        side = cs.side.to_numpy()[q]
-        # the signed distance's change: the node's move less the plane's at the projection
-        rel = step[q] - np.einsum("pv,pvc->pc", lam, step[verts])
-        p0 = cs.thickness - d0
-        p1 = p0 - side * np.einsum("pc,pc->p", n, rel)
-        deeper = (p1 > p0) & (p1 > 0.0)
-        if not np.any(deeper):
-            return None
-        width = ONSET * cs.thickness
-        k = k_near[q, slot]
-        secant = k * (_push(p1, width) - _push(p0, width)) / np.where(deeper, p1 - p0, 1.0)
-        more = np.where(deeper, secant - k * _push_slope(p0, width), 0.0)
-        use = more > 0.0
-        if not np.any(use):
-            return None
-        r, c, v = self.tangent.pair_entries(q[use], slot[use], more[use])
-        n_dof = self.tangent.n_dof
-        return -sp.csr_matrix((v, (r, c)), shape=(n_dof, n_dof))
-
     def _contact_filter(self, x: np.ndarray, dx: np.ndarray) -> np.ndarray:
         """Shorten the step of each contact node that may meet the other net in this step to
         at most ``contact_step``. A node may not where its nearest node of the other net is
@@ -474,16 +425,6 @@ class NewtonSolver:
         own = o.gravity * (m.mass_kg + o.water_density * m.volume_m3)
         scale = (own + np.linalg.norm(hydro, axis=1))[self.tangent.free]
         return np.maximum(scale, 1e-9 * max(float(scale.max(initial=0.0)), 1e-12))
-
-
-def _push(pen: np.ndarray, width: float) -> np.ndarray:
-    """The penalty's push measure (numpy twin of contact.onset, for the step's secant)."""
-    return np.where(pen > width, pen - 0.5 * width,
-                    np.where(pen > 0.0, 0.5 * pen * pen / width, 0.0))
-
-
-def _push_slope(pen: np.ndarray, width: float) -> np.ndarray:
-    return np.where(pen > width, 1.0, np.where(pen > 0.0, pen / width, 0.0))
 
 
 def _max_residual(f: np.ndarray) -> float:
