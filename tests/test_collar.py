@@ -12,9 +12,10 @@ import pytest
 
 from taichi_cage.build import build_structure
 from taichi_cage.components import Component
+from taichi_cage.output.metrics import collar_motions
 from taichi_cage.output.snapshots import read_snapshot
 from taichi_cage.physics.forces.wetting import SURFACE_BAND_M
-from taichi_cage.run import collar_motions, run_scene
+from taichi_cage.run import run_scene
 from taichi_cage.scene import scene_from_dict
 
 RHO, G = 1025.0, 9.81  # sea water, docs/physics.md §1.2
@@ -193,7 +194,7 @@ def test_free_collar_heaves_and_pitches_with_a_long_wave(tmp_path, floating):
     dynamic part of the response is ~0.04 % here: this checks the surface following, not
     the collar's inertia), the mean heave at the still-water equilibrium within 1 mm (0.2 %
     of the wave's amplitude), the horizontal motion bounded (orbital, plus a slow drift)."""
-    from taichi_cage.run import _plane_slopes
+    from taichi_cage.output.metrics import _plane_slopes
     from taichi_cage.scene.options import sea_for
 
     _, _, still, _, _ = floating

@@ -181,7 +181,7 @@ def test_collar_under_water_is_flagged():
     """The free collar's freeboard is its pipes' smallest top height above the surface: the
     built collar (centre lines at z = 0) has its smallest pipe's radius; pulled 1 m down it
     is under water, and that is a warning."""
-    from taichi_cage.run import collar_freeboard, collar_warnings
+    from taichi_cage.output.metrics import collar_freeboard, collar_warnings
 
     sc = scene_from_dict({"cage": {"meshes_around": 12, "meshes_deep": 4,
                                    "bottom_meshes_radial": 4, "upper_rim": {"free": True}}})

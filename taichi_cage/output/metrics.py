@@ -1,0 +1,174 @@
+"""What a deformed state and a run's time series say, as numbers: the collar's rigid-body
+motions and freeboard, depths of the nets' edges and the bottom centre, the moorings' line
+tensions, strength and anchor uplift, and the statistics of a transient's series (numpy
+only; :mod:`taichi_cage.run` writes them into ``summary.json``)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..scene import Scene
+
+
+def motion_direction(scene: Scene) -> np.ndarray:
+    """Horizontal unit vector the collar's pitch is measured along: the waves' direction of
+    travel, or the current's without waves."""
+    w = scene.waves
+    deg = scene.current.direction_deg if w.kind == "none" or w.direction_deg is None \
+        else w.direction_deg
+    d = math.radians(deg)
+    return np.array([math.cos(d), math.sin(d)])
+
+
+def _plane_slopes(p: np.ndarray) -> np.ndarray:
+    """Slopes (∂z/∂x, ∂z/∂y) of the least-squares plane z = c + a x + b y through points p."""
+    a = np.column_stack([np.ones(len(p)), p[:, 0], p[:, 1]])
+    coef, *_ = np.linalg.lstsq(a, p[:, 2], rcond=None)
+    return coef[1:]
+
+
+def collar_motions(model, x: np.ndarray, scene: Scene) -> dict:
+    """Rigid-body motions of a free collar from its pipes' centre-line nodes
+    (``collar.centreline``): heave, surge and sway, the mean displacement in z, x and y; pitch,
+    the rotation of the least-squares plane through the nodes about the horizontal axis normal
+    to the waves' (else the current's) direction, in degrees, positive when the side the water
+    flows towards rises. Empty without a free collar."""
+    nodes = model.node_sets.get("collar.centreline")
+    if nodes is None or len(nodes) < 3:
+        return {}
+    x0 = model.position_m[nodes]
+    xn = x[nodes]
+    mean = (xn - x0).mean(axis=0)
+    d = motion_direction(scene)
+    slope = float(_plane_slopes(xn) @ d)
+    slope0 = float(_plane_slopes(x0) @ d)
+    out = {"collar_heave_m": float(mean[2]), "collar_surge_m": float(mean[0]),
+           "collar_sway_m": float(mean[1]),
+           "collar_pitch_deg": math.degrees(math.atan(slope) - math.atan(slope0))}
+    board = collar_freeboard(model, x, scene)
+    if board is not None:
+        out["collar_freeboard_min_m"] = board
+    return out
+
+
+def collar_warnings(board: float | None) -> list[str]:
+    """A warning when the collar's smallest freeboard (:func:`collar_freeboard`) is negative:
+    a pipe's top under water (a floating collar that sinks has lost its reserve buoyancy)."""
+    if board is None or board >= 0:
+        return []
+    return [f"the collar goes under water: a pipe's top reaches {-board:.3g} m below the "
+            "surface (collar_freeboard_min_m)"]
+
+
+def collar_freeboard(model, x: np.ndarray, scene: Scene) -> float | None:
+    """Smallest height of a collar pipe's top above the still-water surface (centre-line
+    node z + pipe radius), over every tube; negative: that pipe is under water."""
+    tubes = scene.cage.upper_rim.tubes
+    board = None
+    for t, tube in enumerate(tubes):
+        nodes = model.node_sets.get(f"collar.tube{t}")
+        if nodes is None or not len(nodes):
+            continue
+        b = float(x[nodes, 2].min()) + tube.tube_diameter_m / 2
+        board = b if board is None else min(board, b)
+    return board
+
+
+def metrics(model, x: np.ndarray, scene: Scene) -> dict:
+    """Geometry metrics of a deformed state (numpy only)."""
+    out: dict = collar_motions(model, x, scene)
+    disp = np.linalg.norm(x - model.position_m, axis=1)
+    out["max_displacement_m"] = float(disp.max()) if len(disp) else 0.0
+    sets = model.node_sets
+    if "bottom_net.centre" in sets:
+        out["bottom_centre_depth_m"] = float(-x[sets["bottom_net.centre"], 2].mean())
+    if "lower_rim.all" in sets:
+        rim = x[sets["lower_rim.all"]]
+        out["lower_rim_depth_min_m"] = float(-rim[:, 2].max())
+        out["lower_rim_depth_max_m"] = float(-rim[:, 2].min())
+        out["lower_rim_offset_m"] = float(rim[:, 0].mean() - model.position_m[
+            sets["lower_rim.all"], 0].mean())
+    if "egg_net.lower_edge" in sets:
+        edge = sets["egg_net.lower_edge"]
+        d = scene.current.direction_deg * np.pi / 180
+        along = model.position_m[edge] @ np.array([np.cos(d), np.sin(d), 0.0])
+        # the end node(s): with the columns turned by half a column, two nodes share the end
+        tol = 1e-6 * max(float(np.ptp(along)), 1.0)
+        up = edge[along <= along.min() + tol]
+        down = edge[along >= along.max() - tol]
+        out["egg_net_bottom_depth_upstream_m"] = float(-x[up, 2].mean())
+        out["egg_net_bottom_depth_downstream_m"] = float(-x[down, 2].mean())
+        out["egg_net_bottom_depth_min_m"] = float(-x[edge, 2].max())
+    if "cage_net.lower_edge" in sets:
+        edge = x[sets["cage_net.lower_edge"]]
+        out["cage_lower_edge_depth_min_m"] = float(-edge[:, 2].max())
+    return out
+
+
+def mooring_summary(model, x: np.ndarray, rows: list[dict], slack: float,
+                    discard_s: float | None, statistics: bool = True) -> dict:
+    """Per line: the final fairlead/anchor tension and, with ``statistics``, their max and
+    mean over the sampled rows (transients: after ``discard_s``, the ramp-up; a steady run's
+    rows are the relaxation's iterations, so only when asked); the body's final position;
+    ``strength``: every line's largest tension (the final state's segments and, for
+    transients, the time series' maxima), MBL, utilisation and safety factor; ``anchor_uplift_N``
+    of every seabed anchor (largest over the kept rows, or final)."""
+    from ..build.mooring import anchor_uplifts, body_columns, end_tensions, line_strength
+
+    final = end_tensions(model, x, slack)
+    kept = rows if discard_s is None else [r for r in rows if r.get("time_s", 0.0) > discard_s]
+    lines: dict = {}
+    series_max: dict = {}
+    for key, value in final.items():
+        kind, _, rest = key.partition("_tension_")
+        name = rest[:-2]  # strip "_N"
+        series = np.array([r[key] for r in kept if key in r], float)
+        entry = lines.setdefault(name, {})
+        entry[f"{kind}_tension_N"] = value
+        if len(series) and discard_s is not None:
+            series_max[key] = float(series.max())
+        if len(series) and statistics:
+            entry[f"{kind}_tension_max_N"] = float(series.max())
+            entry[f"{kind}_tension_mean_N"] = float(series.mean())
+    uplift = anchor_uplifts(model, x, slack)
+    for key in list(uplift):
+        if discard_s is not None:
+            uplift[key] = max([uplift[key]] + [r[key] for r in kept if key in r])
+    out = {"lines": lines, **body_columns(model, x),
+           "strength": line_strength(model, x, slack, series_max)}
+    if uplift:
+        out["anchor_uplift_N"] = {k[len("anchor_uplift_"):-2]: v for k, v in uplift.items()}
+    return out
+
+
+#: time-series columns summarised by :func:`time_statistics`, and the prefixes of the columns
+#: that some scenes add (mooring tensions, the floating body's position)
+STATISTIC_COLUMNS = ("volume_m3", "drag_x_N", "drag_z_N", "max_tension_N", "collar_heave_m",
+                     "collar_surge_m", "collar_sway_m", "collar_pitch_deg",
+                     "collar_freeboard_min_m")
+STATISTIC_PREFIXES = ("fairlead_tension_", "anchor_tension_", "leg_tension_", "body_",
+                      "anchor_uplift_")
+
+
+def time_statistics(rows: list[dict], discard_s: float, volume_initial: float | None) -> dict:
+    """Mean, min, max and standard deviation of the sampled series after the ramp-up
+    (``time_s > discard_s``), with the volume also as a ratio of the initial volume."""
+    kept = [r for r in rows if r.get("time_s", 0.0) > discard_s]
+    out: dict = {"from_s": discard_s, "samples": len(kept)}
+    if not kept:
+        return out
+    extra = [k for k in kept[0] if k.startswith(STATISTIC_PREFIXES)]
+    for key in (*STATISTIC_COLUMNS, *extra):
+        if key == "volume_m3" and not volume_initial:
+            continue  # no cage: no volume
+        v = np.array([r[key] for r in kept if key in r], float)
+        if len(v):
+            out[key] = {"mean": float(v.mean()), "min": float(v.min()),
+                        "max": float(v.max()), "std": float(v.std())}
+    if "volume_m3" in out and volume_initial:
+        out["volume_ratio"] = {k: v / volume_initial for k, v in out["volume_m3"].items()
+                               if k != "std"} | {"std": out["volume_m3"]["std"] /
+                                                 volume_initial}
+    return out
