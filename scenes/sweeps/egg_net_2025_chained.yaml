@@ -8,6 +8,10 @@ groups:
   - name: egg_net_chained
     set:
       hydrodynamics.egg_net_shields: true
+      # a step rejected for a rise on a few contact nodes is solved again with those pairs
+      # on the penalty's secant (docs/physics.md §13.7): without it 0.6 m/s / 0 N stops at
+      # its step budget, Δτ held below 0.06 s by one contact pair
+      solver.contact_secant: true
       solver.threads: 1
       output.render: false
       output.snapshots: 0

@@ -101,7 +101,12 @@ class Tangent:
         if not len(q):
             z = np.zeros(0)
             return z.astype(np.int64), z.astype(np.int64), z
-        kq = k[q, slot]
+        return self.pair_entries(q, slot, k[q, slot])
+
+    def pair_entries(self, q: np.ndarray, slot: np.ndarray, kq: np.ndarray):
+        """(rows, cols, values) of ∂F/∂x of contact pairs (node q, candidate ``slot``) with
+        stiffness ``kq``, their normal and weights as the contact set holds them."""
+        cs = self.sim.contact
         n = cs.pair_n.to_numpy()[q, slot]
         w = cs.pair_w.to_numpy()[q, slot]
         lam = cs.pair_l.to_numpy()[q, slot]

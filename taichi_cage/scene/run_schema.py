@@ -70,6 +70,10 @@ class Solver(Strict):
     #: steady (Newton): balances solved again with the shielding factors of the previous
     #: balanced shape (the first uses the initial shape's)
     shielding_refreshes: int = Field(3, ge=0, le=100)
+    #: steady (Newton), nets in contact: a step rejected for a rise on a few contact nodes
+    #: is solved again once with the pairs it drove into the penalty layer on their law's
+    #: secant over the trial, before Δτ is halved (docs/physics.md §13.7)
+    contact_secant: bool = False
     #: slack-spring regularisation: compressed netting/rope keeps this fraction of its axial
     #: stiffness (0 = pure tension-only); 1e-5 moves the 002 volume ratios by < 0.1 pp
     slack_stiffness_fraction: float = Field(1e-5, ge=0, le=1)

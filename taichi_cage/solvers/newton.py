@@ -46,6 +46,7 @@ import scipy.sparse.linalg as spla
 from scipy.spatial import cKDTree
 
 from ..components import Component
+from ..physics.forces.contact import ONSET, onset_array
 from ..physics.forces.drag import drag_velocity_sensitivity
 from ..physics.forces.springs import spring_geometry
 from ..physics.shielding import update_shielding
@@ -89,6 +90,12 @@ FD_STEP = 1e-9
 #: 633 steps against 943, the egg scene's cage alone 997 against 742, the 000 moored cage
 #: 777 against 511)
 STRAIN_STEP = 0.03
+#: ``solver.contact_secant``: a rejected step whose rise sits on a few contact nodes (at
+#: most this fraction of the free nodes) is solved again once, with the pairs it drove into
+#: the penalty layer on their law's secant over the trial (the push sets in quadratically,
+#: so a pair just touching has little stiffness in the tangent and the step drives it far
+#: in), before Δτ is halved
+SECANT_NODES = 0.01
 #: smallest pseudo step before the solver gives up [s]
 PSEUDO_DT_MIN = 1e-8
 #: steps between time-series samples
@@ -147,6 +154,7 @@ class NewtonSolver:
             self.contact_panels = sim.contact.tri.to_numpy()[:sim.contact.nt]
         self.step, self.rejected = 0, 0
         self.factorisations, self.krylov_iterations, self.restarts = 0, 0, 0
+        self.secant_retries = 0
         self.dtau = cfg.pseudo_dt_initial_s
         self.rel, self.increment = math.inf, math.inf
         f, _ = self._forces()
@@ -188,6 +196,7 @@ class NewtonSolver:
                                   "factorisations": self.factorisations,
                                   "krylov_iterations": self.krylov_iterations,
                                   "restarts": self.restarts,
+                                  "contact_secant_retries": self.secant_retries,
                                   "worst_node": worst,
                                   "pseudo_dt_s": self.dtau,
                                   "shielding_last_change": change})
@@ -200,9 +209,11 @@ class NewtonSolver:
         norm = float(np.linalg.norm(f))
         v = np.zeros_like(f)
         mark_step, mark_resid = self.step, _max_residual(f)
+        secant, retried = None, False
         while self.step < cfg.max_newton_steps:
             diag = self.damp / self.dtau + self.mass / self.dtau**2
-            dx = self._linear_step(diag, x, f, f + self.mass * v / self.dtau)
+            dx = self._linear_step(diag, x, f, f + self.mass * v / self.dtau, secant)
+            secant = None
             x_new, f_new, hydro_new, norm_new, alpha = x, f, hydro, math.inf, 0.0
             if dx is not None and np.all(np.isfinite(dx)):
                 # no node moves more than one virtual mesh in a step (beyond that the tangent
@@ -221,14 +232,24 @@ class NewtonSolver:
                         break
             if not (math.isfinite(norm_new) and norm_new <= REJECT_GROWTH * norm):
                 sim.set_state(x)
-                self.dtau *= 0.5
                 self.rejected += 1
+                if cfg.contact_secant and not retried and self._contact_rise(f_new, norm):
+                    # the rise sits on contact pairs the step drove into the layer: the
+                    # same step again, those pairs on their law's secant over the trial
+                    secant = self._trial_secant(tangent.node_array(alpha * dx), f_new, norm)
+                    if secant is not None:
+                        retried = True
+                        self.secant_retries += 1
+                        continue
+                retried = False
+                self.dtau *= 0.5
                 if self.dtau < PSEUDO_DT_MIN:
                     return False, (f"pseudo step fell below {PSEUDO_DT_MIN:g} s at Newton "
                                    f"step {self.step}")
                 continue
             dx = alpha * dx
             self.step += 1
+            retried = False
             v = dx / self.dtau
             if float(f_new @ v) < 0.0:
                 v[:] = 0.0  # the pseudo motion stopped doing positive work
@@ -283,7 +304,8 @@ class NewtonSolver:
                 "relative_residual": float(rel[i]), "residual_N": float(resid[i])}
 
     def _linear_step(self, diag: np.ndarray, x: np.ndarray, f: np.ndarray,
-                     rhs: np.ndarray) -> np.ndarray | None:
+                     rhs: np.ndarray, secant: sp.spmatrix | None = None
+                     ) -> np.ndarray | None:
         """Solve A Δx = rhs, A = −∂F/∂x + diag, by one sparse LU of the assembled A and, where
         nets touch, GMRES preconditioned by it (:func:`_gmres`): the assembled tangent
         holds the panels' normals and edge-blend weights fixed, the force does not; and if
@@ -307,6 +329,8 @@ class NewtonSolver:
         if extra is not None:
             rhs = rhs + offset
             dx = lu.solve(rhs)
+        if secant is not None:
+            extra = secant if extra is None else extra + secant
         product = self._difference_product(x, f, diag, extra)
         dx, _converged, iterations = _gmres(product, lu.solve, rhs, dx)
         self.krylov_iterations += iterations
@@ -374,6 +398,63 @@ class NewtonSolver:
         np.add.at(pull, m.springs[:, 1], -(ea * strain)[:, None] * e)
         axial = k[:, None, None] * e[:, :, None] * e[:, None, :]
         return self.tangent.axial_step_matrix(axial), self.tangent.free_vector(pull)
+
+    def _contact_rise(self, f_new: np.ndarray, norm: float) -> bool:
+        """Whether a rejected trial's rise sits on a few nodes of the nets in contact: each
+        with a residual above the whole old ‖F‖, at most SECANT_NODES of the free nodes,
+        the rest within REJECT_GROWTH × ‖F‖."""
+        if not self.touching:
+            return False
+        r = np.linalg.norm(f_new.reshape(-1, 3), axis=1)
+        hot = r > norm
+        if not np.all(np.isfinite(r)) or not np.any(hot) or \
+                hot.sum() > SECANT_NODES * len(r) or not np.all(self.contact_nodes[hot]):
+            return False
+        return float(np.sqrt((r[~hot] ** 2).sum())) <= REJECT_GROWTH * norm
+
+    def _trial_secant(self, trial: np.ndarray, f_new: np.ndarray,
+                      norm: float) -> sp.csr_matrix | None:
+        """The step matrix's change that gives each contact pair of the rise's nodes, which
+        the rejected ``trial`` (per-node displacements) drove deeper into the penalty layer,
+        the secant of its law over the trial, k (ψ(p_t) − ψ(p₀))/(p_t − p₀), instead of its
+        tangent k ψ′(p₀) (``solver.contact_secant``; docs/physics.md §13.7). None where no
+        such pair is found."""
+        cs = self.sim.contact
+        cs.approach(self.sim.state.x)
+        k_near = cs.near_k.to_numpy()
+        q, slot = np.nonzero(k_near > 0.0)
+        if not len(q):
+            return None
+        hot = np.zeros(self.sim.n, bool)
+        r = np.linalg.norm(f_new.reshape(-1, 3), axis=1)
+        hot[np.flatnonzero(self.tangent.free)[r > norm]] = True
+        verts = cs.tri.to_numpy()[cs.cand.to_numpy()[q, slot]]
+        mine = hot[q] | hot[verts].any(axis=1)
+        q, slot, verts = q[mine], slot[mine], verts[mine]
+        if not len(q):
+            return None
+        d0 = cs.near_d.to_numpy()[q, slot]
+        n = cs.pair_n.to_numpy()[q, slot]
+        lam = cs.pair_l.to_numpy()[q, slot]
+        # the signed distance's change: the node's move less the plane's at the projection
+        rel = trial[q] - np.einsum("pv,pvc->pc", lam, trial[verts])
+        p0 = cs.thickness - d0
+        p1 = p0 - cs.side_of[q] * np.einsum("pc,pc->p", n, rel)
+        deeper = (p1 > p0) & (p1 > 0.0)
+        if not np.any(deeper):
+            return None
+        width = ONSET * cs.thickness
+        k = k_near[q, slot]
+        push0, slope0 = onset_array(p0, width)
+        push1, _ = onset_array(p1, width)
+        more = np.where(deeper, k * (push1 - push0) / np.where(deeper, p1 - p0, 1.0)
+                        - k * slope0, 0.0)
+        use = more > 0.0
+        if not np.any(use):
+            return None
+        rows, cols, vals = self.tangent.pair_entries(q[use], slot[use], more[use])
+        n_dof = self.tangent.n_dof
+        return -sp.csr_matrix((vals, (rows, cols)), shape=(n_dof, n_dof))
 
     def _contact_filter(self, x: np.ndarray, dx: np.ndarray) -> np.ndarray:
         """Shorten the step of each contact node that may meet the other net in this step to

@@ -81,6 +81,14 @@ def onset(pen, width):
     return push, slope
 
 
+def onset_array(pen: np.ndarray, width: float) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`onset` on arrays (the Newton step's secant of the law, solvers/newton.py)."""
+    push = np.where(pen > width, pen - 0.5 * width,
+                    np.where(pen > 0.0, 0.5 * pen * pen / width, 0.0))
+    slope = np.where(pen > width, 1.0, np.where(pen > 0.0, pen / width, 0.0))
+    return push, slope
+
+
 @ti.func
 def soft_at_least_one(total):
     """max(total, 1) rounded off over ±BLEND_ROUNDING (C¹): the blend normaliser, so that a
@@ -180,8 +188,14 @@ class ContactSet:
         self.pair_n = ti.Vector.field(3, real, (n, MAX_CANDIDATES))
         self.pair_w = ti.Vector.field(3, real, (n, MAX_CANDIDATES))
         self.pair_l = ti.Vector.field(3, real, (n, MAX_CANDIDATES))
+        # step prediction (Newton, :meth:`approach`): per candidate slot, in front of the
+        # panel or within the search depth behind it, the signed distance on q's side and
+        # the stiffness k × fade × s / blend the pair's push would have (0 elsewhere)
+        self.near_d = ti.field(real, (n, MAX_CANDIDATES))
+        self.near_k = ti.field(real, (n, MAX_CANDIDATES))
 
         runtime.upload(self.side, side)
+        self.side_of = np.asarray(side, float)  # fixed for the run (the Newton secant's use)
         runtime.upload(self.group, group)
         runtime.upload(self.k, np.asarray(stiffness_per_node, float))
         if len(tris):
@@ -474,6 +488,56 @@ class ContactSet:
                         self.pair_k[q, k] = kp * s / self.blend[q]
                         self.pair_n[q, k] = nrm
                         self.pair_w[q, k] = w
+                        self.pair_l[q, k] = lam
+
+    @ti.func
+    def _near_weight(self, q, t, X):
+        """Edge-blend weight s of panel t for node q in front of it or within the search
+        depth behind it (0 elsewhere), whether or not q is in the layer."""
+        dq, n_out, lam, shape = self._plane(q, t, X)
+        s = 0.0
+        if shape > 0.0 and dq > -self.depth:
+            s = shape * (smoothstep(1.0 + lam[0] / EDGE_BLEND)
+                         * smoothstep(1.0 + lam[1] / EDGE_BLEND)
+                         * smoothstep(1.0 + lam[2] / EDGE_BLEND))
+        return s
+
+    @ti.kernel
+    def approach(self, X: ti.template()):
+        """For every candidate pair at state X (after :meth:`tangent`, which leaves the panel's
+        normal, weights and barycentric coordinates in ``pair_n``/``pair_w``/``pair_l`` for
+        the pairs in the layer): the signed distance ``near_d`` and the stiffness scale
+        ``near_k`` (k × fade × s / blend, the factor of the push) also of pairs not yet in
+        the layer, whose projection falls on the panel (edge blend included), with their
+        normal and weights: what a Newton step needs to see a pair it drives into the layer
+        (solvers/newton.py, ``_trial_secant``). The fold rule's weight behind a plane is
+        left out: a prediction, not the force."""
+        self.prepass(X)  # the normalisers at X (force evaluations elsewhere overwrite them)
+        for q in range(self.n):
+            for k in range(MAX_CANDIDATES):
+                self.near_k[q, k] = 0.0
+            if self.group[q] > 0:
+                # pairs driven in together share the node's push as coplanar neighbours
+                # do (the normaliser of equal pushes, Σ s); pushes already there count by
+                # their own normaliser
+                total = 0.0
+                for k in range(self.cand_n[q]):
+                    total += self._near_weight(q, self.cand[q, k], X)
+                blend = ti.max(self.blend[q], soft_at_least_one(total))
+                for k in range(self.cand_n[q]):
+                    t = self.cand[q, k]
+                    dq, n_out, lam, shape = self._plane(q, t, X)
+                    s = self._near_weight(q, t, X)
+                    if s > 0.0:
+                        t3 = self.tri[t]
+                        kk = ti.min(self.k[q], ti.min(self.k[t3[0]], ti.min(
+                            self.k[t3[1]], self.k[t3[2]])))
+                        fade = smoothstep((dq + self.depth) / (DEPTH_FADE * self.depth))
+                        w = ti.max(lam, 0.0)
+                        self.near_d[q, k] = dq
+                        self.near_k[q, k] = kk * fade * s / blend
+                        self.pair_n[q, k] = n_out
+                        self.pair_w[q, k] = w / w.sum()
                         self.pair_l[q, k] = lam
 
     @ti.kernel
