@@ -354,3 +354,68 @@ def test_gmres_keeps_its_corrections_when_a_product_is_not_finite():
     x, converged, used = _gmres(product, lambda r: r, rhs, np.zeros(8), 10)
     assert not converged and used == 2 and np.all(np.isfinite(x))
     assert np.linalg.norm(rhs - a @ x) < np.linalg.norm(rhs)
+
+
+@pytest.mark.parametrize("start_mm,end_mm", [(-3.0, 6.0), (-3.0, 20.0), (1.0, 9.0)])
+def test_the_contact_secant_sees_the_force_at_a_trials_end(start_mm, end_mm):
+    """A node of the upper (egg) panel moved straight down from ``start_mm`` to ``end_mm``
+    of penetration into the lower panel's 50 mm layer (onset 12.5 mm: inside it, past it,
+    and from a light press), as a rejected trial would: the step matrix with the trial's
+    secant (``solver.contact_secant``, ``_trial_secant``) predicts the change of the
+    contact force on the node over the trial (the law's secant, normal and blend held:
+    exact on a flat panel), where the tangent at the start predicts nothing (outside the
+    layer) or a fraction of it."""
+    import scipy.sparse as sp
+    from test_contact import _contact_force_along, _system
+
+    import taichi_cage.solvers.newton as newton
+
+    thickness = 0.05
+    model, low, up = _two_panels(0.5, mass=0.2)
+    node = int(up[2, 2])
+    sysm = _system(model, thickness=thickness, depth=0.3, stiffness=2e4, gravity=0.0)
+    top = float(model.position_m[low.ravel(), 2].max())
+    start = model.position_m[node].copy()
+    start[2] = top + thickness - 1e-3 * start_mm
+    end = start.copy()
+    end[2] = top + thickness - 1e-3 * end_mm
+    f0, f1 = _contact_force_along(sysm, model, node, start, end, 2)
+    x0 = model.position_m.copy()
+    x0[node] = start
+    sysm.set_state(x0)
+    sysm.contact.build(sysm.x)
+    solver = newton.NewtonSolver()
+    solver.sim, solver.tangent = sysm, Tangent(sysm)
+    tangent = solver.tangent.step_matrix(np.zeros(solver.tangent.n_dof))
+    trial = np.zeros_like(x0)
+    trial[node] = end - start
+    r, c, v = solver.tangent._contact_entries()
+    contact = -sp.csr_matrix((v, (r, c)), shape=tangent.shape)
+    dof = 3 * int(solver.tangent.node_dof[node])
+    f_trial = np.zeros(solver.tangent.n_dof)
+    f_trial[dof:dof + 3] = f1 - f0  # the rise sits on this node
+    secant = solver._trial_secant(trial, f_trial, 0.5 * abs(f1 - f0).max())
+    assert secant is not None
+    s = solver.tangent.free_vector(trial)
+    predicted = -((contact + secant) @ s)[dof:dof + 3]
+    tangent_only = -(contact @ s)[dof:dof + 3]
+    change = f1 - f0
+    assert abs(change[2]) > 1.0  # the push is really in play
+    assert np.allclose(predicted, change, rtol=1e-6, atol=1e-9 * abs(change[2]))
+    assert abs(tangent_only[2]) < 0.9 * abs(change[2])
+
+
+def test_the_contact_secant_reaches_the_same_balance():
+    """``solver.contact_secant`` changes Newton's steps, not the balance: the coarse egg-net
+    cage of the round-off test (no sinkers, 0.2 m/s, the light egg net on the cage net)
+    reaches the same state with it as without (positions within 1 mm, volume within
+    0.01 pp); the option off never retries a step."""
+    sets = ["cage.meshes_around=24", "cage.meshes_deep=6", "cage.bottom_meshes_radial=4",
+            "egg_net.meshes_deep=3", "egg_net.column_offset=0", "current.speed_m_s=0.2",
+            "solver.kind=steady", "solver.pseudo_dt_growth=1.3", "output.snapshots=0"]
+    model, plain, res = _steady(load_scene(EGG_SCENE, sets))
+    assert res.extra["contact_secant_retries"] == 0
+    _, secant, res2 = _steady(load_scene(EGG_SCENE, sets + ["solver.contact_secant=true"]))
+    assert np.abs(plain.positions() - secant.positions()).max() < 1e-3
+    v0 = make_simulation(model, physics_options(load_scene(EGG_SCENE, sets))).volume_m3()
+    assert abs(plain.volume_m3() - secant.volume_m3()) / v0 < 1e-4
