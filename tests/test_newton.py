@@ -27,6 +27,11 @@ ROOT = Path(__file__).resolve().parents[1]
 MODEL_CAGE = ROOT / "scenes" / "model_cage.yaml"
 MEDITERRANEAN = ROOT / "scenes" / "mediterranean_tuna_50m.yaml"
 EGG_SCENE = ROOT / "scenes" / "tuna_cage_egg_net.yaml"
+#: a coarse egg-net cage (both nets, contact, shielding, no sinkers, 0.2 m/s): about half a
+#: minute a Newton solve
+COARSE_EGG_NET = ["cage.meshes_around=24", "cage.meshes_deep=6", "cage.bottom_meshes_radial=4",
+                  "egg_net.meshes_deep=3", "egg_net.column_offset=0", "current.speed_m_s=0.2",
+                  "solver.kind=steady", "solver.pseudo_dt_growth=1.3", "output.snapshots=0"]
 
 
 def _net_in_current():
@@ -167,11 +172,7 @@ def test_egg_net_steady_state_does_not_depend_on_round_off():
     """The same 1e-9 perturbation on a coarse egg-net cage (both nets, contact, shielding,
     no sinkers, 0.2 m/s: the light net whose bars sit at zero strain): the same state within
     1 mm and 0.01 pp (about half a minute a solve)."""
-    scene = load_scene(EGG_SCENE, ["cage.meshes_around=24", "cage.meshes_deep=6",
-                                   "cage.bottom_meshes_radial=4", "egg_net.meshes_deep=3",
-                                   "egg_net.column_offset=0", "current.speed_m_s=0.2",
-                                   "solver.kind=steady", "solver.pseudo_dt_growth=1.3",
-                                   "output.snapshots=0"])
+    scene = load_scene(EGG_SCENE, COARSE_EGG_NET)
     model, sim, _ = _steady(scene)
     x0 = model.position_m * (1 + 1e-9 * np.random.default_rng(5).standard_normal(
         model.position_m.shape))
@@ -392,9 +393,9 @@ def test_the_contact_secant_sees_the_force_at_a_trials_end(start_mm, end_mm):
     r, c, v = solver.tangent._contact_entries()
     contact = -sp.csr_matrix((v, (r, c)), shape=tangent.shape)
     dof = 3 * int(solver.tangent.node_dof[node])
-    f_trial = np.zeros(solver.tangent.n_dof)
-    f_trial[dof:dof + 3] = f1 - f0  # the rise sits on this node
-    secant = solver._trial_secant(trial, f_trial, 0.5 * abs(f1 - f0).max())
+    hot = np.zeros(sysm.n, bool)
+    hot[node] = True  # the rise sits on this node
+    secant = solver._trial_secant(trial, hot)
     assert secant is not None
     s = solver.tangent.free_vector(trial)
     predicted = -((contact + secant) @ s)[dof:dof + 3]
@@ -410,9 +411,7 @@ def test_the_contact_secant_reaches_the_same_balance():
     cage of the round-off test (no sinkers, 0.2 m/s, the light egg net on the cage net)
     reaches the same state with it as without (positions within 1 mm, volume within
     0.01 pp); the option off never retries a step."""
-    sets = ["cage.meshes_around=24", "cage.meshes_deep=6", "cage.bottom_meshes_radial=4",
-            "egg_net.meshes_deep=3", "egg_net.column_offset=0", "current.speed_m_s=0.2",
-            "solver.kind=steady", "solver.pseudo_dt_growth=1.3", "output.snapshots=0"]
+    sets = COARSE_EGG_NET
     model, plain, res = _steady(load_scene(EGG_SCENE, sets))
     assert res.extra["contact_secant_retries"] == 0
     _, secant, res2 = _steady(load_scene(EGG_SCENE, sets + ["solver.contact_secant=true"]))

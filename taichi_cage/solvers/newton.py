@@ -155,6 +155,7 @@ class NewtonSolver:
         self.step, self.rejected = 0, 0
         self.factorisations, self.krylov_iterations, self.restarts = 0, 0, 0
         self.secant_retries = 0
+        self._lu = None  # the last step's factorisation (a retried step reuses it)
         self.dtau = cfg.pseudo_dt_initial_s
         self.rel, self.increment = math.inf, math.inf
         f, _ = self._forces()
@@ -233,10 +234,12 @@ class NewtonSolver:
             if not (math.isfinite(norm_new) and norm_new <= REJECT_GROWTH * norm):
                 sim.set_state(x)
                 self.rejected += 1
-                if cfg.contact_secant and not retried and self._contact_rise(f_new, norm):
+                hot = (self._contact_rise(f_new, norm)
+                       if cfg.contact_secant and not retried else None)
+                if hot is not None:
                     # the rise sits on contact pairs the step drove into the layer: the
-                    # same step again, those pairs on their law's secant over the trial
-                    secant = self._trial_secant(tangent.node_array(alpha * dx), f_new, norm)
+                    # same step again (same matrix), those pairs on their law's secant
+                    secant = self._trial_secant(tangent.node_array(alpha * dx), hot)
                     if secant is not None:
                         retried = True
                         self.secant_retries += 1
@@ -314,12 +317,16 @@ class NewtonSolver:
         is singular even with the pseudo-time terms. (Keeping a factorisation over several
         steps as the preconditioner was measured on the egg-net cage: the extra GMRES
         iterations cost what the saved factorisations did.)"""
-        base = self.tangent.step_matrix(diag)
-        try:
-            lu = _factorise(base)
-        except RuntimeError:
-            return None
-        self.factorisations += 1
+        if secant is not None and self._lu is not None:
+            lu = self._lu  # a retried step: the same state and Δτ, so the same matrix
+        else:
+            base = self.tangent.step_matrix(diag)
+            try:
+                lu = _factorise(base)
+            except RuntimeError:
+                return None
+            self.factorisations += 1
+        self._lu = lu
         dx = lu.solve(rhs)
         if not np.all(np.isfinite(dx)):
             return dx
@@ -399,35 +406,34 @@ class NewtonSolver:
         axial = k[:, None, None] * e[:, :, None] * e[:, None, :]
         return self.tangent.axial_step_matrix(axial), self.tangent.free_vector(pull)
 
-    def _contact_rise(self, f_new: np.ndarray, norm: float) -> bool:
-        """Whether a rejected trial's rise sits on a few nodes of the nets in contact: each
-        with a residual above the whole old ‖F‖, at most SECANT_NODES of the free nodes,
-        the rest within REJECT_GROWTH × ‖F‖."""
+    def _contact_rise(self, f_new: np.ndarray, norm: float) -> np.ndarray | None:
+        """The nodes (a mask over all nodes) a rejected trial's rise sits on, where they are a
+        few nodes of the nets in contact: each with a residual above the whole old ‖F‖, at
+        most SECANT_NODES of the free nodes, the rest within REJECT_GROWTH × ‖F‖; else None."""
         if not self.touching:
-            return False
+            return None
         r = np.linalg.norm(f_new.reshape(-1, 3), axis=1)
         hot = r > norm
         if not np.all(np.isfinite(r)) or not np.any(hot) or \
-                hot.sum() > SECANT_NODES * len(r) or not np.all(self.contact_nodes[hot]):
-            return False
-        return float(np.sqrt((r[~hot] ** 2).sum())) <= REJECT_GROWTH * norm
+                hot.sum() > SECANT_NODES * len(r) or not np.all(self.contact_nodes[hot]) or \
+                float(np.sqrt((r[~hot] ** 2).sum())) > REJECT_GROWTH * norm:
+            return None
+        nodes = np.zeros(self.sim.n, bool)
+        nodes[np.flatnonzero(self.tangent.free)[hot]] = True
+        return nodes
 
-    def _trial_secant(self, trial: np.ndarray, f_new: np.ndarray,
-                      norm: float) -> sp.csr_matrix | None:
+    def _trial_secant(self, trial: np.ndarray, hot: np.ndarray) -> sp.csr_matrix | None:
         """The step matrix's change that gives each contact pair of the rise's nodes, which
         the rejected ``trial`` (per-node displacements) drove deeper into the penalty layer,
         the secant of its law over the trial, k (ψ(p_t) − ψ(p₀))/(p_t − p₀), instead of its
-        tangent k ψ′(p₀) (``solver.contact_secant``; docs/physics.md §13.7). None where no
-        such pair is found."""
+        tangent k ψ′(p₀) (``solver.contact_secant``; docs/physics.md §13.7); ``hot``: the
+        rise's nodes (:meth:`_contact_rise`). None where no such pair is found."""
         cs = self.sim.contact
         cs.approach(self.sim.state.x)
         k_near = cs.near_k.to_numpy()
         q, slot = np.nonzero(k_near > 0.0)
         if not len(q):
             return None
-        hot = np.zeros(self.sim.n, bool)
-        r = np.linalg.norm(f_new.reshape(-1, 3), axis=1)
-        hot[np.flatnonzero(self.tangent.free)[r > norm]] = True
         verts = cs.tri.to_numpy()[cs.cand.to_numpy()[q, slot]]
         mine = hot[q] | hot[verts].any(axis=1)
         q, slot, verts = q[mine], slot[mine], verts[mine]

@@ -369,9 +369,7 @@ class ContactSet:
         normal = vec3(0.0, 0.0, 0.0)
         if shape > 0.0 and dq < self.thickness and dq > -self.depth:
             # one C¹ fade per edge, multiplied (a corner has two), and none from a sliver
-            s = shape * (smoothstep(1.0 + lam[0] / EDGE_BLEND)
-                         * smoothstep(1.0 + lam[1] / EDGE_BLEND)
-                         * smoothstep(1.0 + lam[2] / EDGE_BLEND))
+            s = self._edge_weight(lam, shape)
             if dq < 0.0:
                 # behind the plane: the side memory, unless another panel of that net holds
                 # the node on its own side — then the node sits at a fold (behind the
@@ -385,12 +383,7 @@ class ContactSet:
                 # reactions go to the panel's nodes by the weights clipped into the panel
                 w = ti.max(lam, 0.0)
                 w = w / w.sum()
-                # the pair's stiffness: the softest of the node and the panel's vertices,
-                # so that neither side gets a spring stiffer than its relaxation mass
-                # (Σ k + 2 k_contact, see fields.node_stiffness) allows
-                t3 = self.tri[t]
-                k = ti.min(self.k[q], ti.min(self.k[t3[0]], ti.min(self.k[t3[1]],
-                                                                    self.k[t3[2]])))
+                k = self._pair_stiffness(q, t)
                 # the side memory ends at the search depth: there the push fades out
                 # from half the depth, so the force stays smooth
                 u = (dq + self.depth) / (DEPTH_FADE * self.depth)
@@ -491,15 +484,28 @@ class ContactSet:
                         self.pair_l[q, k] = lam
 
     @ti.func
-    def _near_weight(self, q, t, X):
-        """Edge-blend weight s of panel t for node q in front of it or within the search
-        depth behind it (0 elsewhere), whether or not q is in the layer."""
-        dq, n_out, lam, shape = self._plane(q, t, X)
+    def _edge_weight(self, lam, shape):
+        """A panel's edge-blend weight at a projection λ: one C¹ fade per edge, multiplied
+        (a corner has two), times the panel's shape weight."""
+        return shape * (smoothstep(1.0 + lam[0] / EDGE_BLEND)
+                        * smoothstep(1.0 + lam[1] / EDGE_BLEND)
+                        * smoothstep(1.0 + lam[2] / EDGE_BLEND))
+
+    @ti.func
+    def _pair_stiffness(self, q, t):
+        """The softest of node q and panel t's vertices, so that neither side gets a spring
+        stiffer than its relaxation mass (Σ k + 2 k_contact, see fields.node_stiffness)
+        allows."""
+        t3 = self.tri[t]
+        return ti.min(self.k[q], ti.min(self.k[t3[0]], ti.min(self.k[t3[1]], self.k[t3[2]])))
+
+    @ti.func
+    def _near_weight(self, dq, lam, shape):
+        """Edge-blend weight of a panel for a node at signed distance dq in front of it or
+        within the search depth behind it (0 elsewhere), whether or not it is in the layer."""
         s = 0.0
         if shape > 0.0 and dq > -self.depth:
-            s = shape * (smoothstep(1.0 + lam[0] / EDGE_BLEND)
-                         * smoothstep(1.0 + lam[1] / EDGE_BLEND)
-                         * smoothstep(1.0 + lam[2] / EDGE_BLEND))
+            s = self._edge_weight(lam, shape)
         return s
 
     @ti.kernel
@@ -522,20 +528,20 @@ class ContactSet:
                 # their own normaliser
                 total = 0.0
                 for k in range(self.cand_n[q]):
-                    total += self._near_weight(q, self.cand[q, k], X)
+                    dq, n_out, lam, shape = self._plane(q, self.cand[q, k], X)
+                    s = self._near_weight(dq, lam, shape)
+                    self.near_k[q, k] = s  # the weight, until the normaliser is known
+                    total += s
                 blend = ti.max(self.blend[q], soft_at_least_one(total))
                 for k in range(self.cand_n[q]):
-                    t = self.cand[q, k]
-                    dq, n_out, lam, shape = self._plane(q, t, X)
-                    s = self._near_weight(q, t, X)
+                    s = self.near_k[q, k]
                     if s > 0.0:
-                        t3 = self.tri[t]
-                        kk = ti.min(self.k[q], ti.min(self.k[t3[0]], ti.min(
-                            self.k[t3[1]], self.k[t3[2]])))
+                        t = self.cand[q, k]
+                        dq, n_out, lam, shape = self._plane(q, t, X)
                         fade = smoothstep((dq + self.depth) / (DEPTH_FADE * self.depth))
                         w = ti.max(lam, 0.0)
                         self.near_d[q, k] = dq
-                        self.near_k[q, k] = kk * fade * s / blend
+                        self.near_k[q, k] = self._pair_stiffness(q, t) * fade * s / blend
                         self.pair_n[q, k] = n_out
                         self.pair_w[q, k] = w / w.sum()
                         self.pair_l[q, k] = lam
