@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import contextlib
 import os
+import sys
+import time
 
 import numpy as np
 import taichi as ti
@@ -19,6 +21,37 @@ _state: dict = {"arch": None, "threads": None, "precision": None}
 #: below this many nodes one thread beats two: each parallel loop costs ~0.1 ms to wake the
 #: thread pool on these 2-vCPU machines, more than the work in a cage-size step
 SERIAL_NODE_LIMIT = 50_000
+
+
+#: Taichi's offline kernel cache is guarded by a lock file that a process holds only while it
+#: reads or writes the cache's index (well under a second). A process killed in that window
+#: (a sweep worker stopped, Ctrl-C) leaves the file behind, and from then on every run warns
+#: "Lock ... failed", cannot record its kernels and compiles them all again: measured here,
+#: the 002 cage alone at 0.6 m/s took 7.8-8.5 s with a lock left from a killed run and
+#: 5.5-5.9 s once it was removed. A lock older than this is such a leftover
+STALE_CACHE_LOCK_S = 60.0
+
+
+def clear_stale_cache_lock(cache_dir: str | None = None, now: float | None = None) -> bool:
+    """Remove the offline cache's lock file if a killed process left it (older than
+    ``STALE_CACHE_LOCK_S``); True if one was removed. ``cache_dir`` defaults to where
+    Taichi will look (``TI_OFFLINE_CACHE_FILE_PATH`` or its default)."""
+    if cache_dir is None:
+        from taichi.lang import impl
+
+        cache_dir = (os.environ.get("TI_OFFLINE_CACHE_FILE_PATH")
+                     or impl.default_cfg().offline_cache_file_path)
+    lock = os.path.join(cache_dir, "ticache.lock")
+    try:
+        age = (time.time() if now is None else now) - os.path.getmtime(lock)
+        if age <= STALE_CACHE_LOCK_S:
+            return False
+        os.remove(lock)
+    except OSError:  # no lock, or another process removed it first
+        return False
+    print(f"taichi_cage: removed a stale kernel-cache lock ({lock}, {age:.0f} s old)",
+          file=sys.stderr)
+    return True
 
 
 def default_threads(n_nodes: int) -> int:
@@ -43,6 +76,7 @@ def init(arch: str = "cpu", threads: int | None = None, precision: str = "f64",
         kwargs["arch"] = ti.gpu
     else:
         raise ValueError(f"unknown arch {arch!r} (cpu or gpu)")
+    clear_stale_cache_lock()
     ti.init(**kwargs)
     _state.update(arch=arch, threads=threads, precision=precision)
 
