@@ -30,18 +30,17 @@ inputs hash and a clean finish (:func:`taichi_cage.batch.reusable`); anything el
 
 ``OUT/results.csv`` has one row per run (group, parameters, ``status``: ``ran``, ``reused``,
 ``failed``, ``interrupted`` or ``not started``; converged, metrics, wall time; for transient
-runs also the maxima and minima of :data:`STATISTIC_EXTREMES` and every mooring tension,
-:func:`statistic_columns`). It is rewritten atomically at most every
-:data:`TABLE_INTERVAL_S` seconds while runs finish, and when the sweep ends or is stopped
+runs also the maxima and minima of the series in
+:data:`taichi_cage.sweep_table.STATISTIC_EXTREMES` and every mooring tension; the table's
+columns and cells are :mod:`taichi_cage.sweep_table`'s). It is rewritten atomically at most every
+``TABLE_INTERVAL_S`` seconds while runs finish, and when the sweep ends or is stopped
 (then with a row for every combination). Text cells that a spreadsheet would read as a
 formula are prefixed with ``'``.
 """
 
 from __future__ import annotations
 
-import csv
 import hashlib
-import io
 import itertools
 import math
 import re
@@ -52,11 +51,10 @@ from pathlib import Path
 
 import yaml
 
-from .batch import Interrupted, Job, finished_cleanly, run_jobs, scene_inputs
-from .output.files import write_text
-from .run import result_columns
+from .batch import Interrupted, Job, run_jobs, scene_inputs
 from .scene import SceneError, apply_overrides, scene_from_dict
 from .scene.loader import read_scene_yaml
+from .sweep_table import STATUSES, ResultsTable, _yaml_value, row_status
 
 #: group names: letters, digits, ``_ . -``, starting with a letter or digit (so never ``..``
 #: or an absolute path), at most 64 characters
@@ -70,8 +68,6 @@ MAX_TAG = 120
 #: sweeps larger than these need ``confirm=True`` (``taichi-cage sweep --yes``)
 MAX_RUNS = 1000
 MAX_NODE_STEPS = 1e12
-#: seconds between rewrites of results.csv while runs finish
-TABLE_INTERVAL_S = 10.0
 #: Scene sections that do not change the model's node count (size estimate)
 _NOT_STRUCTURE = {"name", "description", "water", "current", "waves", "contact",
                   "hydrodynamics", "solver", "output"}
@@ -88,50 +84,6 @@ class SweepInterrupted(Exception):
         super().__init__(f"stopped by {name}: {done}; table written to {table}; the same "
                          "command resumes (finished runs are reused)")
 
-#: summary keys copied into results.csv (when present)
-METRICS = [
-    "converged", "completed", "steps", "wall_time_s", "volume_initial_m3", "volume_m3",
-    "volume_ratio", "drag_x_N", "max_tension_N", "egg_net_bottom_depth_upstream_m",
-    "egg_net_bottom_depth_downstream_m", "contacts", "max_penetration_m",
-    "contact_thickness_m", "bottom_centre_depth_m", "error",
-]
-STATUSES = ("ran", "reused", "failed", "interrupted", "not started")
-
-
-#: transient runs: maxima and minima of these ``summary["statistics"]`` series (after the
-#: ramp-up) become columns ``max_<series>`` / ``min_<series>``; every mooring line's anchor and
-#: fairlead tension series gets its ``max_`` column, and ``max_anchor_tension_N`` /
-#: ``max_fairlead_tension_N`` are the largest over all lines
-STATISTIC_EXTREMES = {
-    "collar_pitch_deg": ("max", "min"), "collar_heave_m": ("max", "min"),
-    "collar_surge_m": ("max", "min"), "volume_ratio": ("min",), "max_tension_N": ("max",),
-}
-TENSION_PREFIXES = ("anchor_tension_", "fairlead_tension_", "leg_tension_")
-
-
-def statistic_columns(summary: dict) -> dict:
-    """The sweep's columns from a transient run's ``statistics`` (empty for steady runs)."""
-    stats = summary.get("statistics")
-    if not isinstance(stats, dict):
-        return {}
-    out: dict = {}
-    for key, kinds in STATISTIC_EXTREMES.items():
-        if isinstance(stats.get(key), dict):
-            for kind in kinds:
-                out[f"{kind}_{key}"] = stats[key][kind]
-    for end in ("anchor", "fairlead"):
-        series = {k: v for k, v in stats.items()
-                  if k.startswith(f"{end}_tension_") and isinstance(v, dict)}
-        if series:
-            out[f"max_{end}_tension_N"] = max(v["max"] for v in series.values())
-    for key, v in stats.items():
-        if key.startswith(TENSION_PREFIXES) and isinstance(v, dict):
-            out[f"max_{key}"] = v["max"]
-    return out
-
-
-def _yaml_value(v) -> str:
-    return yaml.safe_dump(v, default_flow_style=True).strip().removesuffix("...").strip()
 
 
 def _encode(text: str) -> str:
@@ -347,124 +299,6 @@ def describe_size(size: dict) -> str:
     return (f"{size['runs']} runs x {nodes} nodes x at most {size['steps_max']} steps: at most "
             f"{size['node_steps']:.2g} node-steps")
 
-
-def row_status(summary: dict | None) -> str:
-    if summary is None or summary.get("cancelled"):
-        return "not started"
-    if summary.get("reused"):
-        return "reused"
-    if summary.get("interrupted"):
-        return "interrupted"
-    return "ran" if finished_cleanly(summary) else "failed"
-
-
-def results_rows(jobs: list[Job], summaries: dict[int, dict],
-                 every_job: bool = False) -> list[dict]:
-    """One row per finished job (``every_job``: per job, ``status`` "not started" where none
-    finished)."""
-    param_keys: list[str] = []
-    for j in jobs:
-        for k in j.label:
-            if k not in param_keys:
-                param_keys.append(k)
-    rows = []
-    for k, job in enumerate(jobs):
-        if k not in summaries and not every_job:
-            continue
-        s = summaries.get(k)
-        row = {p: job.label.get(p, "") for p in param_keys}
-        row["status"] = row_status(s)
-        s = s or {}
-        row["scene"] = s.get("scene", "")
-        for m in METRICS:
-            if m == "drag_x_N":
-                row[m] = (s.get("drag_N") or [math.nan])[0] if s else ""
-            else:
-                row[m] = s.get(m, "")
-        row.update(result_columns(s) if s else {})
-        row.update(statistic_columns(s))
-        rows.append(row)
-    _add_volume_differences(rows)
-    # rows of steady and transient runs (or of different moorings) have different statistic
-    # columns: every row gets all of them, in first-seen order, empty where a run has none
-    keys: list[str] = []
-    seen: set[str] = set()
-    for r in rows:
-        for k in r:
-            if k not in seen:
-                seen.add(k)
-                keys.append(k)
-    return [{k: r.get(k, "") for k in keys} for r in rows]
-
-
-def _add_volume_differences(rows: list[dict]) -> None:
-    """volume_ratio_loss_pp: the cage-only run's volume ratio minus this run's, at the same
-    current speed (002 Fig. 11b), when the sweep has a group without egg net."""
-    ref = {r.get("current.speed_m_s"): r.get("volume_ratio") for r in rows
-           if r.get("group") == "cage_only" and isinstance(r.get("volume_ratio"), float)}
-    for r in rows:
-        v0 = ref.get(r.get("current.speed_m_s"))
-        v = r.get("volume_ratio")
-        r["volume_ratio_loss_pp"] = (100 * (v0 - v) if isinstance(v, float) and v0 is not None
-                                     and r.get("group") != "cage_only" else "")
-
-
-#: first characters that make a spreadsheet read a text cell as a formula
-_FORMULA_START = ("=", "+", "-", "@", "\t", "\r", "\n")
-
-
-def csv_cell(v, digits: int = 8) -> str:
-    """A value as a CSV cell: floats to ``digits`` significant digits; text that a spreadsheet
-    would take for a formula (starting with ``= + - @``, a tab or a line break) prefixed with
-    ``'``; numbers are left as they are."""
-    if isinstance(v, bool) or v is None:
-        return "" if v is None else str(v)
-    if isinstance(v, float):
-        return f"{v:.{digits}g}"
-    if isinstance(v, int):
-        return str(v)
-    text = v if isinstance(v, str) else _yaml_value(v)
-    if text.startswith(_FORMULA_START):
-        try:
-            float(text)
-        except ValueError:
-            return "'" + text
-    return text
-
-
-def write_results(path: Path, rows: list[dict]) -> None:
-    """``rows`` as CSV (:func:`csv_cell`), written atomically."""
-    buf = io.StringIO()
-    if rows:
-        w = csv.writer(buf, lineterminator="\r\n")
-        keys = list(rows[0])
-        w.writerow([csv_cell(k) for k in keys])
-        for r in rows:
-            w.writerow([csv_cell(r.get(k, "")) for k in keys])
-    write_text(path, buf.getvalue())
-
-
-class ResultsTable:
-    """``results.csv`` of a running sweep: rewritten (atomically) when a result comes in and
-    :data:`TABLE_INTERVAL_S` passed since the last write, and by :meth:`write` at the end."""
-
-    def __init__(self, path: Path, jobs: list[Job], interval_s: float = TABLE_INTERVAL_S):
-        self.path, self.jobs, self.interval_s = path, jobs, interval_s
-        self.summaries: dict[int, dict] = {}
-        self.last = -math.inf
-        self.writes = 0
-
-    def add(self, k: int, summary: dict) -> None:
-        self.summaries[k] = summary
-        if time.monotonic() - self.last >= self.interval_s:
-            self.write()
-
-    def write(self, every_job: bool = False) -> list[dict]:
-        rows = results_rows(self.jobs, self.summaries, every_job)
-        write_results(self.path, rows)
-        self.last = time.monotonic()
-        self.writes += 1
-        return rows
 
 
 def _duration(seconds: float) -> str:

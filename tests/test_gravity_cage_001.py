@@ -2,7 +2,7 @@
 the scene builds as laid out (collar, bottom collar on 5 cm lines, four lines just taut),
 the mooring is symmetric (mirror lines carry equal tensions at rest and in a current), a
 short wave run writes the mooring and collar columns, and the sweep picks up the transient
-statistics (``taichi_cage.sweep.statistic_columns``) and the 001 sweep expands to 24 runs."""
+statistics (``taichi_cage.sweep_table.statistic_columns``) and the 001 sweep expands to 24 runs."""
 
 from __future__ import annotations
 
@@ -19,7 +19,8 @@ from taichi_cage.build.mooring import end_tensions
 from taichi_cage.run import run_scene
 from taichi_cage.scene import apply_overrides, scene_from_dict
 from taichi_cage.scene.loader import read_scene_yaml
-from taichi_cage.sweep import expand, results_rows, statistic_columns
+from taichi_cage.sweep import expand
+from taichi_cage.sweep_table import results_rows, statistic_columns
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENE = ROOT / "scenes" / "gravity_cage_1to20_waves.yaml"

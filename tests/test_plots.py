@@ -30,7 +30,7 @@ def test_plots_from_small_results_table(tmp_path):
         w.writeheader()
         w.writerows(rows)
     # the sweep adds the loss column; do the same here
-    from taichi_cage.sweep import _add_volume_differences, write_results
+    from taichi_cage.sweep_table import _add_volume_differences, write_results
 
     table = []
     with open(path, newline="") as fh:

@@ -17,17 +17,8 @@ import pytest
 
 from taichi_cage.batch import Job, pending_jobs, reusable
 from taichi_cage.scene import SceneError
-from taichi_cage.sweep import (
-    ResultsTable,
-    _plan,
-    describe_size,
-    expand,
-    results_rows,
-    run_sweep,
-    run_tag,
-    size_estimate,
-    write_results,
-)
+from taichi_cage.sweep import _plan, describe_size, expand, run_sweep, run_tag, size_estimate
+from taichi_cage.sweep_table import ResultsTable, results_rows, write_results
 
 ROOT = Path(__file__).resolve().parents[1]
 MODEL_CAGE = ROOT / "scenes" / "model_cage.yaml"
