@@ -12,12 +12,16 @@ solved by the direct solvers at hand, each timed on one thread, best of ``--repe
   uses (:func:`taichi_cage.solvers.newton._factorise`);
 - SuperLU with its default COLAMD ordering;
 - Taichi's ``ti.linalg.SparseSolver`` (Eigen's sparse LU on the CPU backend; it also runs on
-  CUDA), the matrix filled through a ``ti.linalg.SparseMatrixBuilder``.
+  CUDA), the matrix filled through a ``ti.linalg.SparseMatrixBuilder``;
+- PARDISO (Intel MKL, through pypardiso: ``pip install -e '.[pardiso]'``; recorded as not
+  installed otherwise), real non-symmetric (``mtype`` 11) on one thread: the analysis
+  (METIS nested-dissection ordering and symbolic factorisation) and the numeric factorisation
+  timed apart, since a Newton solve whose pattern is built once could analyse once.
 
-Each solve's relative residual ‖A x − b‖/‖b‖ is reported with it. PARDISO (pypardiso) and
-cholespy (a Cholesky, for symmetric matrices only: the drag makes this one non-symmetric) are
-not dependencies and are not timed. Writes ``benchmarks/results/linear_step.json`` (machine,
-threads, precision) and prints a Markdown table.
+Each solve's relative residual ‖A x − b‖/‖b‖ is reported with it. cholespy (a Cholesky, for
+symmetric matrices only: the drag makes this one non-symmetric) is not timed. Writes
+``benchmarks/results/linear_step.json`` (machine, threads, precision) and prints a Markdown
+table.
 """
 
 import argparse
@@ -28,6 +32,7 @@ import time
 from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("MKL_NUM_THREADS", "1")  # PARDISO on one thread too
 
 import numpy as np  # noqa: E402
 import scipy.sparse.linalg as spla  # noqa: E402
@@ -86,6 +91,31 @@ def _taichi_lu(a):
     return built, time.perf_counter() - t, solver
 
 
+def _pardiso(a, b, repeat: int) -> dict:
+    """PARDISO's analysis, numeric factorisation and solve of ``a`` (pypardiso's solver with
+    its phases called one by one), or why it was not timed."""
+    try:
+        import pypardiso
+    except ImportError:
+        return {"unavailable": "pypardiso not installed (pip install -e '.[pardiso]')"}
+    csr = a.tocsr()
+    csr.sort_indices()
+    solver = pypardiso.PyPardisoSolver(mtype=11)
+    zero = np.zeros((a.shape[0], 1))
+
+    def phase(number: int, rhs=zero):
+        solver.set_phase(number)
+        return solver._call_pardiso(csr, rhs)
+
+    analyse, _ = _best(lambda: phase(11), repeat)
+    factor, _ = _best(lambda: phase(22), repeat)
+    solve, x = _best(lambda: phase(33, b.reshape(-1, 1)), repeat)
+    out = {"analyse_s": analyse, "factorise_s": factor, "solve_s": solve,
+           "relative_residual": _residual(a, np.asarray(x).ravel(), b)}
+    solver.free_memory(everything=True)
+    return out
+
+
 def measure(size: tuple[int, int, int], repeat: int) -> dict:
     from taichi_cage.build import build_structure
     from taichi_cage.physics import runtime
@@ -140,7 +170,14 @@ def measure(size: tuple[int, int, int], repeat: int) -> dict:
     row["solvers"]["taichi_sparse_lu"] = {
         "build_s": built, "factorise_s": factor, "solve_s": solve,
         "relative_residual": _residual(a, out.to_numpy(), b)}
+    row["solvers"]["pardiso"] = _pardiso(a, b, repeat)
     return row
+
+
+def _pardiso_cell(p: dict) -> str:
+    if "unavailable" in p:
+        return "not installed"
+    return f"{p['analyse_s']:.3f} / {p['factorise_s']:.3f} / {p['solve_s']:.4f}"
 
 
 def main(argv=None) -> int:
@@ -167,8 +204,9 @@ def main(argv=None) -> int:
               "current_m_s": SPEED, "rows": rows}
     write_text(Path(args.out), json.dumps(result, indent=2) + "\n")
     print("| nodes | DOF | assembly (s) | SuperLU MMD sym. factorise / solve (s) | "
-          "SuperLU COLAMD factorise / solve (s) | Taichi SparseSolver LU factorise / solve (s) |")
-    print("|---|---|---|---|---|---|")
+          "SuperLU COLAMD factorise / solve (s) | Taichi SparseSolver LU factorise / solve (s) | "
+          "PARDISO analyse / factorise / solve (s) |")
+    print("|---|---|---|---|---|---|---|")
     for r in rows:
         s = r["solvers"]
         print(f"| {r['nodes']} | {r['dof']} | {r['assemble_s']:.3f} | "
@@ -176,7 +214,7 @@ def main(argv=None) -> int:
               f"{s['superlu_mmd_symmetric']['solve_s']:.4f} | "
               f"{s['superlu_colamd']['factorise_s']:.3f} / {s['superlu_colamd']['solve_s']:.4f} | "
               f"{s['taichi_sparse_lu']['factorise_s']:.3f} / "
-              f"{s['taichi_sparse_lu']['solve_s']:.4f} |")
+              f"{s['taichi_sparse_lu']['solve_s']:.4f} | {_pardiso_cell(s['pardiso'])} |")
     return 0
 
 
