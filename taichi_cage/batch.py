@@ -8,9 +8,10 @@ when its folder holds a summary with the same inputs hash that finished cleanly
 interrupted batch resumes and a changed input is never answered with an old result.
 
 Workers are separate processes started with ``spawn``: Taichi keeps one runtime per process
-and compiles kernels from module source, so each worker imports the library and initialises
-Taichi once (one thread each: at cage sizes one process per core beats threads within a
-process). The driver hands each worker one job at a time, so:
+and compiles kernels from module source, so each worker imports the library once and runs
+each job in a fresh Taichi runtime, released when the job ends (:func:`run_job_in_worker`;
+one thread each: at cage sizes one process per core beats threads within a process). The
+driver hands each worker one job at a time, so:
 
 - a worker that dies (killed, out of memory) is replaced; its run is tried again up to
   ``max_retries`` times, then recorded as failed with the reason; queued runs go on;
@@ -182,6 +183,19 @@ def run_job(job: Job, keep: str = "snapshots", arch: str = "cpu",
     return summary
 
 
+def run_job_in_worker(job: Job, keep: str = "snapshots", arch: str = "cpu",
+                      stop_file: str | None = None) -> dict:
+    """:func:`run_job` in a process that runs job after job (a local or a Ray worker):
+    Taichi's runtime is released after each (:func:`taichi_cage.physics.runtime.release`),
+    so a worker's memory does not grow with the runs it has made."""
+    try:
+        return run_job(job, keep, arch, stop_file)
+    finally:
+        from .physics import runtime
+
+        runtime.release()
+
+
 def pending_jobs(jobs: list[Job], results: dict[int, dict],
                  on_result: Callable[[Job, dict, bool], None] | None) -> list[int]:
     """Indices of the jobs still to run; those whose folder holds a :func:`reusable` summary
@@ -263,7 +277,7 @@ def _worker_main(conn, keep: str) -> None:
         k, job = msg
         _running = True
         try:
-            summary = run_job(job, keep)
+            summary = run_job_in_worker(job, keep)
         except KeyboardInterrupt:
             summary = {"converged": False, "interrupted": True,
                        "error": "interrupted before the solver started"}

@@ -1,8 +1,9 @@
 """Sweeps on a Ray cluster (``pip install taichi-cage[cluster]``).
 
-One Ray task per run. Ray keeps its worker processes alive between tasks, so a worker
-initialises Taichi once (:func:`taichi_cage.physics.runtime.init` is a no-op after the first
-call with the same settings) and runs every job it is given in that runtime. Each task asks
+One Ray task per run. Ray keeps its worker processes alive between tasks, so a worker runs
+every job it is given, each in a fresh Taichi runtime released when the job ends
+(:func:`taichi_cage.batch.run_job_in_worker`: a runtime frees no field while it lives, and a
+worker that kept one grew with every run). Each task asks
 for ``task_cpus`` CPUs (and ``task_gpus`` GPUs; with a GPU the run uses Taichi's GPU backend).
 
 Results stream back with :func:`ray.wait` as they finish and go to the caller's ``on_result``
@@ -46,7 +47,7 @@ from .batch import (
     finished_summary,
     job_inputs,
     pending_jobs,
-    run_job,
+    run_job_in_worker,
     write_summary,
 )
 
@@ -106,7 +107,7 @@ def start_local_ray(ray, num_cpus: int) -> dict[str, str]:
 
 
 def _task(job: Job, keep: str, arch: str, stop_file: str) -> dict:
-    summary = run_job(job, keep, arch, stop_file)
+    summary = run_job_in_worker(job, keep, arch, stop_file)
     summary["worker_pid"] = os.getpid()
     return summary
 

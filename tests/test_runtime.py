@@ -3,6 +3,7 @@ later runs keep their compiled kernels (physics/runtime.py, ``STALE_CACHE_LOCK_S
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -54,3 +55,34 @@ def test_taichi_records_its_kernels_in_a_cache_that_had_a_stale_lock(tmp_path):
     assert "Lock" not in done.stderr, done.stderr
     assert "stale kernel-cache lock" in done.stderr
     assert any(p.suffix == ".tic" for p in cache.iterdir())
+
+
+def test_a_worker_that_runs_job_after_job_does_not_grow(tmp_path):
+    """A sweep's worker releases Taichi's runtime after every job (``run_job_in_worker``):
+    it grows by less than 5 MB a run (the README's claim; 1-2 MB measured), where without
+    the release each run of this small model cage added 12-15 MB (fields and
+    per-simulation kernels are never freed while a runtime lives). Run in its own process:
+    the release frees every field of the process."""
+    script = tmp_path / "worker.py"
+    script.write_text(
+        "import json, resource, sys\n"
+        "from taichi_cage.batch import Job, run_job_in_worker\n"
+        "from taichi_cage.physics import runtime\n"
+        "sets = ['cage.meshes_around=12', 'cage.meshes_deep=4', 'output.snapshots=0',\n"
+        "        'output.render=false']\n"
+        "rows = []\n"
+        "for k in range(3):\n"
+        "    job = Job(sys.argv[1], f'{sys.argv[2]}/run{k}', sets)\n"
+        "    summary = run_job_in_worker(job, 'summaries')\n"
+        "    rows.append([bool(summary['converged']), runtime.current()['arch'],\n"
+        "                 resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024])\n"
+        "print(json.dumps(rows))\n")
+    scene = os.path.join(os.path.dirname(__file__), "..", "scenes", "model_cage.yaml")
+    done = subprocess.run([sys.executable, str(script), scene, str(tmp_path / "runs")],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    rows = json.loads(done.stdout.strip().splitlines()[-1])
+    assert all(converged for converged, _, _ in rows)
+    assert all(arch is None for _, arch, _ in rows)  # released after every job
+    growth_mb = rows[-1][2] - rows[0][2]
+    assert growth_mb < 5.0 * (len(rows) - 1), f"the worker grew by {growth_mb:.0f} MB"

@@ -81,6 +81,20 @@ def init(arch: str = "cpu", threads: int | None = None, precision: str = "f64",
     _state.update(arch=arch, threads=threads, precision=precision)
 
 
+def release() -> None:
+    """Free the Taichi runtime — every field and compiled kernel; the next :func:`init`
+    starts a fresh one. For a process that runs simulation after simulation (a sweep's
+    local or Ray worker, :func:`taichi_cage.batch.run_job_in_worker`): a runtime never frees
+    a field while it lives, and each ``Simulation`` compiles its kernels for itself, so a
+    worker grew by ~17-20 MB a run of the 002 cage alone (measured in one process: 269 MB
+    after the first run, 372 MB after the sixth; flat at 269 MB with this between runs) and
+    to 1.3 GB after 22 runs of the 002 sweep. Never call it while a simulation is in use."""
+    if _state["arch"] is None:
+        return
+    ti.reset()
+    _state.update(arch=None, threads=None, precision=None)
+
+
 def current() -> dict:
     return dict(_state)
 
