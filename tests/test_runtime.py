@@ -84,5 +84,6 @@ def test_a_worker_that_runs_job_after_job_does_not_grow(tmp_path):
     rows = json.loads(done.stdout.strip().splitlines()[-1])
     assert all(converged for converged, _, _ in rows)
     assert all(arch is None for _, arch, _ in rows)  # released after every job
+    assert done.stdout.count("Starting on arch") == 1  # Taichi's banner at the first run only
     growth_mb = rows[-1][2] - rows[0][2]
     assert growth_mb < 5.0 * (len(rows) - 1), f"the worker grew by {growth_mb:.0f} MB"

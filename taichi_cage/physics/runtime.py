@@ -9,6 +9,7 @@ for the throughput benchmark).
 from __future__ import annotations
 
 import contextlib
+import io
 import os
 import sys
 import time
@@ -16,7 +17,7 @@ import time
 import numpy as np
 import taichi as ti
 
-_state: dict = {"arch": None, "threads": None, "precision": None}
+_state: dict = {"arch": None, "threads": None, "precision": None, "released": False}
 
 #: below this many nodes one thread beats two: each parallel loop costs ~0.1 ms to wake the
 #: thread pool on these 2-vCPU machines, more than the work in a cage-size step
@@ -77,7 +78,12 @@ def init(arch: str = "cpu", threads: int | None = None, precision: str = "f64",
     else:
         raise ValueError(f"unknown arch {arch!r} (cpu or gpu)")
     clear_stale_cache_lock()
-    ti.init(**kwargs)
+    if _state["released"]:
+        # a worker's next run: Taichi's "Starting on arch" line was printed at its first
+        with contextlib.redirect_stdout(io.StringIO()):
+            ti.init(**kwargs)
+    else:
+        ti.init(**kwargs)
     _state.update(arch=arch, threads=threads, precision=precision)
 
 
@@ -92,7 +98,7 @@ def release() -> None:
     if _state["arch"] is None:
         return
     ti.reset()
-    _state.update(arch=None, threads=None, precision=None)
+    _state.update(arch=None, threads=None, precision=None, released=True)
 
 
 def current() -> dict:
