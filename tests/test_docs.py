@@ -44,3 +44,54 @@ def test_scene_reference_keeps_the_notes_of_every_schema_module(no_taichi):
         row = next(line for line in text.splitlines() if line.startswith(f"| `{key}` |"))
         note = row.strip().strip("|").split("|")[-1].strip()
         assert words in note, row
+
+
+#: docs/validation.md's 002 tables and the sweep results they are written from
+STUDY_TABLES = {
+    "**As shipped: the egg net's wake not counted**": ("egg_net_2025.csv", "egg_net"),
+    "**Sensitivity: the recovering wake**": ("egg_net_2025.csv", "egg_net_recovering_wake"),
+    "**Sensitivity: Kim's factors chained (002 as written)**": ("egg_net_2025_chained.csv",
+                                                                 "egg_net_chained"),
+}
+
+
+def _table_after(lines: list[str], title: str) -> list[list[str]]:
+    """The body rows (cells) of the first Markdown table after the line ``title``."""
+    i = lines.index(title) + 1
+    while not lines[i].startswith("|"):
+        i += 1
+    i += 2  # header and separator
+    body = []
+    while i < len(lines) and lines[i].startswith("|"):
+        body.append([c.strip() for c in lines[i].strip("|").split("|")])
+        i += 1
+    return body
+
+
+def test_the_validation_tables_are_the_shipped_sweep_results(no_taichi):
+    """Every row of the 002 tables in docs/validation.md is the shipped CSV's run, once and
+    in order: depths, volume ratio, loss (against the cage-alone run), penetration,
+    converged, steps and wall time as rounded in the table. Rerunning a sweep and not its
+    tables (or the other way round) fails here."""
+    import csv
+
+    lines = (ROOT / "docs" / "validation.md").read_text().split("\n")
+    results = ROOT / "benchmarks" / "results"
+    shipped = list(csv.DictReader(open(results / "egg_net_2025.csv")))
+    cage = {r["current.speed_m_s"]: float(r["volume_ratio"]) for r in shipped
+            if r["group"] == "cage_only"}
+    for title, (name, group) in STUDY_TABLES.items():
+        runs = [r for r in csv.DictReader(open(results / name)) if r["group"] == group]
+        table = _table_after(lines, title)
+        assert len(table) == len(runs), (title, len(table), len(runs))
+        for row, r in zip(table, runs, strict=True):
+            ratio = float(r["volume_ratio"])
+            want = [f"{float(r['current.speed_m_s']):g}",
+                    f"{float(r['egg_net.sinker_weight_N']):g}",
+                    f"{float(r['egg_net_bottom_depth_upstream_m']):.2f}",
+                    f"{float(r['egg_net_bottom_depth_downstream_m']):.2f}",
+                    f"{100 * ratio:.2f}",
+                    f"{100 * (cage[r['current.speed_m_s']] - ratio):.2f}",
+                    f"{1000 * float(r['max_penetration_m']):.1f}", r["converged"],
+                    r["steps"], f"{float(r['wall_time_s']):.0f}"]
+            assert row == want, (title, row, want)
