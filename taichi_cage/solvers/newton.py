@@ -445,7 +445,7 @@ class NewtonSolver:
         # the signed distance's change: the node's move less the plane's at the projection
         rel = trial[q] - np.einsum("pv,pvc->pc", lam, trial[verts])
         p0 = cs.thickness - d0
-        p1 = p0 - cs.side_of[q] * np.einsum("pc,pc->p", n, rel)
+        p1 = p0 - self.sim.model.contact_side[q] * np.einsum("pc,pc->p", n, rel)
         deeper = (p1 > p0) & (p1 > 0.0)
         if not np.any(deeper):
             return None

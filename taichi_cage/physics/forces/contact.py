@@ -195,7 +195,6 @@ class ContactSet:
         self.near_k = ti.field(real, (n, MAX_CANDIDATES))
 
         runtime.upload(self.side, side)
-        self.side_of = np.asarray(side, float)  # fixed for the run (the Newton secant's use)
         runtime.upload(self.group, group)
         runtime.upload(self.k, np.asarray(stiffness_per_node, float))
         if len(tris):
