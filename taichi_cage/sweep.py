@@ -54,7 +54,7 @@ import yaml
 from .batch import Interrupted, Job, run_jobs, scene_inputs
 from .scene import SceneError, apply_overrides, scene_from_dict
 from .scene.loader import read_scene_yaml
-from .sweep_table import STATUSES, ResultsTable, _yaml_value, row_status
+from .sweep_table import STATUSES, ResultsTable, row_status, yaml_value
 
 #: group names: letters, digits, ``_ . -``, starting with a letter or digit (so never ``..``
 #: or an absolute path), at most 64 characters
@@ -98,7 +98,7 @@ def _value_text(v) -> str:
     if isinstance(v, float) and math.isfinite(v):
         text = repr(v)
         return text[:-2] if text.endswith(".0") else text
-    return _yaml_value(v)
+    return yaml_value(v)
 
 
 def run_tag(params: dict) -> str:
@@ -227,7 +227,7 @@ def _plan(sweep_path: str | Path, out_dir: str | Path, confirm: bool = False,
     folders: dict[Path, str] = {}
     for gi, g in enumerate(groups):
         scenes_seen: dict[str, str] = {}
-        fixed = everywhere + [f"{k}={_yaml_value(v)}"
+        fixed = everywhere + [f"{k}={yaml_value(v)}"
                               for k, v in (g.get("set") or {}).items()]
         vary = g.get("vary") or {}
         keys = list(vary)
@@ -238,7 +238,7 @@ def _plan(sweep_path: str | Path, out_dir: str | Path, confirm: bool = False,
         for combo in itertools.product(*(vary[k] for k in keys)):
             params = dict(zip(keys, combo, strict=True))
             where = f"groups.{gi} ({g['name']})" + (
-                " " + ", ".join(f"{k}={_yaml_value(v)}" for k, v in params.items())
+                " " + ", ".join(f"{k}={yaml_value(v)}" for k, v in params.items())
                 if params else "")
             folder = (group_dir / run_tag(params)).resolve()
             if not _inside(group_dir, folder):
@@ -248,7 +248,7 @@ def _plan(sweep_path: str | Path, out_dir: str | Path, confirm: bool = False,
                 raise SceneError(f"{sweep_path}: {where}: same run folder as {folders[folder]} "
                                  f"({folder.relative_to(root)}): remove the duplicate")
             folders[folder] = where
-            overrides = (fixed + [f"{k}={_yaml_value(v)}" for k, v in params.items()]
+            overrides = (fixed + [f"{k}={yaml_value(v)}" for k, v in params.items()]
                          + ["output.render=false"])
             try:
                 scene = scene_from_dict(apply_overrides(data, overrides), source=str(base))

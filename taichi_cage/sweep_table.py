@@ -69,7 +69,8 @@ def statistic_columns(summary: dict) -> dict:
     return out
 
 
-def _yaml_value(v) -> str:
+def yaml_value(v) -> str:
+    """A value as YAML's flow text (the sweep's ``--set`` overrides and non-float cells)."""
     return yaml.safe_dump(v, default_flow_style=True).strip().removesuffix("...").strip()
 
 
@@ -148,7 +149,7 @@ def csv_cell(v, digits: int = 8) -> str:
         return f"{v:.{digits}g}"
     if isinstance(v, int):
         return str(v)
-    text = v if isinstance(v, str) else _yaml_value(v)
+    text = v if isinstance(v, str) else yaml_value(v)
     if text.startswith(_FORMULA_START):
         try:
             float(text)

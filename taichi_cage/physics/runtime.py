@@ -33,7 +33,7 @@ SERIAL_NODE_LIMIT = 50_000
 STALE_CACHE_LOCK_S = 60.0
 
 
-def clear_stale_cache_lock(cache_dir: str | None = None, now: float | None = None) -> bool:
+def clear_stale_cache_lock(cache_dir: str | None = None) -> bool:
     """Remove the offline cache's lock file if a killed process left it (older than
     ``STALE_CACHE_LOCK_S``); True if one was removed. ``cache_dir`` defaults to where
     Taichi will look (``TI_OFFLINE_CACHE_FILE_PATH`` or its default)."""
@@ -44,7 +44,7 @@ def clear_stale_cache_lock(cache_dir: str | None = None, now: float | None = Non
                      or impl.default_cfg().offline_cache_file_path)
     lock = os.path.join(cache_dir, "ticache.lock")
     try:
-        age = (time.time() if now is None else now) - os.path.getmtime(lock)
+        age = time.time() - os.path.getmtime(lock)
         if age <= STALE_CACHE_LOCK_S:
             return False
         os.remove(lock)
@@ -78,11 +78,9 @@ def init(arch: str = "cpu", threads: int | None = None, precision: str = "f64",
     else:
         raise ValueError(f"unknown arch {arch!r} (cpu or gpu)")
     clear_stale_cache_lock()
-    if _state["released"]:
-        # a worker's next run: Taichi's "Starting on arch" line was printed at its first
-        with contextlib.redirect_stdout(io.StringIO()):
-            ti.init(**kwargs)
-    else:
+    # a worker's next run: Taichi's "Starting on arch" line was printed at its first
+    with (contextlib.redirect_stdout(io.StringIO()) if _state["released"]
+          else contextlib.nullcontext()):
         ti.init(**kwargs)
     _state.update(arch=arch, threads=threads, precision=precision)
 
