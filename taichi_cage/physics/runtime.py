@@ -90,7 +90,7 @@ def release() -> None:
     starts a fresh one. For a process that runs simulation after simulation (a sweep's
     local or Ray worker, :func:`taichi_cage.batch.run_job_in_worker`): a runtime never frees
     a field while it lives, and each ``Simulation`` compiles its kernels for itself, so a
-    worker grew by ~17-20 MB a run of the 002 cage alone (measured in one process: 269 MB
+    worker grew by ~20 MB a run of the 002 cage alone (measured in one process: 269 MB
     after the first run, 372 MB after the sixth; flat at 269 MB with this between runs) and
     to 1.3 GB after 22 runs of the 002 sweep. Never call it while a simulation is in use."""
     if _state["arch"] is None:
