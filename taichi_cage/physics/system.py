@@ -167,10 +167,14 @@ class Simulation:
         self.force_pass(X, V, ramp, use_vel)
 
     @ti.kernel
-    def compute_tangent(self, X: ti.template(), ramp: float):
+    def compute_tangent(self, X: ti.template(), ramp: float, ka: ti.types.ndarray(),
+                        kd: ti.types.ndarray(), kn: ti.types.ndarray()):
         """Every component's tangent blocks at rest at positions X (see
         :class:`~taichi_cage.physics.tangent.Tangent`, which assembles them): springs' axial
-        and drag blocks, each node's own-load and seabed block, contact pairs."""
+        and drag blocks, written into host arrays ``ka`` and ``kd`` (S, 3, 3), each node's
+        own-load and seabed block into ``kn`` (N, 3, 3), contact pairs into the contact
+        set's fields. (Written out in the kernel: reading the three fields afterwards cost
+        as much as computing them.)"""
         if ti.static(self.has_contact):
             self.contact.prepass(X)
             self.contact.tangent(X)
@@ -179,7 +183,12 @@ class Simulation:
             k = self.node_loads.tangent(i, X[i], ramp)
             if ti.static(self.has_seabed):
                 k += self.seabed.tangent(i, X[i])
-            self.k_node[i] = k
+            for a, b in ti.static(ti.ndrange(3, 3)):
+                kn[i, a, b] = k[a, b]
+        for s in range(self.s):
+            for a, b in ti.static(ti.ndrange(3, 3)):
+                ka[s, a, b] = self.springs.k_axial[s][a, b]
+                kd[s, a, b] = self.springs.k_drag[s][a, b]
 
     @ti.kernel
     def _forces_from_arrays(self, x: ti.types.ndarray(), v: ti.types.ndarray(),

@@ -39,6 +39,27 @@ class Tangent:
         self._indptr = np.searchsorted(keys // self.n_dof,
                                        np.arange(self.n_dof + 1)).astype(np.int32)
         self._diagonal = np.searchsorted(keys, np.arange(self.n_dof) * (self.n_dof + 1))
+        # an assembly as sparse products: the CSR data array = G_a ka + G_d kd + G_n kn
+        # (blocks flattened), each G built once from the entries' slots and the signs of the
+        # four spring blocks; where a bincount of the stacked, masked blocks took 2.5 ms of
+        # the egg-net cage's ~15 ms assembly
+        n_slots = len(self._indices)
+        n_sp = int(self._keep_sp.sum())
+        s_i, b_i, a_i, c_i = np.nonzero(self._keep_sp)
+        src = 9 * s_i + 3 * a_i + c_i
+        slot_sp, slot_nd = self._slot[:n_sp], self._slot[n_sp:]
+        width = 9 * m.n_springs
+
+        def gather(rows, cols, signs, n_cols):
+            return sp.csr_matrix((-np.asarray(signs, float), (rows, cols)),
+                                 shape=(n_slots, n_cols))
+
+        # blocks (i, j), (i, i), (j, j), (j, i): ka + kd, −ka − kd, −ka + kd, ka − kd
+        self._gather_axial = gather(slot_sp, src, np.array([1, -1, -1, 1])[b_i], width)
+        self._gather_drag = gather(slot_sp, src, np.array([1, -1, 1, -1])[b_i], width)
+        n_i, _, a_n, c_n = np.nonzero(self._keep_nd)
+        self._gather_node = gather(slot_nd, 9 * n_i + 3 * a_n + c_n, np.ones(len(slot_nd)),
+                                   9 * m.n_nodes)
 
     def _blocks(self, row_nodes: np.ndarray, col_nodes: np.ndarray):
         """Row/column indices of the 9 entries of 3×3 blocks at (row_nodes, col_nodes) of
@@ -65,12 +86,11 @@ class Tangent:
         """−∂F/∂x + diag(``diagonal``) at the present positions: the matrix of a Newton or
         implicit step (pseudo-time or time-step terms on the diagonal)."""
         s = self.sim
-        s.compute_tangent(s.state.x, ramp)
-        ka = s.springs.k_axial.to_numpy()[: s.s]
+        ka, kd, kn = np.empty((s.s, 3, 3)), np.empty((s.s, 3, 3)), np.empty((s.n, 3, 3))
+        s.compute_tangent(s.state.x, ramp, ka, kd, kn)
         if axial_extra is not None:
-            ka = ka + axial_extra
-        kd = s.springs.k_drag.to_numpy()[: s.s]
-        a = self._assemble(ka, kd, s.k_node.to_numpy(), diagonal)
+            ka += axial_extra
+        a = self._assemble(ka, kd, kn, diagonal)
         if s.contact is not None:
             r, c, v = self._contact_entries()
             if len(v):
@@ -80,16 +100,17 @@ class Tangent:
     def axial_step_matrix(self, axial: np.ndarray) -> sp.csr_matrix:
         """The part of −∂F/∂x that per-spring axial blocks ``axial`` (S, 3, 3: ∂(T e)/∂d)
         make, on the pattern built once (a solver's change of some springs' law)."""
-        zero = np.zeros((self.sim.n, 3, 3))
-        return self._assemble(axial, np.zeros_like(axial), zero, np.zeros(self.n_dof))
+        return self._assemble(axial, None, None, np.zeros(self.n_dof))
 
     def _assemble(self, ka, kd, kn, diagonal) -> sp.csr_matrix:
-        """−(springs' axial ka and drag kd blocks, nodes' kn blocks) + diag(diagonal)."""
+        """−(springs' axial ka and drag kd blocks, nodes' kn blocks) + diag(diagonal); kd or
+        kn None: none."""
         # force on i: +T e + F_bar; on j: −T e + F_bar (d = x_j − x_i)
-        blocks_sp = np.stack([ka + kd, -ka - kd, -ka + kd, ka - kd], axis=1)
-        kn = np.broadcast_to(kn[:, None], self._rows_nd.shape)
-        vals = np.concatenate([blocks_sp[self._keep_sp], kn[self._keep_nd]])
-        data = -np.bincount(self._slot, weights=vals, minlength=len(self._indices))
+        data = self._gather_axial @ np.ravel(ka)
+        if kd is not None:
+            data += self._gather_drag @ np.ravel(kd)
+        if kn is not None:
+            data += self._gather_node @ np.ravel(kn)
         data[self._diagonal] += diagonal
         return sp.csr_matrix((data, self._indices, self._indptr),
                              shape=(self.n_dof, self.n_dof))
@@ -106,11 +127,7 @@ class Tangent:
     def pair_entries(self, q: np.ndarray, slot: np.ndarray, kq: np.ndarray):
         """(rows, cols, values) of ∂F/∂x of contact pairs (node q, candidate ``slot``) with
         stiffness ``kq``, their normal and weights as the contact set holds them."""
-        cs = self.sim.contact
-        n = cs.pair_n.to_numpy()[q, slot]
-        w = cs.pair_w.to_numpy()[q, slot]
-        lam = cs.pair_l.to_numpy()[q, slot]
-        verts = cs.tri.to_numpy()[cs.cand.to_numpy()[q, slot]]
+        n, w, lam, verts = self.sim.contact.pair_geometry(q, slot)
         nn = kq[:, None, None] * n[:, :, None] * n[:, None, :]  # k_eff n nᵀ
         nodes = np.concatenate([q[:, None], verts], axis=1)  # (pairs, 4): q, v0, v1, v2
         # forces on (q, v) carry (1, −w) × f_q; f_q depends on (x_q, x_v) through −d with

@@ -316,7 +316,11 @@ class NewtonSolver:
         branch (:meth:`_taut_branch`). None if A
         is singular even with the pseudo-time terms. (Keeping a factorisation over several
         steps as the preconditioner was measured on the egg-net cage: the extra GMRES
-        iterations cost what the saved factorisations did.)"""
+        iterations cost what the saved factorisations did. On the cage alone, where the
+        assembled matrix is exact, GMRES on it with the previous step's LU took 8 to over 30
+        iterations to a relative 1e-8 in most of the 132 steps at 0.6 m/s (the tension-only
+        switch and the growing Δτ change the matrix too much), so 4 iterations served 13
+        steps and cost more than they saved.)"""
         if secant is not None and self._lu is not None:
             lu = self._lu  # a retried step: the same state and Δτ, so the same matrix
         else:
@@ -400,9 +404,12 @@ class NewtonSolver:
         ea = np.where(near, (1.0 - self.sim.slack) * m.axial_stiffness_N, 0.0)
         k = ea / m.rest_length_m
         # the taut branch's extra (compressive) tension ΔT = EA ε: +ΔT e on i, −ΔT e on j
+        # (summed over the few springs that change branch only)
         pull = np.zeros((m.n_nodes, 3))
-        np.add.at(pull, m.springs[:, 0], (ea * strain)[:, None] * e)
-        np.add.at(pull, m.springs[:, 1], -(ea * strain)[:, None] * e)
+        which = np.flatnonzero(near)
+        push = (ea * strain)[which, None] * e[which]
+        np.add.at(pull, m.springs[which, 0], push)
+        np.add.at(pull, m.springs[which, 1], -push)
         axial = k[:, None, None] * e[:, :, None] * e[:, None, :]
         return self.tangent.axial_step_matrix(axial), self.tangent.free_vector(pull)
 
@@ -434,14 +441,12 @@ class NewtonSolver:
         q, slot = np.nonzero(k_near > 0.0)
         if not len(q):
             return None
-        verts = cs.tri.to_numpy()[cs.cand.to_numpy()[q, slot]]
+        n, _, lam, verts = cs.pair_geometry(q, slot)
         mine = hot[q] | hot[verts].any(axis=1)
-        q, slot, verts = q[mine], slot[mine], verts[mine]
+        q, slot, verts, n, lam = q[mine], slot[mine], verts[mine], n[mine], lam[mine]
         if not len(q):
             return None
         d0 = cs.near_d.to_numpy()[q, slot]
-        n = cs.pair_n.to_numpy()[q, slot]
-        lam = cs.pair_l.to_numpy()[q, slot]
         # the signed distance's change: the node's move less the plane's at the projection
         rel = trial[q] - np.einsum("pv,pvc->pc", lam, trial[verts])
         p0 = cs.thickness - d0

@@ -482,6 +482,31 @@ class ContactSet:
                         self.pair_w[q, k] = w
                         self.pair_l[q, k] = lam
 
+    def pair_geometry(self, q: np.ndarray, slot: np.ndarray):
+        """(normal, reaction weights w, barycentric λ, panel vertices) of the candidate pairs
+        (node q, candidate ``slot``), as :meth:`tangent` or :meth:`approach` left them: only
+        the pairs asked for leave the device (the full per-slot fields are 48 slots of every
+        node, and reading them whole cost most of a Newton step's assembly)."""
+        m = len(q)
+        out = [np.zeros((m, 3)) for _ in range(3)] + [np.zeros((m, 3), np.int32)]
+        if m:
+            self._gather_pairs(np.ascontiguousarray(q, np.int32),
+                               np.ascontiguousarray(slot, np.int32), *out)
+        return tuple(out)
+
+    @ti.kernel
+    def _gather_pairs(self, q: ti.types.ndarray(), slot: ti.types.ndarray(),
+                      nrm: ti.types.ndarray(), w: ti.types.ndarray(),
+                      lam: ti.types.ndarray(), verts: ti.types.ndarray()):
+        for p in range(q.shape[0]):
+            i, k = q[p], slot[p]
+            t3 = self.tri[self.cand[i, k]]
+            for d in ti.static(range(3)):
+                nrm[p, d] = self.pair_n[i, k][d]
+                w[p, d] = self.pair_w[i, k][d]
+                lam[p, d] = self.pair_l[i, k][d]
+                verts[p, d] = t3[d]
+
     @ti.func
     def _edge_weight(self, lam, shape):
         """A panel's edge-blend weight at a projection λ: one C¹ fade per edge, multiplied
