@@ -168,18 +168,42 @@ def test_steady_state_does_not_depend_on_round_off(scene_file, sets):
         assert abs(sim.volume_m3() - sim2.volume_m3()) / v0 < 1e-4
 
 
+def _perturbed_egg_net_balances(sets, seeds):
+    """(undeformed volume, unperturbed simulation, perturbed simulations) of the coarse
+    egg-net cage with ``sets``, every initial position perturbed by a random 1e-9 relative
+    per seed."""
+    scene = load_scene(EGG_SCENE, COARSE_EGG_NET + sets)
+    model, sim, _ = _steady(scene)
+    others = []
+    for seed in seeds:
+        x0 = model.position_m * (1 + 1e-9 * np.random.default_rng(seed).standard_normal(
+            model.position_m.shape))
+        others.append(_steady(scene, x0)[1])
+    return make_simulation(model, physics_options(scene)).volume_m3(), sim, others
+
+
 def test_egg_net_steady_state_does_not_depend_on_round_off():
     """The same 1e-9 perturbation on a coarse egg-net cage (both nets, contact, shielding,
-    no sinkers, 0.2 m/s: the light net whose bars sit at zero strain): the same state within
-    1 mm and 0.01 pp (about half a minute a solve)."""
-    scene = load_scene(EGG_SCENE, COARSE_EGG_NET)
-    model, sim, _ = _steady(scene)
-    x0 = model.position_m * (1 + 1e-9 * np.random.default_rng(5).standard_normal(
-        model.position_m.shape))
-    _, sim2, _ = _steady(scene, x0)
-    assert np.abs(sim.positions() - sim2.positions()).max() < 1e-3
-    v0 = make_simulation(model, physics_options(scene)).volume_m3()
-    assert abs(sim.volume_m3() - sim2.volume_m3()) / v0 < 1e-4
+    0.2 m/s) with the study's lightest sinkers, 19.6 N (002 §2.4), which hold the egg net's
+    lower edge down: the same state within 1 mm and 0.01 pp for two seeds (seven of seven
+    seeds were measured to agree to 1e-5 m)."""
+    v0, sim, others = _perturbed_egg_net_balances(["egg_net.sinker_weight_N=19.6"], (5, 6))
+    for sim2 in others:
+        assert np.abs(sim.positions() - sim2.positions()).max() < 1e-3
+        assert abs(sim.volume_m3() - sim2.volume_m3()) / v0 < 1e-4
+
+
+def test_an_unweighted_egg_net_keeps_its_volume_under_round_off():
+    """Without sinkers the light PET net is held only by its drag and the cage net it lies
+    on, and its nodes rest against the creases of the faceted cage net on one side or the
+    other: this coarse case has several balances (of eight perturbed starts, two reached
+    states 2 cm and 16 cm away from the unperturbed one at an egg-net node on a cage-net
+    vertex, the cage net up to 7 cm away), so no position is asserted. Every start still
+    reaches the strict stop, and the volume, the study's result, agrees within 0.01 pp
+    (measured: 0.0023 pp for the 16 cm state)."""
+    v0, sim, others = _perturbed_egg_net_balances([], (5,))
+    for sim2 in others:
+        assert abs(sim.volume_m3() - sim2.volume_m3()) / v0 < 1e-4
 
 
 def test_newton_and_relaxation_find_the_same_balance():
@@ -408,13 +432,15 @@ def test_the_contact_secant_sees_the_force_at_a_trials_end(start_mm, end_mm):
 
 def test_the_contact_secant_reaches_the_same_balance():
     """``solver.contact_secant`` changes Newton's steps, not the balance: the coarse egg-net
-    cage of the round-off test (no sinkers, 0.2 m/s, the light egg net on the cage net)
-    reaches the same state with it as without (positions within 1 mm, volume within
-    0.01 pp); the option off never retries a step."""
-    sets = COARSE_EGG_NET
+    cage with 19.6 N sinkers at 0.4 m/s (where its steps were measured to retry 14 times;
+    at 0.2 m/s, the round-off test's speed, none is retried) reaches the same state with it
+    as without (positions within 1 mm, volume within 0.01 pp); the option off never retries
+    a step."""
+    sets = COARSE_EGG_NET + ["egg_net.sinker_weight_N=19.6", "current.speed_m_s=0.4"]
     model, plain, res = _steady(load_scene(EGG_SCENE, sets))
     assert res.extra["contact_secant_retries"] == 0
     _, secant, res2 = _steady(load_scene(EGG_SCENE, sets + ["solver.contact_secant=true"]))
+    assert res2.extra["contact_secant_retries"] > 0  # the case exercises the option
     assert np.abs(plain.positions() - secant.positions()).max() < 1e-3
     v0 = make_simulation(model, physics_options(load_scene(EGG_SCENE, sets))).volume_m3()
     assert abs(plain.volume_m3() - secant.volume_m3()) / v0 < 1e-4
