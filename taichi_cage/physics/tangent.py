@@ -39,27 +39,16 @@ class Tangent:
         self._indptr = np.searchsorted(keys // self.n_dof,
                                        np.arange(self.n_dof + 1)).astype(np.int32)
         self._diagonal = np.searchsorted(keys, np.arange(self.n_dof) * (self.n_dof + 1))
-        # an assembly as sparse products: the CSR data array = G_a ka + G_d kd + G_n kn
-        # (blocks flattened), each G built once from the entries' slots and the signs of the
-        # four spring blocks; where a bincount of the stacked, masked blocks took 2.5 ms of
-        # the egg-net cage's ~15 ms assembly
-        n_slots = len(self._indices)
-        n_sp = int(self._keep_sp.sum())
+        # each kept entry's source in the flattened blocks, so an assembly gathers them by
+        # index: masking the stacked (S, 4, 3, 3) blocks took 2.5 ms of the egg-net cage's
+        # ~15 ms assembly. The values and their summation order are the masked ones'
         s_i, b_i, a_i, c_i = np.nonzero(self._keep_sp)
-        src = 9 * s_i + 3 * a_i + c_i
-        slot_sp, slot_nd = self._slot[:n_sp], self._slot[n_sp:]
-        width = 9 * m.n_springs
-
-        def gather(rows, cols, signs, n_cols):
-            return sp.csr_matrix((-np.asarray(signs, float), (rows, cols)),
-                                 shape=(n_slots, n_cols))
-
-        # blocks (i, j), (i, i), (j, j), (j, i): ka + kd, −ka − kd, −ka + kd, ka − kd
-        self._gather_axial = gather(slot_sp, src, np.array([1, -1, -1, 1])[b_i], width)
-        self._gather_drag = gather(slot_sp, src, np.array([1, -1, 1, -1])[b_i], width)
+        self._src_sp = 9 * s_i + 3 * a_i + c_i
+        # blocks (i, j), (i, i), (j, j), (j, i): ka + kd, −(ka + kd), −(ka − kd), ka − kd
+        self._plus_sp = np.isin(b_i, (0, 1))
+        self._sign_sp = np.array([1.0, -1.0, -1.0, 1.0])[b_i]
         n_i, _, a_n, c_n = np.nonzero(self._keep_nd)
-        self._gather_node = gather(slot_nd, 9 * n_i + 3 * a_n + c_n, np.ones(len(slot_nd)),
-                                   9 * m.n_nodes)
+        self._src_nd = 9 * n_i + 3 * a_n + c_n
 
     def _blocks(self, row_nodes: np.ndarray, col_nodes: np.ndarray):
         """Row/column indices of the 9 entries of 3×3 blocks at (row_nodes, col_nodes) of
@@ -106,11 +95,15 @@ class Tangent:
         """−(springs' axial ka and drag kd blocks, nodes' kn blocks) + diag(diagonal); kd or
         kn None: none."""
         # force on i: +T e + F_bar; on j: −T e + F_bar (d = x_j − x_i)
-        data = self._gather_axial @ np.ravel(ka)
+        a = np.ravel(ka)[self._src_sp]
         if kd is not None:
-            data += self._gather_drag @ np.ravel(kd)
+            d = np.ravel(kd)[self._src_sp]
+            a = np.where(self._plus_sp, a + d, a - d)
+        vals = [self._sign_sp * a]
         if kn is not None:
-            data += self._gather_node @ np.ravel(kn)
+            vals.append(np.ravel(kn)[self._src_nd])
+        data = -np.bincount(self._slot[:sum(len(v) for v in vals)],
+                            weights=np.concatenate(vals), minlength=len(self._indices))
         data[self._diagonal] += diagonal
         return sp.csr_matrix((data, self._indices, self._indptr),
                              shape=(self.n_dof, self.n_dof))
