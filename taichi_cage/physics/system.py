@@ -84,7 +84,6 @@ class Simulation:
         real = runtime.real()
         self.force = ti.Vector.field(3, real, self.n)  # total, at the last evaluation
         self.hydro = ti.Vector.field(3, real, self.n)  # its fluid part
-        self.k_node = ti.Matrix.field(3, 3, real, self.n)  # ∂f_i/∂x_i of the node's own loads
 
     # ------------------------------------------------------------ host side
     @property

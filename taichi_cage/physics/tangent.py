@@ -25,15 +25,14 @@ class Tangent:
         self.n_dof = 3 * int(self.free.sum())
         i, j = m.springs[:, 0], m.springs[:, 1]
         # each spring's four 3×3 blocks: (i, j), (i, i), (j, j), (j, i)
-        self._rows_sp, self._cols_sp, self._keep_sp = self._blocks(
+        rows_sp, cols_sp, keep_sp = self._blocks(
             np.stack([i, i, j, j], axis=1), np.stack([j, i, j, i], axis=1))
         nodes = np.arange(m.n_nodes)
-        self._rows_nd, self._cols_nd, self._keep_nd = self._blocks(nodes[:, None],
-                                                                   nodes[:, None])
+        rows_nd, cols_nd, keep_nd = self._blocks(nodes[:, None], nodes[:, None])
         # the CSR pattern of the springs' and nodes' blocks, built once: each entry's slot
         # in the CSR data array (sorted unique (row, col)), so an assembly is one bincount
-        rows = np.concatenate([self._rows_sp[self._keep_sp], self._rows_nd[self._keep_nd]])
-        cols = np.concatenate([self._cols_sp[self._keep_sp], self._cols_nd[self._keep_nd]])
+        rows = np.concatenate([rows_sp[keep_sp], rows_nd[keep_nd]])
+        cols = np.concatenate([cols_sp[keep_sp], cols_nd[keep_nd]])
         keys, self._slot = np.unique(rows * self.n_dof + cols, return_inverse=True)
         self._indices = (keys % self.n_dof).astype(np.int32)
         self._indptr = np.searchsorted(keys // self.n_dof,
@@ -42,12 +41,12 @@ class Tangent:
         # each kept entry's source in the flattened blocks, so an assembly gathers them by
         # index: masking the stacked (S, 4, 3, 3) blocks took 2.5 ms of the egg-net cage's
         # ~15 ms assembly. The values and their summation order are the masked ones'
-        s_i, b_i, a_i, c_i = np.nonzero(self._keep_sp)
+        s_i, b_i, a_i, c_i = np.nonzero(keep_sp)
         self._src_sp = 9 * s_i + 3 * a_i + c_i
         # blocks (i, j), (i, i), (j, j), (j, i): ka + kd, −(ka + kd), −(ka − kd), ka − kd
         self._plus_sp = np.isin(b_i, (0, 1))
         self._sign_sp = np.array([1.0, -1.0, -1.0, 1.0])[b_i]
-        n_i, _, a_n, c_n = np.nonzero(self._keep_nd)
+        n_i, _, a_n, c_n = np.nonzero(keep_nd)
         self._src_nd = 9 * n_i + 3 * a_n + c_n
 
     def _blocks(self, row_nodes: np.ndarray, col_nodes: np.ndarray):
@@ -99,11 +98,10 @@ class Tangent:
         if kd is not None:
             d = np.ravel(kd)[self._src_sp]
             a = np.where(self._plus_sp, a + d, a - d)
-        vals = [self._sign_sp * a]
+        vals, slot = self._sign_sp * a, self._slot[:len(a)]  # the springs' entries come first
         if kn is not None:
-            vals.append(np.ravel(kn)[self._src_nd])
-        data = -np.bincount(self._slot[:sum(len(v) for v in vals)],
-                            weights=np.concatenate(vals), minlength=len(self._indices))
+            vals, slot = np.concatenate([vals, np.ravel(kn)[self._src_nd]]), self._slot
+        data = -np.bincount(slot, weights=vals, minlength=len(self._indices))
         data[self._diagonal] += diagonal
         return sp.csr_matrix((data, self._indices, self._indptr),
                              shape=(self.n_dof, self.n_dof))
