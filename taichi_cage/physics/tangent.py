@@ -85,11 +85,6 @@ class Tangent:
                 a = a - sp.csr_matrix((v, (r, c)), shape=(self.n_dof, self.n_dof))
         return a
 
-    def axial_step_matrix(self, axial: np.ndarray) -> sp.csr_matrix:
-        """The part of −∂F/∂x that per-spring axial blocks ``axial`` (S, 3, 3: ∂(T e)/∂d)
-        make, on the pattern built once (a solver's change of some springs' law)."""
-        return self._assemble(axial, None, None, np.zeros(self.n_dof))
-
     def _assemble(self, ka, kd, kn, diagonal) -> sp.csr_matrix:
         """−(springs' axial ka and drag kd blocks, nodes' kn blocks) + diag(diagonal); kd or
         kn None: none."""

@@ -41,6 +41,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy.spatial import cKDTree
@@ -96,6 +97,11 @@ STRAIN_STEP = 0.03
 #: so a pair just touching has little stiffness in the tangent and the step drives it far
 #: in), before Δτ is halved
 SECANT_NODES = 0.01
+#: springs a step pulls taut (:meth:`NewtonSolver._taut_branch`): up to this many, the
+#: factors of the step matrix are corrected for their taut stiffness by the Woodbury identity
+#: (one multi-column LU solve, ~0.6 ms a spring on the egg-net cage); beyond, the corrected
+#: matrix is factorised again (~40 ms there, the cost of ~60 columns)
+LOW_RANK_SPRINGS = 40
 #: smallest pseudo step before the solver gives up [s]
 PSEUDO_DT_MIN = 1e-8
 #: steps between time-series samples
@@ -155,7 +161,8 @@ class NewtonSolver:
         self.step, self.rejected = 0, 0
         self.factorisations, self.krylov_iterations, self.restarts = 0, 0, 0
         self.secant_retries = 0
-        self._lu = None  # the last step's factorisation (a retried step reuses it)
+        #: the last step's matrix and factorisation (a retried step reuses them)
+        self._base, self._lu = None, None
         self.dtau = cfg.pseudo_dt_initial_s
         self.rel, self.increment = math.inf, math.inf
         f, _ = self._forces()
@@ -313,8 +320,9 @@ class NewtonSolver:
         nets touch, GMRES preconditioned by it (:func:`_gmres`): the assembled tangent
         holds the panels' normals and edge-blend weights fixed, the force does not; and if
         the LU's step pulls slack tension-only springs taut, the step is that of their taut
-        branch (:meth:`_taut_branch`). None if A
-        is singular even with the pseudo-time terms. (Keeping a factorisation over several
+        branch (:meth:`_taut_branch`), with the preconditioner's factors corrected for the
+        taut stiffness (:meth:`_taut_solver`). None if A is singular even with the
+        pseudo-time terms. (Keeping a factorisation over several
         steps as the preconditioner was measured on the egg-net cage: the extra GMRES
         iterations cost what the saved factorisations did. On the cage alone, where the
         assembled matrix is exact, GMRES on it with the previous step's LU took 8 to over 30
@@ -322,7 +330,7 @@ class NewtonSolver:
         switch and the growing Δτ change the matrix too much), so 4 iterations served 13
         steps and cost more than they saved.)"""
         if secant is not None and self._lu is not None:
-            lu = self._lu  # a retried step: the same state and Δτ, so the same matrix
+            base, lu = self._base, self._lu  # a retried step: the same state and Δτ
         else:
             base = self.tangent.step_matrix(diag)
             try:
@@ -330,23 +338,61 @@ class NewtonSolver:
             except RuntimeError:
                 return None
             self.factorisations += 1
-        self._lu = lu
+        self._base, self._lu = base, lu
         dx = lu.solve(rhs)
         if not np.all(np.isfinite(dx)):
             return dx
         if not self.touching:
             return dx  # the assembled tangent is the exact one
-        extra, offset = self._taut_branch(x, self.tangent.node_array(dx))
-        if extra is not None:
+        taut = self._taut_branch(x, self.tangent.node_array(dx))
+        extra, precondition = None, lu.solve
+        if taut is not None:
+            columns, stiffness, offset = taut
+            extra = (columns @ sp.diags(stiffness) @ columns.T).tocsr()
             rhs = rhs + offset
-            dx = lu.solve(rhs)
+            precondition = self._taut_solver(base, lu, columns, stiffness, extra)
+            if precondition is None:
+                return None
+            dx = precondition(rhs)
         if secant is not None:
             extra = secant if extra is None else extra + secant
         product = self._difference_product(x, f, diag, extra)
-        dx, _converged, iterations = _gmres(product, lu.solve, rhs, dx)
+        dx, _converged, iterations = _gmres(product, precondition, rhs, dx)
         self.krylov_iterations += iterations
         self.sim.set_state(x)
         return dx
+
+    def _taut_solver(self, base: sp.spmatrix, lu, columns: sp.csr_matrix,
+                     stiffness: np.ndarray, extra: sp.csr_matrix):
+        """r ↦ (A + B diag(k) Bᵀ)⁻¹ r, the step matrix with the springs a step pulls taut on
+        their taut branch (B's columns: +e on a spring's first node, −e on its second; k:
+        EA/l), from A's factors ``lu``: by the Woodbury identity for up to
+        ``LOW_RANK_SPRINGS`` springs, else by factorising the corrected matrix; None if that
+        is singular. Preconditioned by A's factors alone, GMRES had to find each such
+        spring's stiffness (EA/l against the slack law's 1e-5 EA/l) itself: on the egg-net
+        cage at 0.6 m/s / 78.5 N the LU step's residual was a median 27 times the
+        right-hand side, and 118 of 202 steps ended at the iteration limit unconverged;
+        with the corrected factors 0.03 and none (docs/physics.md §13.7)."""
+        if len(stiffness) > LOW_RANK_SPRINGS:
+            try:
+                full = _factorise(base + extra)
+            except RuntimeError:
+                return None
+            self.factorisations += 1
+            return full.solve
+        z = lu.solve(columns.toarray())  # A⁻¹ B
+        capacitance = np.diag(1.0 / stiffness) + columns.T @ z
+        try:
+            factors = sla.lu_factor(capacitance, check_finite=True)
+        except (np.linalg.LinAlgError, ValueError):
+            return None
+        columns_t = columns.T.tocsr()
+
+        def solve(r: np.ndarray) -> np.ndarray:
+            y = lu.solve(r)
+            return y - z @ sla.lu_solve(factors, columns_t @ y)
+
+        return solve
 
     def _difference_product(self, x: np.ndarray, f: np.ndarray, diag: np.ndarray,
                             extra: sp.spmatrix | None):
@@ -383,35 +429,45 @@ class NewtonSolver:
         rise = float((np.maximum(new, 0.0) - np.maximum(old, 0.0)).max(initial=0.0))
         return min(1.0, STRAIN_STEP / rise) if rise > STRAIN_STEP else 1.0
 
-    def _taut_branch(self, x: np.ndarray,
-                     step: np.ndarray) -> tuple[sp.csr_matrix | None, np.ndarray | None]:
-        """For the tension-only springs that are slack at x and taut after ``step``: the
-        step matrix's change and the right-hand side's change when they follow the taut
-        branch of their law, T = EA ε (extended to ε < 0), instead of the slack one — the
-        Newton step of the law the step predicts for them (a semi-smooth Newton step). With
+    def _taut_branch(self, x: np.ndarray, step: np.ndarray
+                     ) -> tuple[sp.csr_matrix, np.ndarray, np.ndarray] | None:
+        """For the tension-only springs that are slack at x and taut after ``step``: their
+        taut branch, T = EA ε (extended to ε < 0), in place of the slack one — the Newton
+        step of the law the step predicts for them (a semi-smooth Newton step). With
         the slack stiffness alone (~1e-5 EA/l) the step overshoots to far too taut, and the
         lower edge of an unweighted egg net, its bars at zero strain, cycled between the
-        two. Where no spring changes branch (at a balance) nothing changes, so the balance
-        solved for is the law's own. (None, None) when no spring changes branch."""
+        two. Returns (B, k, Δrhs): the step matrix's change is B diag(k) Bᵀ (B: one column
+        per such spring, +e on its first node's DOFs, −e on its second's; k = EA/l) and the
+        right-hand side's is Δrhs. Where no spring changes branch (at a balance) nothing
+        changes, so the balance solved for is the law's own. None when no spring changes
+        branch."""
         m = self.sim.model
         if not m.n_springs:
-            return None, None
+            return None
         strain, e = spring_geometry(m, x)
         after, _ = spring_geometry(m, x + step)
-        near = (m.tension_only != 0) & (strain < 0.0) & (after > 0.0)
-        if not np.any(near):
-            return None, None
-        ea = np.where(near, (1.0 - self.sim.slack) * m.axial_stiffness_N, 0.0)
-        k = ea / m.rest_length_m
+        which = np.flatnonzero((m.tension_only != 0) & (strain < 0.0) & (after > 0.0))
+        if not len(which):
+            return None
+        ea = (1.0 - self.sim.slack) * m.axial_stiffness_N[which]
         # the taut branch's extra (compressive) tension ΔT = EA ε: +ΔT e on i, −ΔT e on j
-        # (summed over the few springs that change branch only)
         pull = np.zeros((m.n_nodes, 3))
-        which = np.flatnonzero(near)
-        push = (ea * strain)[which, None] * e[which]
-        np.add.at(pull, m.springs[which, 0], push)
-        np.add.at(pull, m.springs[which, 1], -push)
-        axial = k[:, None, None] * e[:, :, None] * e[:, None, :]
-        return self.tangent.axial_step_matrix(axial), self.tangent.free_vector(pull)
+        push = (ea * strain[which])[:, None] * e[which]
+        ends = m.springs[which]
+        np.add.at(pull, ends[:, 0], push)
+        np.add.at(pull, ends[:, 1], -push)
+        rows, cols, vals = [], [], []
+        for end, sign in ((0, 1.0), (1, -1.0)):
+            dof = self.tangent.node_dof[ends[:, end]]
+            held = dof >= 0  # a fixed end has no DOFs
+            for axis in range(3):
+                rows.append(3 * dof[held] + axis)
+                cols.append(np.flatnonzero(held))
+                vals.append(sign * e[which[held], axis])
+        columns = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows),
+                                                         np.concatenate(cols))),
+                                shape=(self.tangent.n_dof, len(which)))
+        return columns, ea / m.rest_length_m[which], self.tangent.free_vector(pull)
 
     def _contact_rise(self, f_new: np.ndarray, norm: float) -> np.ndarray | None:
         """The nodes (a mask over all nodes) a rejected trial's rise sits on, where they are a
