@@ -55,6 +55,31 @@ def clear_stale_cache_lock(cache_dir: str | None = None) -> bool:
     return True
 
 
+def _plain_source_positions() -> None:
+    """Make Taichi's front end record a kernel expression's source position as file, line and
+    function only. For every expression of every kernel it compiles, Taichi 1.7.4 formats an
+    error-message snippet (the source line wrapped to 80 columns with a caret underline,
+    ``ASTTransformerContext.get_pos_info``) that is read only if that kernel fails to
+    compile; on the egg-net scene that was ~40,000 snippets a process and 1-2 s of its 7-9 s
+    start-up (runs to the first step, alternated three times on this 2-vCPU machine: 7.98,
+    9.57, 9.00 s against 7.21, 7.23, 6.79 s). A compile error still names the file, line and
+    kernel. Applied only to the pinned Taichi 1.7.4 (pyproject.toml), whose private API this
+    is; any other version keeps its own."""
+    if ti.__version__ != (1, 7, 4):
+        return
+    from taichi.lang.ast import ast_transformer_utils as front_end
+
+    context = getattr(front_end, "ASTTransformerContext", None)
+    if context is None or not hasattr(context, "get_pos_info"):
+        return
+
+    def position(self, node) -> str:
+        return (f'File "{self.file}", line {node.lineno + self.lineno_offset}, '
+                f"in {self.func.func.__name__}:\n")
+
+    context.get_pos_info = position
+
+
 def default_threads(n_nodes: int) -> int:
     cores = os.cpu_count() or 1
     return 1 if n_nodes < SERIAL_NODE_LIMIT else cores
@@ -78,6 +103,7 @@ def init(arch: str = "cpu", threads: int | None = None, precision: str = "f64",
     else:
         raise ValueError(f"unknown arch {arch!r} (cpu or gpu)")
     clear_stale_cache_lock()
+    _plain_source_positions()
     # a worker's next run: Taichi's "Starting on arch" line was printed at its first
     with (contextlib.redirect_stdout(io.StringIO()) if _state["released"]
           else contextlib.nullcontext()):
