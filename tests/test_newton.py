@@ -363,6 +363,47 @@ def test_krylov_product_stays_on_a_nearly_taut_bars_branch(slack_by_m):
     assert abs(product(along)[0] - slack_branch) < 0.01 * slack_branch
 
 
+@pytest.mark.parametrize("low_rank_limit", [1000, 0])
+def test_the_taut_branch_solve_is_that_of_the_corrected_matrix(monkeypatch, low_rank_limit):
+    """The preconditioner of a step that pulls slack bars taut solves the step matrix with
+    those bars' taut stiffness added, (A + B diag(k) Bᵀ) y = r, whether from A's factors by
+    the Woodbury identity (few bars) or by factorising the corrected matrix (many): on the
+    jiggled net panel, whose slack bars a random step pulls taut, to 1e-9 of ‖r‖ (the
+    factorisations' round-off on a matrix whose entries span EA/l to the pseudo-time
+    diagonal is ~1e-12). B diag(k) Bᵀ is also the taut bars' axial blocks k e eᵀ assembled
+    on the step matrix's pattern."""
+    import scipy.sparse as sps
+
+    from taichi_cage.solvers import newton
+
+    monkeypatch.setattr(newton, "LOW_RANK_SPRINGS", low_rank_limit)
+    sim, x = _net_in_current()
+    solver = newton.NewtonSolver()
+    solver.sim, solver.tangent = sim, Tangent(sim)
+    solver.factorisations = 0
+    sim.set_state(x)
+    step = np.where(sim.model.fixed[:, None], 0.0,
+                    np.random.default_rng(5).normal(0.0, 0.05, x.shape))
+    columns, k, _offset = solver._taut_branch(x, step)
+    assert 0 < len(k) < 0.5 * sim.model.n_springs  # some bars, not all, change branch
+    diag = np.full(solver.tangent.n_dof, 1e3)
+    base = solver.tangent.step_matrix(diag)
+    extra = (columns @ sps.diags(k) @ columns.T).tocsr()
+    m = sim.model
+    strain, e = newton.spring_geometry(m, x)
+    which = np.flatnonzero((m.tension_only != 0) & (strain < 0.0)
+                           & (newton.spring_geometry(m, x + step)[0] > 0.0))
+    blocks = np.zeros((m.n_springs, 3, 3))
+    blocks[which] = k[:, None, None] * e[which, :, None] * e[which, None, :]
+    assembled = solver.tangent._assemble(blocks, None, None, np.zeros(solver.tangent.n_dof))
+    assert abs(extra - assembled).max() <= 1e-9 * abs(extra).max()
+    solve = solver._taut_solver(base, newton._factorise(base), columns, k, extra)
+    r = np.random.default_rng(6).normal(size=solver.tangent.n_dof)
+    y = solve(r)
+    assert np.linalg.norm((base + extra) @ y - r) < 1e-9 * np.linalg.norm(r)
+    assert solver.factorisations == (0 if len(k) <= low_rank_limit else 1)
+
+
 def test_gmres_keeps_its_corrections_when_a_product_is_not_finite():
     """A Krylov product at a state the force cannot take (NaN: a trial that overflows) ends the
     linear solve with the corrections made so far, finite, instead of an SVD failure in the
