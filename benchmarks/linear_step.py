@@ -9,7 +9,7 @@ For each resolution of the 002 cage (``scenes/tuna_cage.yaml`` with ``cage.meshe
 solved by the direct solvers at hand, each timed on one thread, best of ``--repeat``:
 
 - SuperLU (scipy) in symmetric mode, minimum degree on AᵀA + A: what ``solver.kind: steady``
-  uses (:func:`taichi_cage.solvers.newton._factorise`);
+  uses (:func:`taichi_cage.solvers.linear.factorise`);
 - SuperLU with its default COLAMD ordering;
 - Taichi's ``ti.linalg.SparseSolver`` (Eigen's sparse LU on the CPU backend; it also runs on
   CUDA), the matrix filled through a ``ti.linalg.SparseMatrixBuilder``;
@@ -124,7 +124,7 @@ def measure(size: tuple[int, int, int], repeat: int) -> dict:
     from taichi_cage.physics.tangent import Tangent
     from taichi_cage.scene import load_scene
     from taichi_cage.scene.options import physics_options
-    from taichi_cage.solvers.newton import _factorise
+    from taichi_cage.solvers.linear import factorise
 
 
     around, deep, radial = size
@@ -150,7 +150,7 @@ def measure(size: tuple[int, int, int], repeat: int) -> dict:
     row = {"size": list(size), "nodes": int(model.n_nodes), "dof": int(tangent.n_dof),
            "nonzeros": int(a.nnz), "assemble_s": assemble, "solvers": {}}
 
-    factor, lu = _best(lambda: _factorise(a), repeat)
+    factor, lu = _best(lambda: factorise(a), repeat)
     solve, x = _best(lambda: lu.solve(b), repeat)
     row["solvers"]["superlu_mmd_symmetric"] = {
         "factorise_s": factor, "solve_s": solve, "fill": int(lu.L.nnz + lu.U.nnz),

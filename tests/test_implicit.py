@@ -167,7 +167,7 @@ def test_a_step_matrix_without_diagonal_pivots_falls_back_then_cuts(monkeypatch)
     def zero_pivot(a):
         raise RuntimeError("Factor is exactly singular")
 
-    monkeypatch.setattr(implicit, "_factorise", zero_pivot)
+    monkeypatch.setattr(implicit, "factorise", zero_pivot)
     res, pivoted = run(sim, ImplicitSolver(), sc)
     assert res.converged and res.extra["singular_matrices"] == 0
     assert np.abs(pivoted[:, 1:3] - plain[:, 1:3]).max() < 1e-6 * LENGTH

@@ -374,7 +374,7 @@ def test_the_taut_branch_solve_is_that_of_the_corrected_matrix(monkeypatch, low_
     on the step matrix's pattern."""
     import scipy.sparse as sps
 
-    from taichi_cage.solvers import newton
+    from taichi_cage.solvers import linear, newton
 
     monkeypatch.setattr(newton, "LOW_RANK_SPRINGS", low_rank_limit)
     sim, x = _net_in_current()
@@ -397,7 +397,7 @@ def test_the_taut_branch_solve_is_that_of_the_corrected_matrix(monkeypatch, low_
     blocks[which] = k[:, None, None] * e[which, :, None] * e[which, None, :]
     assembled = solver.tangent._assemble(blocks, None, None, np.zeros(solver.tangent.n_dof))
     assert abs(extra - assembled).max() <= 1e-9 * abs(extra).max()
-    solve = solver._taut_solver(base, newton._factorise(base), columns, k, extra)
+    solve = solver._taut_solver(base, linear.factorise(base), columns, k, extra)
     r = np.random.default_rng(6).normal(size=solver.tangent.n_dof)
     y = solve(r)
     assert np.linalg.norm((base + extra) @ y - r) < 1e-9 * np.linalg.norm(r)
@@ -408,7 +408,7 @@ def test_gmres_keeps_its_corrections_when_a_product_is_not_finite():
     """A Krylov product at a state the force cannot take (NaN: a trial that overflows) ends the
     linear solve with the corrections made so far, finite, instead of an SVD failure in the
     least-squares step that stopped a 000 implicit run with a traceback."""
-    from taichi_cage.solvers.newton import _gmres
+    from taichi_cage.solvers.linear import gmres
 
     a = np.diag(np.linspace(1.0, 10.0, 8))
     rhs = np.ones(8)
@@ -418,7 +418,7 @@ def test_gmres_keeps_its_corrections_when_a_product_is_not_finite():
         calls.append(1)
         return a @ p if len(calls) <= 3 else np.full_like(p, np.nan)
 
-    x, converged, used = _gmres(product, lambda r: r, rhs, np.zeros(8), 10)
+    x, converged, used = gmres(product, lambda r: r, rhs, np.zeros(8), 10)
     assert not converged and used == 2 and np.all(np.isfinite(x))
     assert np.linalg.norm(rhs - a @ x) < np.linalg.norm(rhs)
 

@@ -65,8 +65,8 @@ from ..physics.shielding import update_shielding
 from ..physics.tangent import Tangent
 from .base import Diverged, SolveResult
 from .explicit import steady_start
+from .linear import FD_STEP, factorise, gmres
 from .monitor import Monitor
-from .newton import FD_STEP, _factorise, _gmres
 
 #: an iteration that shrinks the largest relative residual by less than this factor asks for
 #: a fresh factorisation at the present iterate
@@ -346,7 +346,7 @@ class ImplicitSolver:
             self.products += 1
             return (r0 - residual(trial)[4].ravel()) / h
 
-        dx, _converged, _count = _gmres(product, self.lu.solve, r0, self.lu.solve(r0),
+        dx, _converged, _count = gmres(product, self.lu.solve, r0, self.lu.solve(r0),
                                         KRYLOV_ITERATIONS)
         return dx
 
@@ -384,7 +384,7 @@ class ImplicitSolver:
         diag[:, 2] += (1.0 - af) * bed_k[free]
         a = (1.0 - af) * k + sp.diags(diag.ravel())
         try:
-            self.lu = _factorise(a)
+            self.lu = factorise(a)
         except RuntimeError:
             # a zero pivot in the symmetric mode (diagonal pivots only): an iterate where
             # the tangent is indefinite beyond the inertia term; partial pivoting, and if S

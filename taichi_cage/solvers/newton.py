@@ -41,9 +41,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.linalg as sla
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 from scipy.spatial import cKDTree
 
 from ..components import Component
@@ -53,6 +51,7 @@ from ..physics.forces.springs import spring_geometry
 from ..physics.shielding import update_shielding
 from ..physics.tangent import Tangent
 from .base import SolveResult
+from .linear import FD_STEP, factorise, gmres, low_rank_corrected
 from .monitor import Monitor
 
 #: a pseudo step that raises ‖F‖ more than this factor is cut back along its direction by
@@ -70,19 +69,9 @@ LINE_SEARCH = (1.0, 0.5, 0.25)
 #: strain trust) it had not converged in 2000. With the egg net it stays: three 002 cases
 #: took 2329 steps with it and 2336 without (0.6 m/s / 78.5 N 499 → 769)
 SHRINK_GROWTH = 2.0
-#: Newton–Krylov (contact scenes): relative residual of the linear step and the most GMRES
-#: iterations (each one force evaluation and one LU solve)
-KRYLOV_RTOL = 1e-3
+#: Newton–Krylov (contact scenes): the most GMRES iterations of a linear step (each one
+#: force evaluation and one LU solve; to ``linear.KRYLOV_RTOL``)
 KRYLOV_ITERATIONS = 10
-#: forward-difference step of those products, relative to the coordinates' size: the largest
-#: node moves 1e-9 × (1 m + the largest coordinate), ~30 nm on the 25 m cage. Small because
-#: the force has kinks: a tension-only bar within the step of zero strain is differenced
-#: across its slack/taut switch and the product carries part of the wrong branch's
-#: stiffness. With 1e-7 (2.6 µm) the egg-net cage at 0.2 m/s / 78.5 N crawled for 4000 steps
-#: at 2e-3 N on a bottom-net ring whose bars sit 0.1-2 µm from zero strain; from that state
-#: 1e-9 balances in 57 steps. Round-off stays far below: ε|F|/h ≈ 1e-16 × 1e4 N / 3e-8 m
-#: ≈ 3e-5 N/m against bar stiffnesses of 1e2-1e6 N/m (f64; Newton runs in f64)
-FD_STEP = 1e-9
 #: largest rise of a spring's tensile strain in one step (a trust region in strain), in
 #: every scene. Once kept to contact scenes (on the 002 cage alone it cost 1.5-3x more steps
 #: with the shrink rule on); with the shrink off there it keeps slack bars from running away:
@@ -317,7 +306,7 @@ class NewtonSolver:
                      rhs: np.ndarray, secant: sp.spmatrix | None = None
                      ) -> np.ndarray | None:
         """Solve A Δx = rhs, A = −∂F/∂x + diag, by one sparse LU of the assembled A and, where
-        nets touch, GMRES preconditioned by it (:func:`_gmres`): the assembled tangent
+        nets touch, GMRES preconditioned by it (:func:`~.linear.gmres`): the assembled tangent
         holds the panels' normals and edge-blend weights fixed, the force does not; and if
         the LU's step pulls slack tension-only springs taut, the step is that of their taut
         branch (:meth:`_taut_branch`), with the preconditioner's factors corrected for the
@@ -334,7 +323,7 @@ class NewtonSolver:
         else:
             base = self.tangent.step_matrix(diag)
             try:
-                lu = _factorise(base)
+                lu = factorise(base)
             except RuntimeError:
                 return None
             self.factorisations += 1
@@ -357,7 +346,8 @@ class NewtonSolver:
         if secant is not None:
             extra = secant if extra is None else extra + secant
         product = self._difference_product(x, f, diag, extra)
-        dx, _converged, iterations = _gmres(product, precondition, rhs, dx)
+        dx, _converged, iterations = gmres(product, precondition, rhs, dx,
+                                           KRYLOV_ITERATIONS)
         self.krylov_iterations += iterations
         self.sim.set_state(x)
         return dx
@@ -375,24 +365,12 @@ class NewtonSolver:
         with the corrected factors 0.03 and none (docs/physics.md §13.7)."""
         if len(stiffness) > LOW_RANK_SPRINGS:
             try:
-                full = _factorise(base + extra)
+                full = factorise(base + extra)
             except RuntimeError:
                 return None
             self.factorisations += 1
             return full.solve
-        z = lu.solve(columns.toarray())  # A⁻¹ B
-        capacitance = np.diag(1.0 / stiffness) + columns.T @ z
-        try:
-            factors = sla.lu_factor(capacitance, check_finite=True)
-        except (np.linalg.LinAlgError, ValueError):
-            return None
-        columns_t = columns.T.tocsr()
-
-        def solve(r: np.ndarray) -> np.ndarray:
-            y = lu.solve(r)
-            return y - z @ sla.lu_solve(factors, columns_t @ y)
-
-        return solve
+        return low_rank_corrected(lu, columns, stiffness)
 
     def _difference_product(self, x: np.ndarray, f: np.ndarray, diag: np.ndarray,
                             extra: sp.spmatrix | None):
@@ -577,53 +555,3 @@ class NewtonSolver:
 
 def _max_residual(f: np.ndarray) -> float:
     return float(np.linalg.norm(f.reshape(-1, 3), axis=1).max(initial=0.0))
-
-
-def _gmres(product, precondition, rhs: np.ndarray, x0: np.ndarray,
-           iterations: int = KRYLOV_ITERATIONS) -> tuple[np.ndarray, bool, int]:
-    """(solution, converged, iterations) of A x = rhs by right-preconditioned GMRES(m)
-    started from x0 (A P⁻¹ u = r, correction P⁻¹ u), to KRYLOV_RTOL relative to ‖rhs‖ in at
-    most ``iterations`` products."""
-    r = rhs - product(x0)
-    beta = float(np.linalg.norm(r))
-    if not math.isfinite(beta):
-        return x0, False, 0
-    target = KRYLOV_RTOL * float(np.linalg.norm(rhs))
-    if beta <= target:
-        return x0, True, 0
-    basis = [r / beta]
-    hess = np.zeros((iterations + 1, iterations))
-    zs = []
-    y, res = np.zeros(0), beta
-    for k in range(iterations):
-        z = precondition(basis[k])
-        w = product(z)
-        if not np.all(np.isfinite(w)):
-            break  # a product at a state the force cannot take: keep the corrections so far
-        zs.append(z)
-        for i, b in enumerate(basis):
-            hess[i, k] = float(w @ b)
-            w = w - hess[i, k] * b
-        hess[k + 1, k] = float(np.linalg.norm(w))
-        e1 = np.zeros(k + 2)
-        e1[0] = beta
-        try:
-            y_k, *_ = np.linalg.lstsq(hess[: k + 2, : k + 1], e1, rcond=None)
-        except np.linalg.LinAlgError:
-            zs.pop()  # an overflowing product: keep the corrections so far
-            break
-        y = y_k
-        res = float(np.linalg.norm(hess[: k + 2, : k + 1] @ y - e1))
-        if res <= target or hess[k + 1, k] <= 1e-14 * beta:
-            break
-        basis.append(w / hess[k + 1, k])
-    return x0 + sum(c * z for c, z in zip(y, zs, strict=True)), res <= target, len(zs)
-
-
-def _factorise(a: sp.spmatrix):
-    """Sparse LU of the step matrix. Its pattern is symmetric and its diagonal strengthened by
-    the pseudo-time terms, so SuperLU's symmetric mode (minimum degree on AᵀA + A, diagonal
-    pivots preferred) applies: about a third of COLAMD's fill and time on the cage's
-    pattern."""
-    return spla.splu(a.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                     options={"SymmetricMode": True})
