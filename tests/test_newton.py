@@ -15,7 +15,7 @@ from test_contact import _two_panels
 
 from taichi_cage.build import build_structure
 from taichi_cage.build.primitives import chain, net_panel
-from taichi_cage.physics.forces.springs import spring_tensions
+from taichi_cage.physics.forces.springs import spring_geometry, spring_tensions
 from taichi_cage.physics.system import make_simulation
 from taichi_cage.physics.tangent import Tangent
 from taichi_cage.scene import load_scene
@@ -390,9 +390,9 @@ def test_the_taut_branch_solve_is_that_of_the_corrected_matrix(monkeypatch, low_
     base = solver.tangent.step_matrix(diag)
     extra = (columns @ sps.diags(k) @ columns.T).tocsr()
     m = sim.model
-    strain, e = newton.spring_geometry(m, x)
+    strain, e = spring_geometry(m, x)
     which = np.flatnonzero((m.tension_only != 0) & (strain < 0.0)
-                           & (newton.spring_geometry(m, x + step)[0] > 0.0))
+                           & (spring_geometry(m, x + step)[0] > 0.0))
     blocks = np.zeros((m.n_springs, 3, 3))
     blocks[which] = k[:, None, None] * e[which, :, None] * e[which, None, :]
     assembled = solver.tangent._assemble(blocks, None, None, np.zeros(solver.tangent.n_dof))
