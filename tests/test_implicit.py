@@ -381,3 +381,47 @@ def test_a_line_dropped_on_the_seabed_lands_as_rk4_says_and_rests_on_its_penalty
             assert abs(touch - touch_rk4) <= dt + 1e-9, (touch, touch_rk4)
         assert np.allclose(-last[2:-1], resting, rtol=0.01), (last[2:-1], resting)
         assert last[-1] < 1e-3  # at rest: m/s
+
+
+def test_the_step_matrix_is_corrected_for_springs_that_changed_branch():
+    """S's factors, corrected for the tension-only springs whose branch at the present iterate
+    differs from S's (taut now but slack in S: + (1 − α_f)(1 − s) EA/l e eᵀ; slack now but
+    taut in S: the same subtracted), solve that corrected matrix, to 1e-9 of ‖r‖ (round-off
+    of the factorisations ~1e-12); with no spring changed they are S's own. On the jiggled
+    net panel, S factorised at one state and the iterate moved by a random step that pulls
+    some slack bars taut and lets some taut ones go slack; ρ∞ = 0.5 so that (1 − α_f) ≠ 1."""
+    import scipy.sparse as sps
+    from test_newton import _net_in_current
+
+    from taichi_cage.physics.forces.springs import spring_geometry
+    from taichi_cage.physics.tangent import Tangent
+    from taichi_cage.solvers.linear import factorise
+
+    sim, x = _net_in_current()
+    m = sim.model
+    solver = ImplicitSolver()
+    solver.sim, solver.tangent, solver.hold_taut = sim, Tangent(sim), False
+    solver.am, solver.af, solver.gamma, solver.beta = alpha_parameters(0.5)
+    solver.branch_corrections = 0
+    sim.set_state(x)
+    solver._slack_stiffness(x, np.zeros_like(x), 0.01)  # S's branches at x
+    base = solver.tangent.step_matrix(np.full(solver.tangent.n_dof, 1e3))
+    solver.lu = factorise(base)
+    r = np.random.default_rng(6).normal(size=solver.tangent.n_dof)
+    assert np.array_equal(solver._branch_corrected()(r), solver.lu.solve(r))  # none changed
+    moved = x + np.where(m.fixed[:, None], 0.0,
+                         np.random.default_rng(5).normal(0.0, 0.02, x.shape))
+    sim.set_state(moved)
+    solve = solver._branch_corrected()
+    before, _ = spring_geometry(m, x)
+    strain, e = spring_geometry(m, moved)
+    gained = (m.tension_only != 0) & (before < 0.0) & (strain >= 0.0)
+    lost = (m.tension_only != 0) & (before >= 0.0) & (strain < 0.0)
+    assert gained.any() and lost.any() and gained.sum() + lost.sum() <= implicit.LOW_RANK_SPRINGS
+    k = ((1.0 - solver.af) * (1.0 - sim.slack) * m.axial_stiffness_N / m.rest_length_m
+         * np.where(gained, 1.0, np.where(lost, -1.0, 0.0)))
+    blocks = k[:, None, None] * e[:, :, None] * e[:, None, :]
+    extra = solver.tangent._assemble(blocks, None, None, np.zeros(solver.tangent.n_dof))
+    assert sps.linalg.norm(extra) > 0.1 * sps.linalg.norm(base)  # a change that matters
+    y = solve(r)
+    assert np.linalg.norm((base + extra) @ y - r) < 1e-9 * np.linalg.norm(r)

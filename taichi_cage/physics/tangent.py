@@ -128,6 +128,24 @@ class Tangent:
                                         np.repeat(nodes[:, None, :], 4, axis=1))
         return rows[keep], cols[keep], blocks[keep]
 
+    def spring_columns(self, which: np.ndarray, e: np.ndarray) -> sp.csr_matrix:
+        """B (DOFs × springs): one column per spring of ``which``, +e on its first node's
+        DOFs and −e on its second's (none on a fixed end), ``e`` its unit vectors (S, 3):
+        B diag(k) Bᵀ is k e eᵀ on the springs' four blocks, a change of their axial
+        stiffness."""
+        ends = self.sim.model.springs[which]
+        rows, cols, vals = [], [], []
+        for end, sign in ((0, 1.0), (1, -1.0)):
+            dof = self.node_dof[ends[:, end]]
+            held = dof >= 0  # a fixed end has no DOFs
+            for axis in range(3):
+                rows.append(3 * dof[held] + axis)
+                cols.append(np.flatnonzero(held))
+                vals.append(sign * e[which[held], axis])
+        return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows),
+                                                     np.concatenate(cols))),
+                             shape=(self.n_dof, len(which)))
+
     def free_vector(self, per_node: np.ndarray) -> np.ndarray:
         """Per-node 3-vectors → the free-DOF vector."""
         return per_node[self.free].ravel()

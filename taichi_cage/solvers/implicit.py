@@ -33,10 +33,12 @@ at each node's own relative speed) and the seabed's damping. S is factorised (sp
 with partial pivoting where the symmetric mode meets a zero pivot, and the step cut where S
 is singular) and the factors reused over iterations and steps; an iteration that shrinks the
 largest relative residual by less than ``REFACTOR_RATE`` factorises again at the present
-iterate, and a step that took more than ``REUSE_ITERATIONS`` leaves fresh factors at its
-converged state for the next. Each iteration's increment is S⁻¹R corrected by GMRES on
-forward-difference products of R itself (:meth:`ImplicitSolver._krylov_step`; S
-preconditions; the products carry the true branch of every spring), then tried whole, halved
+iterate, so does one whose GMRES took more than ``REFRESH_PRODUCTS`` products, and a step
+that took more than ``REUSE_ITERATIONS`` leaves fresh factors at its converged state for the
+next. Each iteration's increment is S⁻¹R corrected by GMRES on forward-difference products of
+R itself (:meth:`ImplicitSolver._krylov_step`; the products carry the true branch of every
+spring), preconditioned by S's factors corrected for the springs whose branch at the iterate
+differs from S's (:meth:`ImplicitSolver._branch_corrected`), then tried whole, halved
 or quartered until it does not raise the residuals' root sum of squares more than twofold
 (``LINE_SEARCH``). Predictor: the last step's displacement. A step converges when every free
 node's residual is below ``solver.step_rtol`` × its load scale (weight, buoyancy, fluid
@@ -45,9 +47,9 @@ load, inertia force and the tensions of its springs). A step that does not conve
 
 Status: exact on smooth problems; on the 001 1:20 cage at Δt = 5 ms the upstream anchor
 tension and collar pitch follow the explicit run within 1 % over its 20 s
-(tests/test_implicit.py holds its first 0.5 s to 3 %), with a few Newton iterations and
-tens of difference products a step (each one launch of
-:meth:`~taichi_cage.physics.system.Simulation.forces_at` and one LU solve, ~1.4 ms on that
+(tests/test_implicit.py holds its first 0.5 s to 3 %), with about 4 Newton iterations and
+11 difference products a step (each one launch of
+:meth:`~taichi_cage.physics.system.Simulation.forces_at` and one LU solve, ~0.8 ms on that
 520-node cage); per step of simulated time it is still slower than the explicit scheme, whose
 whole step is one kernel. Derivations: docs/physics.md §13.8.
 """
@@ -65,7 +67,7 @@ from ..physics.shielding import update_shielding
 from ..physics.tangent import Tangent
 from .base import Diverged, SolveResult
 from .explicit import steady_start
-from .linear import FD_STEP, factorise, gmres
+from .linear import FD_STEP, factorise, gmres, low_rank_corrected
 from .monitor import Monitor
 
 #: an iteration that shrinks the largest relative residual by less than this factor asks for
@@ -86,6 +88,18 @@ MAX_CUTS = 64
 #: kink of cage-net twines within 1e-7 of zero strain, which the iterates cross; its drag
 #: damping (diagonal, isotropic) costs little
 KRYLOV_ITERATIONS = 30
+#: springs whose branch at an iterate differs from the step matrix's
+#: (:meth:`ImplicitSolver._branch_corrected`): up to this many, S's factors are corrected
+#: for them (one multi-column LU solve, ~1.4 ms in all on the 001 1:20 cage; more differ in
+#: about a tenth of the iterations there, and a limit of 20, 80 or 120 cost as much or more)
+LOW_RANK_SPRINGS = 40
+#: a Newton iteration whose GMRES took more products than this factorises S again at the
+#: next iterate: a factorisation and its assembly cost ~9 ms on the 001 1:20 cage, a product
+#: ~0.8 ms, and factors reused over steps drift (S's step left a residual of 1-270 × ‖R‖ in
+#: a tenth of the iterations of its second second). Over the first 2 s there, 1000 (never),
+#: 8 and 4 took 4018, 2692 and 2248 products with 230, 212 and 212 factorisations (the
+#: branch correction on); 2 and 3 took more factorisations than they saved in products
+REFRESH_PRODUCTS = 4
 #: fractions of a Newton increment tried in turn until one raises the merit (the root sum
 #: of squares of the nodes' relative residuals) at most LINE_SEARCH_GROWTH-fold; the last
 #: is taken whatever it gives. On the
@@ -155,6 +169,8 @@ class ImplicitSolver:
         self.backtracks = self.retries = self.steps_done = self.hold_until = 0
         self.singular, self.last_rel = 0, math.nan
         self.hold_taut = False
+        self.branch_corrections = 0
+        self.stale = False
         self.max_iters = 0
         self.worst_rel = 0.0
 
@@ -196,6 +212,7 @@ class ImplicitSolver:
                    "beta": self.beta, "step_rtol": self.rtol,
                    "newton_iterations": self.iterations,
                    "krylov_products": self.products,
+                   "branch_corrections": self.branch_corrections,
                    "line_search_backtracks": self.backtracks,
                    "taut_retries": self.retries,
                    "singular_matrices": self.singular,
@@ -317,8 +334,10 @@ class ImplicitSolver:
             a1 = trial
             x1, v1, va, m, rf, rel, merit = out
             strain, _ = spring_geometry(self.sim.model, x1)
-            if self.soft is not None and np.any(strain[self.soft] > 0.0):
-                self._factorise(dt, m, va, ramp)  # a spring slack in the matrix turned taut
+            if self.stale or (self.soft is not None and np.any(strain[self.soft] > 0.0)):
+                # GMRES worked harder than a factorisation costs, or a spring slack in the
+                # matrix turned taut
+                self._factorise(dt, m, va, ramp)
                 fresh = True
         # not converged on these factors: fresh ones at the last iterate for the retry
         self._factorise(dt, m, va, ramp)
@@ -328,10 +347,11 @@ class ImplicitSolver:
         """The Newton increment of x_{n+1}: GMRES on products of the step residual's own
         Jacobian (forward differences along each direction, as the steady solver's
         :meth:`~taichi_cage.solvers.newton.NewtonSolver._difference_product`), preconditioned
-        by the factors of S and started from S⁻¹ R. S holds the switching netting taut, so
-        alone it converges only linearly and slowly where twines sit barely taut (the 001 1:20
-        cage took 124-413 iterations a step and cut steps by hundreds); the products carry
-        the true branch of every spring."""
+        by S's factors corrected for the springs that changed branch
+        (:meth:`_branch_corrected`) and started from that preconditioner's step. S holds the
+        switching netting taut, so alone it converges only linearly and slowly where twines
+        sit barely taut (the 001 1:20 cage took 124-413 iterations a step and cut steps by
+        hundreds); the products carry the true branch of every spring."""
         free = self.free
         r0 = rf.ravel()
         h_scale = FD_STEP * (1.0 + float(np.abs(x).max(initial=0.0)))
@@ -346,9 +366,37 @@ class ImplicitSolver:
             self.products += 1
             return (r0 - residual(trial)[4].ravel()) / h
 
-        dx, _converged, _count = gmres(product, self.lu.solve, r0, self.lu.solve(r0),
-                                        KRYLOV_ITERATIONS)
+        precondition = self._branch_corrected()
+        dx, _converged, count = gmres(product, precondition, r0, precondition(r0),
+                                       KRYLOV_ITERATIONS)
+        self.stale = count > REFRESH_PRODUCTS
         return dx
+
+    def _branch_corrected(self):
+        """r ↦ S'⁻¹ r, S' the step matrix with each tension-only spring on its branch at the
+        present iterate: S's factors corrected by the Woodbury identity
+        (:func:`~.linear.low_rank_corrected`) for the springs taut there but slack in S
+        (+(1 − α_f)(1 − s) EA/l e eᵀ, s the slack law's fraction) and those slack there but
+        held taut in S (the same, subtracted), up to ``LOW_RANK_SPRINGS`` of them; S's own
+        factors where none differ, more do, or the correction is singular. GMRES's products
+        see each spring's branch at the iterate; preconditioned by S alone, its step left
+        residuals of a median 0.17 and a 90th percentile 66 × ‖R‖ in the first second of the
+        001 1:20 cage (and 1.3 and 270 in the next), corrected (for up to 120 springs) 0.03
+        and 0.7 (0.02 and 19 in the next: factors reused over steps had drifted, hence
+        ``REFRESH_PRODUCTS``); the products over the first 2 s fell from 6324 to 5230, and
+        to 2248 with the refresh (docs/physics.md §13.8)."""
+        md = self.sim.model
+        strain, e = spring_geometry(md, self.sim.positions())
+        slack_now = (md.tension_only != 0) & (strain < 0.0)
+        gained = self.lu_slack & ~slack_now
+        which = np.flatnonzero(gained | (slack_now & ~self.lu_slack))
+        if not len(which) or len(which) > LOW_RANK_SPRINGS:
+            return self.lu.solve
+        self.branch_corrections += 1
+        k = ((1.0 - self.af) * (1.0 - self.sim.slack) * md.axial_stiffness_N[which]
+             / md.rest_length_m[which]) * np.where(gained[which], 1.0, -1.0)
+        solve = low_rank_corrected(self.lu, self.tangent.spring_columns(which, e), k)
+        return self.lu.solve if solve is None else solve
 
     def _relative(self, rf, aam, m, hydro) -> tuple[float, float]:
         """(largest, root-sum-square) of the free nodes' residuals over their load scales:
@@ -411,14 +459,16 @@ class ImplicitSolver:
         of those turns taut (docs/physics.md §13.8)."""
         md = self.sim.model
         self.soft = None
+        strain, e = spring_geometry(md, x)
+        self.lu_slack = (md.tension_only != 0) & (strain < 0.0)  # S's slack springs
         if not md.tension_only.any() or not self.hold_taut:
             return None
-        strain, e = spring_geometry(md, x)
         i, j = md.springs[:, 0], md.springs[:, 1]
         rate = np.linalg.norm(v[j] - v[i], axis=1) * dt / md.rest_length_m
         slack = md.tension_only & (strain < 0.0)
         near = slack & (strain > -(2.0 * rate + 1e-6))
         self.soft = slack & ~near
+        self.lu_slack = self.soft
         c = np.where(near, (1.0 - self.sim.slack) * md.axial_stiffness_N / md.rest_length_m,
                      0.0)
         return c[:, None, None] * e[:, :, None] * e[:, None, :]

@@ -434,17 +434,7 @@ class NewtonSolver:
         ends = m.springs[which]
         np.add.at(pull, ends[:, 0], push)
         np.add.at(pull, ends[:, 1], -push)
-        rows, cols, vals = [], [], []
-        for end, sign in ((0, 1.0), (1, -1.0)):
-            dof = self.tangent.node_dof[ends[:, end]]
-            held = dof >= 0  # a fixed end has no DOFs
-            for axis in range(3):
-                rows.append(3 * dof[held] + axis)
-                cols.append(np.flatnonzero(held))
-                vals.append(sign * e[which[held], axis])
-        columns = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows),
-                                                         np.concatenate(cols))),
-                                shape=(self.tangent.n_dof, len(which)))
+        columns = self.tangent.spring_columns(which, e)
         return columns, ea / m.rest_length_m[which], self.tangent.free_vector(pull)
 
     def _contact_rise(self, f_new: np.ndarray, norm: float) -> np.ndarray | None:
