@@ -71,7 +71,8 @@ if [[ "$want" != "$have" ]] || ! .venv/bin/python -c "
 import importlib.metadata as md, importlib.util as iu, sys
 try:
     for dist in ('taichi-cage', 'taichi', 'numpy', 'PyYAML', 'pydantic', 'meshio', 'open3d',
-                 'matplotlib', 'pytest', 'pytest-xdist', 'ruff', 'ray', 'numba', 'moordyn'):
+                 'matplotlib', 'scipy', 'threadpoolctl', 'pytest', 'pytest-xdist', 'ruff', 'ray',
+                 'numba', 'moordyn'):
         md.version(dist)
     sys.exit(0 if iu.find_spec('taichi_cage') else 1)
 except md.PackageNotFoundError:

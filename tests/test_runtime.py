@@ -87,3 +87,15 @@ def test_a_worker_that_runs_job_after_job_does_not_grow(tmp_path):
     assert done.stdout.count("Starting on arch") == 1  # Taichi's banner at the first run only
     growth_mb = rows[-1][2] - rows[0][2]
     assert growth_mb < 5.0 * (len(rows) - 1), f"the worker grew by {growth_mb:.0f} MB"
+
+
+def test_numpy_and_scipy_blas_run_on_one_thread_once_the_runtime_starts():
+    """numpy's and scipy's OpenBLAS (one each, in their wheels) are held to one thread from
+    the runtime's start: a second BLAS thread only spins on the solvers' small blocks (it
+    took 40 % of a sweep worker's CPU), and the thread count changes BLAS's round-off."""
+    import scipy.sparse.linalg  # noqa: F401
+    from threadpoolctl import threadpool_info
+
+    runtime.init("cpu", 1, "f64")
+    blas = [lib for lib in threadpool_info() if lib["user_api"] == "blas"]
+    assert len(blas) >= 2 and all(lib["num_threads"] == 1 for lib in blas), blas

@@ -80,6 +80,22 @@ def _plain_source_positions() -> None:
     context.get_pos_info = position
 
 
+def single_threaded_blas() -> None:
+    """Limit numpy's and scipy's BLAS (each wheel ships its own OpenBLAS) to one thread. The
+    sparse LU and GMRES of the Newton solvers call BLAS on small blocks; a second OpenBLAS
+    thread there only spins. Measured on this 2-vCPU machine, the first 1 s of the 001 1:20
+    cage run implicitly beside a sweep's two workers: 8.9 s of CPU (wall 15.4 s) with
+    OpenBLAS's default two threads, 5.3 s (wall 10.2 s) with one; each worker of that sweep
+    held a second thread at 60 % of its main one's CPU. The number of BLAS threads also
+    changes the round-off of its reductions (the same run took 963 and 988 Krylov products),
+    so one thread keeps a result independent of the machine's core count. The solvers'
+    parallelism is Taichi's (``solver.threads``)."""
+    import scipy.sparse.linalg  # noqa: F401  (loads scipy's OpenBLAS, so that it is limited too)
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(limits=1, user_api="blas")
+
+
 def default_threads(n_nodes: int) -> int:
     cores = os.cpu_count() or 1
     return 1 if n_nodes < SERIAL_NODE_LIMIT else cores
@@ -104,6 +120,7 @@ def init(arch: str = "cpu", threads: int | None = None, precision: str = "f64",
         raise ValueError(f"unknown arch {arch!r} (cpu or gpu)")
     clear_stale_cache_lock()
     _plain_source_positions()
+    single_threaded_blas()
     # a worker's next run: Taichi's "Starting on arch" line was printed at its first
     with (contextlib.redirect_stdout(io.StringIO()) if _state["released"]
           else contextlib.nullcontext()):
