@@ -2,7 +2,7 @@
 explicit sweep's table.
 
     taichi-cage sweep scenes/sweeps/gravity_cage_1to20.yaml --out runs/g20_implicit \\
-        --workers 1 --set solver.kind=implicit --set solver.dt_s=5e-3 \\
+        --workers 2 --set solver.kind=implicit --set solver.dt_s=5e-3 \\
         --set solver.check_interval=2
     PYTHONPATH=. python benchmarks/g20_sweep_implicit.py runs/g20_implicit/results.csv
 
