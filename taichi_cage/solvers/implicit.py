@@ -91,12 +91,13 @@ KRYLOV_ITERATIONS = 30
 #: springs whose branch at an iterate differs from the step matrix's
 #: (:meth:`ImplicitSolver._branch_corrected`): up to this many, S's factors are corrected
 #: for them (one multi-column LU solve, ~1.4 ms in all on the 001 1:20 cage; more differ in
-#: about a tenth of the iterations there, and a limit of 20, 80 or 120 cost as much or more)
+#: 7 % of the iterations of its first second, and a limit of 20, 80 or 120 cost as much or more)
 LOW_RANK_SPRINGS = 40
 #: a Newton iteration whose GMRES took more products than this factorises S again at the
 #: next iterate: a factorisation and its assembly cost ~9 ms on the 001 1:20 cage, a product
-#: ~0.8 ms, and factors reused over steps drift (S's step left a residual of 1-270 × ‖R‖ in
-#: a tenth of the iterations of its second second). Over the first 2 s there, 1000 (never),
+#: ~0.8 ms, and factors reused over steps drift (without the refresh, the corrected S's step
+#: left a residual above 19 × ‖R‖ in a tenth of the iterations of its second second, 0.7 in
+#: its first). Over the first 2 s there, 1000 (never),
 #: 8 and 4 took 4018, 2692 and 2248 products with 230, 212 and 212 factorisations (the
 #: branch correction on); 2 and 3 took more factorisations than they saved in products
 REFRESH_PRODUCTS = 4
