@@ -159,7 +159,6 @@ class ImplicitSolver:
         #: drag's sensitivity to velocity per unit relative speed [N·s/m per m/s]
         self.damp_unit = drag_velocity_sensitivity(model, o.water_density, 1.0)
         self.springs = model.springs
-        self.bed_area = (sim.seabed.area.to_numpy() if sim.seabed is not None else None)
         self.has_contact = sim.contact is not None
         sim.set_current(o.current_m_s)
         sim.flow.waves_on[None] = 1
@@ -424,7 +423,10 @@ class ImplicitSolver:
         x = self.sim.positions()
         k = -self.tangent.matrix(ramp, self._slack_stiffness(x, va, dt))
         rel_speed = np.linalg.norm(self._flow_velocity(ramp) - va, axis=1)
-        bed_c, bed_k = self._seabed_terms(x, va, dt)
+        if self.sim.seabed is None:
+            bed_c, bed_k = np.zeros((self.sim.n, 3)), np.zeros(self.sim.n)
+        else:
+            bed_c, bed_k = self.sim.seabed.step_terms(x, va, dt)
         c = (self.damp_unit * rel_speed)[:, None] + bed_c
         mass = m[free]
         mass = np.maximum(mass, 1e-9 * max(float(mass.max(initial=0.0)), 1e-12))
@@ -473,38 +475,6 @@ class ImplicitSolver:
         c = np.where(near, (1.0 - self.sim.slack) * md.axial_stiffness_N / md.rest_length_m,
                      0.0)
         return c[:, None, None] * e[:, :, None] * e[:, None, :]
-
-    def _seabed_terms(self, x, v, dt) -> tuple[np.ndarray, np.ndarray]:
-        """The seabed's parts of the step matrix at the present iterate, per node and axis:
-        its damping −∂f/∂v [N·s/m] — c s(δ) × area in z below the bed (§10: s = min(1,
-        δ/δ_on) the damping's onset) and, with friction, μN / √(|v_h|² + v_reg²)
-        horizontally (its regularised slope, exact at v_h = 0) — and what it adds to the
-        static tangent's stiffness in z: the onset's c |v_z| s'(δ) × area on a node landing
-        within it, and on a node above the bed that may reach it within the step (2|v_z|Δt
-        + δ_on) the bed's k × area and that onset stiffness (held in contact, as slack
-        springs that may turn taut are held taut: a matrix without the bed let the first
-        increment drive grounded nodes of the 000 lines a millimetre into it, relative
-        residuals of 5-50). Terms that would soften the matrix (a node lifting off)
-        are left out. On those nodes c × area is ~3e5 N·s/m, thousands of times the
-        inertia term M/(βΔt²) at Δt = 0.05 s."""
-        damping, stiffness = np.zeros((self.sim.n, 3)), np.zeros(self.sim.n)
-        bed = self.sim.seabed
-        if bed is None:
-            return damping, stiffness
-        pen = bed.z - x[:, 2]
-        below = pen > 0.0
-        near = ~below & (pen > -(2.0 * np.abs(v[:, 2]) * dt + bed.onset))
-        onset = np.clip(pen / bed.onset, 0.0, 1.0)
-        damping[:, 2] = bed.c * self.bed_area * onset
-        landing = (below & (pen < bed.onset)) | near
-        stiffness[:] = (np.where(landing, bed.c * np.maximum(-v[:, 2], 0.0) / bed.onset, 0.0)
-                        + np.where(near, bed.k, 0.0)) * self.bed_area
-        if bed.has_friction:
-            normal = np.maximum(self.bed_area * (bed.k * pen - bed.c * onset * v[:, 2]),
-                                0.0) * below
-            speed = np.sqrt(v[:, 0] ** 2 + v[:, 1] ** 2 + bed.v_reg ** 2)
-            damping[:, :2] += (bed.mu * normal / speed)[:, None]
-        return damping, stiffness
 
     def _flow_velocity(self, ramp) -> np.ndarray:
         """Water velocity at the nodes at the last evaluation."""

@@ -28,6 +28,7 @@ class Seabed:
         self.has_friction = self.mu > 0.0
         self.area = ti.field(runtime.real(), n_nodes)
         runtime.upload(self.area, contact_area)
+        self._area_host = None  # the field's values on the host, read once (step_terms)
 
     @ti.func
     def reaction(self, i, z, vz):
@@ -58,3 +59,35 @@ class Seabed:
         if self.z - xi.z > 0.0:
             k[2, 2] = -self.area[i] * self.k
         return k
+
+    def step_terms(self, x: np.ndarray, v: np.ndarray, dt: float
+                   ) -> tuple[np.ndarray, np.ndarray]:
+        """The seabed's parts of an implicit step's matrix at positions x, velocities v
+        (numpy, per node; docs/physics.md §13.8): its damping −∂f/∂v [N·s/m] per axis —
+        c s(δ) × area in z below the bed (s = min(1, δ/δ_on) the damping's onset) and, with
+        friction, μN / √(|v_h|² + v_reg²) horizontally (its regularised slope, exact at
+        v_h = 0) — and what it adds to the static tangent's stiffness in z: the onset's
+        c |v_z| s'(δ) × area on a node landing within it, and on a node above the bed that
+        may reach it within the step (2|v_z|Δt + δ_on) the bed's k × area and that onset
+        stiffness (held in contact, as slack springs that may turn taut are held taut: a
+        matrix without the bed let the first increment drive grounded nodes of the 000 lines
+        a millimetre into it, relative residuals of 5-50). Terms that would soften the
+        matrix (a node lifting off) are left out. On those nodes c × area is ~3e5 N·s/m,
+        thousands of times the inertia term M/(βΔt²) at Δt = 0.05 s."""
+        if self._area_host is None:
+            self._area_host = self.area.to_numpy()
+        area = self._area_host
+        damping, stiffness = np.zeros((len(area), 3)), np.zeros(len(area))
+        pen = self.z - x[:, 2]
+        below = pen > 0.0
+        near = ~below & (pen > -(2.0 * np.abs(v[:, 2]) * dt + self.onset))
+        onset = np.clip(pen / self.onset, 0.0, 1.0)
+        damping[:, 2] = self.c * area * onset
+        landing = (below & (pen < self.onset)) | near
+        stiffness[:] = (np.where(landing, self.c * np.maximum(-v[:, 2], 0.0) / self.onset, 0.0)
+                        + np.where(near, self.k, 0.0)) * area
+        if self.has_friction:
+            normal = np.maximum(area * (self.k * pen - self.c * onset * v[:, 2]), 0.0) * below
+            speed = np.sqrt(v[:, 0] ** 2 + v[:, 1] ** 2 + self.v_reg ** 2)
+            damping[:, :2] += (self.mu * normal / speed)[:, None]
+        return damping, stiffness
