@@ -114,6 +114,11 @@ LINE_SEARCH = (1.0, 0.5, 0.25)
 #: cage it failed at t = 1.2 s (a relative residual stuck at 0.017), and retrying every step
 #: that fails cost a fifth more time than holding taut from then on
 HOLD_STEPS = 20
+#: (In those held steps the preconditioner is S's own factors, without the branch correction
+#: of :meth:`ImplicitSolver._branch_corrected` or the refresh of REFRESH_PRODUCTS: with them
+#: the 000 cage's run stopped at t = 19.2 s, a step not converging even cut to Δt/64 at a
+#: relative residual of 0.048. The corrected factors bring GMRES's step closer to Newton's on
+#: the true Jacobian, whose kinks are what the held-taut matrix is there to step over.)
 #: an increment is taken if it raises the merit by at most this factor (a full Newton
 #: increment on the 1:20 cage's netting often raises it a little on the way to a balance:
 #: with 1 the run took 12 % more products, with 2 or 4 as many as without the search)
@@ -369,7 +374,7 @@ class ImplicitSolver:
         precondition = self._branch_corrected()
         dx, _converged, count = gmres(product, precondition, r0, precondition(r0),
                                        KRYLOV_ITERATIONS)
-        self.stale = count > REFRESH_PRODUCTS
+        self.stale = count > REFRESH_PRODUCTS and not self.hold_taut
         return dx
 
     def _branch_corrected(self):
@@ -385,6 +390,8 @@ class ImplicitSolver:
         and 0.7 (0.02 and 19 in the next: factors reused over steps had drifted, hence
         ``REFRESH_PRODUCTS``); the products over the first 2 s fell from 6324 to 5230, and
         to 2248 with the refresh (docs/physics.md §13.8)."""
+        if self.hold_taut:
+            return self.lu.solve  # see HOLD_STEPS: held taut, S alone
         md = self.sim.model
         strain, e = spring_geometry(md, self.sim.positions())
         slack_now = (md.tension_only != 0) & (strain < 0.0)
