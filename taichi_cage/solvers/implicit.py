@@ -475,7 +475,7 @@ class ImplicitSolver:
             return None
         i, j = md.springs[:, 0], md.springs[:, 1]
         rate = np.linalg.norm(v[j] - v[i], axis=1) * dt / md.rest_length_m
-        slack = md.tension_only & (strain < 0.0)
+        slack = self.lu_slack  # the slack springs at x, before the held-taut rule below
         near = slack & (strain > -(2.0 * rate + 1e-6))
         self.soft = slack & ~near
         self.lu_slack = self.soft
