@@ -4,14 +4,19 @@ primitives (``measure``: warm-up, step count for a target time, repeats; rates p
 
 Imported by ``bench.py`` and its parts (``bench_workers``, ``bench_peers``, ``bench_moordyn``,
 ``bench_roofline``); imports none of them. The solver comparisons (``steady_solvers``,
-``implicit_vs_explicit``, ``linear_step``) take their machine description from it.
+``implicit_vs_explicit``, ``linear_step``, ``block_descent``) take their machine description
+from it; ``linear_step`` and ``block_descent`` also their best-of timing and one-case-per-process
+runs.
 """
 
 import importlib
+import json
 import math
 import os
 import platform
 import statistics
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -34,6 +39,27 @@ FULL = dict(panel_sides=[32, 100, 317, 1000], chain_nodes=[1_000, 10_000, 100_00
 QUICK = dict(panel_sides=[8, 16], chain_nodes=[50, 200], profile_side=16, rk4_chain_nodes=200,
              repeats=2, target_s=0.01, stream_elems=1 << 21, rounds=1, jobs=2,
              quiet_wait_s=0.0, quiet_budget_s=0.0)
+
+def best_of(fn, repeat: int):
+    """(the least wall time of ``repeat`` calls of ``fn``, the last call's result)."""
+    best, out = float("inf"), None
+    for _ in range(repeat):
+        t = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t)
+    return best, out
+
+
+def rows_from_children(script: str, children: list[list[str]], cwd) -> list[dict]:
+    """Run ``script`` once per argument list in ``children``, each in its own process (a fresh
+    Taichi runtime and heap), and return the JSON object each printed on its last line."""
+    rows = []
+    for args in children:
+        proc = subprocess.run([sys.executable, script, *args], capture_output=True, text=True,
+                              check=True, cwd=cwd)
+        rows.append(json.loads(proc.stdout.strip().splitlines()[-1]))
+    return rows
+
 
 def machine_info(threads: int = 1, precision: str = "f64") -> dict:
     """The machine a result was measured on, for its JSON: node, CPU, CPU count, the threads

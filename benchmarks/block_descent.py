@@ -30,7 +30,6 @@ import argparse
 import json
 import os
 import sys
-import time
 from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -42,7 +41,7 @@ import scipy.sparse.linalg as spla  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from bench_common import machine_info  # noqa: E402
+from bench_common import best_of, machine_info, rows_from_children  # noqa: E402
 
 from taichi_cage.output.files import write_text  # noqa: E402
 
@@ -56,15 +55,6 @@ CASES = {
                       "solver.dt_s=5e-3", "solver.t_end_s=0.5"], "last"),
 }
 MARKS = (1, 10, 100, 1000)
-
-
-def _best(fn, repeat: int):
-    best, out = float("inf"), None
-    for _ in range(repeat):
-        t = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t)
-    return best, out
 
 
 def captured_matrix(scene_file: str, module: str, overrides: list[str], which: str):
@@ -121,8 +111,8 @@ def measure(name: str, sweeps: int) -> dict:
     scene_file, module, overrides, which = CASES[name]
     a, outcome = captured_matrix(scene_file, module, overrides, which)
     b = np.random.default_rng(2024).standard_normal(a.shape[0])
-    factor, lu = _best(lambda: factorise(a), 3)
-    solve, _ = _best(lambda: lu.solve(b), 3)
+    factor, lu = best_of(lambda: factorise(a), 3)
+    solve, _ = best_of(lambda: lu.solve(b), 3)
     # one force evaluation of the same model at the run's last state
     runtime.init("cpu", 1, "f64")
     from taichi_cage.scene.options import physics_options
@@ -130,7 +120,7 @@ def measure(name: str, sweeps: int) -> dict:
     sim = make_simulation(outcome.model, physics_options(outcome.scene))
     sim.set_state(outcome.positions)
     sim.evaluate_forces(1.0, 0)
-    force, _ = _best(lambda: (sim.evaluate_forces(1.0, 0), sim.force.to_numpy()), 20)
+    force, _ = best_of(lambda: (sim.evaluate_forces(1.0, 0), sim.force.to_numpy()), 20)
     return {"case": name, "nodes": int(outcome.model.n_nodes), "dof": int(a.shape[0]),
             "nonzeros": int(a.nnz), "superlu_factorise_s": factor, "superlu_solve_s": solve,
             "force_evaluation_s": force,
@@ -147,14 +137,8 @@ def main(argv=None) -> int:
     if args.child:  # one case per process: a fresh Taichi runtime
         print(json.dumps(measure(args.child, args.sweeps)))
         return 0
-    import subprocess
-
-    rows = []
-    for name in args.cases:
-        proc = subprocess.run([sys.executable, __file__, "--child", name, "--sweeps",
-                               str(args.sweeps)], capture_output=True, text=True, check=True,
-                              cwd=ROOT)
-        rows.append(json.loads(proc.stdout.strip().splitlines()[-1]))
+    rows = rows_from_children(__file__, [["--child", name, "--sweeps", str(args.sweeps)]
+                                         for name in args.cases], ROOT)
     write_text(Path(args.out), json.dumps({"machine": machine_info(), "sweeps": args.sweeps,
                                            "rows": rows}, indent=2) + "\n")
     marks = [str(k) for k in MARKS] + [str(args.sweeps)]

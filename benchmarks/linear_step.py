@@ -41,21 +41,12 @@ import taichi as ti  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from bench_common import machine_info  # noqa: E402
+from bench_common import best_of, machine_info, rows_from_children  # noqa: E402
 
 from taichi_cage.output.files import write_text  # noqa: E402
 
 SCENE = ROOT / "scenes" / "tuna_cage.yaml"
 SPEED = 0.6
-
-
-def _best(fn, repeat: int):
-    best, out = float("inf"), None
-    for _ in range(repeat):
-        t = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t)
-    return best, out
 
 
 def _residual(a, x, b) -> float:
@@ -107,9 +98,9 @@ def _pardiso(a, b, repeat: int) -> dict:
         solver.set_phase(number)
         return solver._call_pardiso(csr, rhs)
 
-    analyse, _ = _best(lambda: phase(11), repeat)
-    factor, _ = _best(lambda: phase(22), repeat)
-    solve, x = _best(lambda: phase(33, b.reshape(-1, 1)), repeat)
+    analyse, _ = best_of(lambda: phase(11), repeat)
+    factor, _ = best_of(lambda: phase(22), repeat)
+    solve, x = best_of(lambda: phase(33, b.reshape(-1, 1)), repeat)
     out = {"analyse_s": analyse, "factorise_s": factor, "solve_s": solve,
            "relative_residual": _residual(a, np.asarray(x).ravel(), b)}
     solver.free_memory(everything=True)
@@ -144,21 +135,21 @@ def measure(size: tuple[int, int, int], repeat: int) -> dict:
                                                options.current_speed_m_s)[free], 3)
     diag = damp / dtau + mass / dtau**2
     tangent.step_matrix(diag)  # compiles the tangent kernels
-    assemble, a = _best(lambda: tangent.step_matrix(diag), repeat)
+    assemble, a = best_of(lambda: tangent.step_matrix(diag), repeat)
     sim.evaluate_forces(1.0, 0)
     b = tangent.free_vector(sim.force.to_numpy())
     row = {"size": list(size), "nodes": int(model.n_nodes), "dof": int(tangent.n_dof),
            "nonzeros": int(a.nnz), "assemble_s": assemble, "solvers": {}}
 
-    factor, lu = _best(lambda: factorise(a), repeat)
-    solve, x = _best(lambda: lu.solve(b), repeat)
+    factor, lu = best_of(lambda: factorise(a), repeat)
+    solve, x = best_of(lambda: lu.solve(b), repeat)
     row["solvers"]["superlu_mmd_symmetric"] = {
         "factorise_s": factor, "solve_s": solve, "fill": int(lu.L.nnz + lu.U.nnz),
         "relative_residual": _residual(a, x, b)}
 
     csc = a.tocsc()
-    factor, lu = _best(lambda: spla.splu(csc), repeat)
-    solve, x = _best(lambda: lu.solve(b), repeat)
+    factor, lu = best_of(lambda: spla.splu(csc), repeat)
+    solve, x = best_of(lambda: lu.solve(b), repeat)
     row["solvers"]["superlu_colamd"] = {
         "factorise_s": factor, "solve_s": solve, "fill": int(lu.L.nnz + lu.U.nnz),
         "relative_residual": _residual(a, x, b)}
@@ -166,7 +157,7 @@ def measure(size: tuple[int, int, int], repeat: int) -> dict:
     built, factor, solver = _taichi_lu(a)
     rhs = ti.ndarray(ti.f64, len(b))
     rhs.from_numpy(b)
-    solve, out = _best(lambda: solver.solve(rhs), repeat)
+    solve, out = best_of(lambda: solver.solve(rhs), repeat)
     row["solvers"]["taichi_sparse_lu"] = {
         "build_s": built, "factorise_s": factor, "solve_s": solve,
         "relative_residual": _residual(a, out.to_numpy(), b)}
@@ -192,14 +183,8 @@ def main(argv=None) -> int:
         size = tuple(int(v) for v in args.child.split(","))
         print(json.dumps(measure(size, args.repeat)))
         return 0
-    import subprocess
-
-    rows = []
-    for s in args.sizes:
-        proc = subprocess.run([sys.executable, __file__, "--child", s, "--repeat",
-                               str(args.repeat)], capture_output=True, text=True, check=True,
-                              cwd=ROOT)
-        rows.append(json.loads(proc.stdout.strip().splitlines()[-1]))
+    rows = rows_from_children(__file__, [["--child", s, "--repeat", str(args.repeat)]
+                                         for s in args.sizes], ROOT)
     result = {"machine": machine_info(),
               "current_m_s": SPEED, "rows": rows}
     write_text(Path(args.out), json.dumps(result, indent=2) + "\n")
