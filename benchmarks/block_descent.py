@@ -141,7 +141,7 @@ def main(argv=None) -> int:
                                          for name in args.cases], ROOT)
     write_text(Path(args.out), json.dumps({"machine": machine_info(), "sweeps": args.sweeps,
                                            "rows": rows}, indent=2) + "\n")
-    marks = [str(k) for k in MARKS] + [str(args.sweeps)]
+    marks = [str(k) for k in MARKS if k < args.sweeps] + [str(args.sweeps)]
     print("| matrix | nodes | DOF | SuperLU factorise / solve (ms) | force evaluation (ms) | "
           + " | ".join(f"residual after {k} sweeps" for k in marks) + " |")
     print("|---|---|---|---|---|" + "---|" * len(marks))
