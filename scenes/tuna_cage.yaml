@@ -20,8 +20,7 @@ cage:
     mesh_bar_m: 0.03535
     density_kg_m3: 940.0  # SG 0.94
     youngs_modulus_Pa: 1.22e9
-  side_ropes:
-    count: 24
+  side_ropes:             # 24 (the default; one a column on a coarser cage)
     diameter_m: 0.030
   lacing_ropes:
     diameter_m: 0.024

@@ -18,6 +18,8 @@ import sys
 import threading
 from pathlib import Path
 
+from .cli_checks import MAX_THREADS, flag_problem, gpu_problem
+
 
 def _scene_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("scene", help="scene YAML file")
@@ -110,7 +112,13 @@ def _cmd_run(args) -> int:
     if args.compare_without_egg_net and not scene.egg_net.enabled:
         raise UsageError("--compare-without-egg-net: the scene has no egg net "
                          "(egg_net.enabled is false)")
+    if args.threads is not None and not 1 <= args.threads <= MAX_THREADS:
+        raise UsageError(f"--threads {args.threads}: must be 1 to {MAX_THREADS}")
     _check_scene(scene)  # every input error before the output folder is touched
+    if args.arch == "gpu":
+        problem = gpu_problem()
+        if problem:
+            raise UsageError(problem)
     out = Path(args.out)
     _prepare_out(out, args.overwrite)
     summary = run_scene(scene, out, render=True if args.render else None,
@@ -136,6 +144,9 @@ def _cmd_run(args) -> int:
 def _cmd_sweep(args) -> int:
     from .sweep import SweepInterrupted, run_sweep
 
+    problem = flag_problem(args)  # before any run, worker or Ray starts
+    if problem:
+        raise UsageError(problem)
     ray_options = {}
     if args.backend == "ray":
         from .cluster import RayUnavailable, _import_ray
@@ -409,6 +420,7 @@ def main(argv: list[str] | None = None) -> int:
     if argv[:1] == ["bench"]:  # everything after 'bench' belongs to benchmarks/bench.py
         return _cmd_bench(argparse.Namespace(bench_args=argv[1:]))
     args = build_parser().parse_args(argv)
+    from .output.run_folder import RunFileError
     from .scene import SceneError
 
     def _terminate(signum, frame):  # a run stops as on Ctrl-C: its files are still written
@@ -419,7 +431,7 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         return args.func(args)
-    except (SceneError, UsageError) as exc:
+    except (SceneError, UsageError, RunFileError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except Exception as exc:  # noqa: BLE001 - turn known failures into one-line messages

@@ -59,6 +59,8 @@ from .sweep_table import STATUSES, ResultsTable, row_status, yaml_value
 #: group names: letters, digits, ``_ . -``, starting with a letter or digit (so never ``..``
 #: or an absolute path), at most 64 characters
 GROUP_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")
+#: what the sweep (and plot, render --grid) write beside the group folders in ``OUT``
+SWEEP_FILES = ("results.csv", "plots", "renders")
 #: ``set`` and ``vary`` keys: dotted names (list indices are digits)
 KEY = re.compile(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z0-9_]+)*")
 #: characters kept as they are in a run folder's tag; every other byte is ``%XX``
@@ -155,6 +157,9 @@ def load_sweep(path: str | Path) -> tuple[Path, list[dict]]:
         if not isinstance(name, str) or not GROUP_NAME.fullmatch(name):
             raise SceneError(f"{path}: groups.{k}.name: {name!r}: use letters, digits, _ . - "
                              "(starting with a letter or digit, at most 64)")
+        if name in SWEEP_FILES:
+            raise SceneError(f"{path}: groups.{k}.name: {name!r} is the name of the sweep's "
+                             f"own {name} in --out: use another (not {', '.join(SWEEP_FILES)})")
         if name in names:
             raise SceneError(f"{path}: groups.{k}.name: {name!r} is also groups.{names[name]}")
         names[name] = k

@@ -43,7 +43,7 @@ BAD_YAML = [
      "cage.side_ropes.diameter_m", "greater than 0"),
     ("zero depth", "cage:\n  depth_m: 0\n", "cage.depth_m", "greater than 0"),
     ("negative rim weight", "cage:\n  lower_rim:\n    weight_in_water_N: -1\n",
-     "cage.lower_rim.weight_in_water_N", "greater than or equal to 0"),
+     "cage.lower_rim.weight_in_water_N", "greater than 0"),
     ("zero twine density", "cage:\n  net:\n    density_kg_m3: 0\n", "cage.net.density_kg_m3",
      "greater than 0"),
     ("2 meshes around", "cage:\n  meshes_around: 2\n", "cage.meshes_around",

@@ -29,6 +29,7 @@ import numpy as np
 
 from ..components import Component
 from ..scene.schema import Scene, Twine
+from .limits import bracket_count, side_rope_count
 from .model import Model, ModelBuilder
 
 #: 000 §2.1: effective area and effective modulus of netting and rope are each 60 % of nominal
@@ -235,9 +236,10 @@ def build_cage(scene: Scene, b: ModelBuilder | None = None) -> Model | ModelBuil
 
     # -------------------------------------------------------- side ropes
     station_cols = np.zeros(0, dtype=np.int64)
-    if c.side_ropes.count > 0:
-        station_cols = np.unique(np.round(np.arange(c.side_ropes.count) * na
-                                          / c.side_ropes.count).astype(np.int64) % na)
+    n_ropes = side_rope_count(scene)  # at most na: refused above it (limits.py)
+    if n_ropes > 0:
+        station_cols = np.unique(np.round(np.arange(n_ropes) * na
+                                          / n_ropes).astype(np.int64) % na)
         r = c.side_ropes
         props = _rope_props(r.diameter_m, r.density_kg_m3, r.youngs_modulus_Pa)
         props.update(normal_cd=cn, tangential_cd=ct, reynolds_cd=use_re)
@@ -447,10 +449,10 @@ def _build_collar(b: ModelBuilder, scene: Scene, theta: np.ndarray, net_top: np.
         tubes.append(dict(centre=centre, cor=cor, k=k, radius=Rr))
     # brackets between consecutive tubes
     inner = tubes[0]
-    if rim.bracket_spacing_m is None:
+    n_br = bracket_count(scene)  # refused above na by the scene's checks (limits.py)
+    if n_br is None:
         stations = np.arange(na)
     else:
-        n_br = max(3, round(2 * math.pi * inner["radius"] / rim.bracket_spacing_m))
         stations = np.unique(np.round(np.arange(n_br) * na / n_br).astype(np.int64) % na)
     for ti_, to in zip(tubes[:-1], tubes[1:], strict=True):
         k = min(ti_["k"], to["k"])

@@ -1,13 +1,17 @@
 """Limits a scene is checked against before a run (numpy only, no Taichi).
 
 * :func:`size_problem`: estimated nodes, memory, steps and snapshot output from the scene's
-  keys alone, against ``scene.limits``, before anything is built or allocated;
+  keys alone, against ``scene.limits``, before anything is built or allocated; with it
+  :func:`count_problem` (counts the builders derive from a key: brackets, side ropes) and
+  :func:`extent_problem` (the structure at rest against the seabed);
 * :func:`stable_dt`: the largest stable explicit time step of a built model, the Gershgorin
   bound of ``Simulation.stable_dt`` computed from the :class:`~taichi_cage.build.model.Model`
   (so ``validate`` refuses the ``solver.dt_s`` that ``run`` would refuse, without compiling).
 """
 
 from __future__ import annotations
+
+import math
 
 #: host memory per node of the model arrays and the system's fields (positions, velocities,
 #: RK4 stages, forces, springs and their adjacency; ~2.5 springs a node): an upper estimate
@@ -74,9 +78,16 @@ def estimated_steps(scene) -> float:
 
 
 def size_problem(scene) -> str | None:
-    """One line naming the key when an estimate exceeds ``scene.limits``, else None."""
+    """One line naming the key when an estimate exceeds ``scene.limits`` (or a derived count
+    or the structure's extent is impossible), else None."""
     lim = scene.limits
     nodes = estimated_nodes(scene)
+    if nodes == 0:
+        return ("cage.enabled: false leaves nothing to simulate: no moorings.lines and no "
+                "moorings.body (enable the cage or give a mooring)")
+    problem = count_problem(scene) or extent_problem(scene)
+    if problem:
+        return problem
     if nodes > lim.max_nodes:
         return (f"{_size_keys(scene)}: about {nodes:,} nodes, above limits.max_nodes = "
                 f"{lim.max_nodes:,} (raise it to run this on purpose)")
@@ -96,6 +107,79 @@ def size_problem(scene) -> str | None:
         return (f"output.snapshots: {scene.output.snapshots + 2:,} snapshots of {nodes:,} nodes "
                 f"are about {out:.3g} GB, above limits.max_output_GB = {lim.max_output_GB:g} "
                 "(raise it to write them on purpose)")
+    return None
+
+
+def bracket_count(scene) -> int | None:
+    """Brackets ``cage.upper_rim.bracket_spacing_m`` asks for on the inner tube (None: one at
+    every station, or no free collar): the count the collar builder would ``arange``."""
+    c = scene.cage
+    rim = c.upper_rim
+    if not (c.enabled and rim.free and rim.tubes) or rim.bracket_spacing_m is None:
+        return None
+    inner = min(t.circle_diameter_m for t in rim.tubes)
+    return max(3, round(math.pi * inner / rim.bracket_spacing_m))
+
+
+def count_problem(scene) -> str | None:
+    """Counts derived from a key that the model cannot hold, checked before anything is
+    allocated: brackets and side ropes are placed on the cage's columns, so more of them
+    than ``cage.meshes_around`` are not representable (a 1e-9 m bracket spacing asked
+    ``np.arange`` for 595 GiB; 1000 side ropes were silently placed on the columns)."""
+    c = scene.cage
+    if not c.enabled:
+        return None
+    na = c.meshes_around
+    n_br = bracket_count(scene)
+    if n_br is not None and n_br > na:
+        inner = min(t.circle_diameter_m for t in c.upper_rim.tubes)
+        arc = math.pi * inner / na
+        return (f"cage.upper_rim.bracket_spacing_m: {c.upper_rim.bracket_spacing_m:g} m puts "
+                f"{n_br:.3g} brackets on the inner tube's {na} stations (cage.meshes_around); "
+                f"allowed: at least {arc:.4g} m, the arc between stations (or leave it out: "
+                "a bracket at every station)")
+    n_ropes = c.side_ropes.count
+    if n_ropes is not None and n_ropes > na:
+        return (f"cage.side_ropes.count: {n_ropes} ropes on {na} columns (cage.meshes_around), "
+                f"one a column at most; allowed 0 to {na} (or leave it out: 24, or one on "
+                "every column of a coarser cage)")
+    return None
+
+
+def side_rope_count(scene) -> int:
+    """Side ropes the builder places: ``cage.side_ropes.count``, or (left out) 002's 24 on a
+    cage of that many columns or more, one on every column of a coarser one."""
+    from ..scene.schema import SIDE_ROPES_002
+
+    c = scene.cage
+    n = c.side_ropes.count
+    return min(SIDE_ROPES_002, c.meshes_around) if n is None else n
+
+
+def extent_problem(scene) -> str | None:
+    """A part of the structure that would start on or below the seabed (``water.depth_m``):
+    the lower rim's lattice (hung ``hang_length_m`` below the net's lower edge) and the egg
+    net. The net itself is the loader's check (``cage.depth_m``)."""
+    bed = scene.water.depth_m
+    c = scene.cage
+    if bed is None or not c.enabled or c.depth_m >= bed:
+        return None
+    lr = c.lower_rim
+    if lr.enabled:
+        # the builder's lattice side: lattice_size_m, else half a segment of the rim's polygon
+        radius = (lr.circle_diameter_m or c.diameter_m) / 2
+        a = lr.lattice_size_m or radius * math.sin(math.pi / c.meshes_around)
+        hang = lr.hang_length_m if lr.hang_length_m is not None else lr.tube_diameter_m
+        bottom = c.depth_m + hang + a
+        if bottom >= bed:
+            return (f"cage.lower_rim.hang_length_m: the lower rim would rest {bottom:.4g} m "
+                    f"deep, on or below the seabed (water.depth_m = {bed:g}); allowed "
+                    f"hang_length_m < {bed - c.depth_m - a:.4g} m (the net's "
+                    f"{c.depth_m:g} m and the rim's {a:.3g} m lattice above the seabed)")
+    e = scene.egg_net
+    if e.enabled and e.height_m >= bed:
+        return (f"egg_net.height_m: the egg net ({e.height_m:g} m) would reach the seabed "
+                f"(water.depth_m = {bed:g}); allowed egg_net.height_m < {bed:g}")
     return None
 
 

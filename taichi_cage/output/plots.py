@@ -304,14 +304,14 @@ def plot_run(run_dir: str | Path, out_dir: str | Path | None = None) -> list[Pat
     solve's residual (log scale), volume ratio and drag against its iterations;
     ``line_tensions`` with moorings — each line's fairlead and anchor tension; ``collar``
     with a free collar — heave, surge and pitch. Returns the files written."""
-    import json
+    from .run_folder import RunFileError, read_summary
 
     run = Path(run_dir)
     out = Path(out_dir) if out_dir else run / "plots"
     try:
-        summary = json.loads((run / "summary.json").read_text())
-    except (OSError, ValueError) as exc:
-        raise RunPlotInputError(f"{run}: cannot read summary.json ({exc})") from None
+        summary = read_summary(run)
+    except RunFileError as exc:
+        raise RunPlotInputError(str(exc)) from None
     ts = read_timeseries(run / "timeseries.csv")
     steady = "iteration" in ts
     t_key = "iteration" if steady else "time_s"

@@ -192,8 +192,16 @@ def write_snapshot(
 
 
 def read_snapshot(path: str | os.PathLike) -> Snapshot:
-    """Read a snapshot written by :func:`write_snapshot` (or any VTU with line cells)."""
-    mesh = meshio.read(Path(path), file_format="vtu")
+    """Read a snapshot written by :func:`write_snapshot` (or any VTU with line cells); one
+    that cannot be read is a :class:`~taichi_cage.output.run_folder.RunFileError`."""
+    from .run_folder import RunFileError, one_line
+
+    try:  # the VTU reader itself: meshio.read answers a bad file with sys.exit(1)
+        mesh = meshio.vtu.read(str(path))
+    except FileNotFoundError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - meshio and its XML parser raise many kinds
+        raise RunFileError(f"{path}: not a readable VTU snapshot ({one_line(exc)})") from None
     pts = np.asarray(mesh.points, dtype=np.float64)
     if pts.ndim == 2 and pts.shape[1] == 2:  # meshio may drop a zero z column of 2D grids
         pts = np.column_stack([pts, np.zeros(len(pts))])

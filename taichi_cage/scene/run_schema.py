@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import Field
+from pydantic import Field, field_validator
 
 from .strict import Strict
 
@@ -44,6 +44,8 @@ class Solver(Strict):
     residual_tol_N: float = Field(1.0, gt=0, lt=1e6)
     volume_tol: float = Field(1e-5, gt=0, lt=1)
     max_iterations: int = Field(200000, ge=10, le=100_000_000)
+    #: iterations between convergence checks (relaxation: at most max_iterations) or steps
+    #: between time-series rows (transients)
     check_interval: int = Field(500, ge=1, le=1_000_000)
     #: how often the shielding factors are recomputed from the deformed geometry (iterations or
     #: steps)
@@ -82,6 +84,18 @@ class Solver(Strict):
     #: 1e-9 in the README's round-off study
     initial_perturbation: float = Field(0.0, ge=0, le=1e-3)
     perturbation_seed: int = Field(0, ge=0, le=2**32 - 1)
+    @field_validator("check_interval")
+    @classmethod
+    def _interval_within_iterations(cls, v, info):
+        """The relaxation runs whole check intervals: one longer than max_iterations would
+        run past the limit it reports."""
+        top = info.data.get("max_iterations")
+        if info.data.get("kind") == "relaxation" and top is not None and v > top:
+            raise ValueError(f"must be at most solver.max_iterations = {top} for the "
+                             "relaxation (it checks convergence every check_interval "
+                             "iterations)")
+        return v
+
     #: stop when speeds or displacements exceed these (divergence guard)
     max_speed_m_s: float = Field(50.0, gt=0)
     threads: int | None = Field(None, ge=1, le=256)

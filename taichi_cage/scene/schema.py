@@ -148,16 +148,41 @@ class Twine(Strict):
 
     material: str = "PE"
     diameter_m: float = Field(0.004, gt=0, lt=0.1)
+    #: bar length (knot to knot), longer than diameter_m
     mesh_bar_m: float = Field(0.03535, gt=0, lt=2.0)
     density_kg_m3: float = Field(940.0, gt=0, lt=20000)
     #: nominal modulus; PE default 1.22 GPa is 001 eq. 8's PE law (EA = C1 d², C1 = 345.37e6)
     #: divided by 000's 60 %x60 % effective area/modulus rule, inside HDPE's 0.8-1.5 GPa
     youngs_modulus_Pa: float = Field(1.22e9, gt=0, lt=1e12)
-    #: knot (sphere) diameter; 0 = knotless netting, no knot drag (the 002 table gives none)
+    #: knot (sphere) diameter, less than mesh_bar_m; 0 = knotless netting, no knot drag (the
+    #: 002 table gives none)
     knot_diameter_m: float = Field(0.0, ge=0, lt=0.2)
 
     #: marine growth on the twines (none by default)
     fouling: Fouling = Field(default_factory=Fouling)
+
+    @field_validator("mesh_bar_m")
+    @classmethod
+    def _bar_longer_than_twine(cls, v, info):
+        """A bar no longer than the twine is thick leaves no opening: the clean net is
+        closed (solidity 2d/l - (d/l)² reaches 1 at d = l)."""
+        d = info.data.get("diameter_m")
+        if d is not None and v <= d:
+            raise ValueError(f"must be longer than the twine's diameter_m = {d:g} m (a "
+                             "bar no longer than the twine leaves no mesh opening)")
+        return v
+
+    @field_validator("knot_diameter_m")
+    @classmethod
+    def _knot_smaller_than_bar(cls, v, info):
+        """Knot centres are one bar apart: knots of a bar's diameter touch their neighbours
+        (no twine between them, the knots' volume pi k³/6 per l² of netting a solid layer
+        half a bar thick), so a knot must be smaller than the bar."""
+        bar = info.data.get("mesh_bar_m")
+        if bar is not None and v >= bar:
+            raise ValueError(f"must be less than the mesh bar mesh_bar_m = {bar:g} m: "
+                             "neighbouring knots, one bar apart, would overlap")
+        return v
 
     @property
     def solidity(self) -> float:
@@ -190,10 +215,16 @@ class Rope(Strict):
     youngs_modulus_Pa: float = Field(1.22e9, gt=0, lt=1e12)
 
 
+#: 002's side ropes: 24 × PE Ø30 mm
+SIDE_ROPES_002 = 24
+
+
 class SideRopes(Rope):
     """Vertical ropes from the upper to the lower rim (002: 24 × PE Ø30 mm)."""
 
-    count: int = Field(24, ge=0, le=1000)
+    #: ropes along equally spaced columns, one a column at most (so at most
+    #: cage.meshes_around); None = 002's 24, or one on every column of a cage with fewer
+    count: int | None = Field(None, ge=0, le=1000)
     diameter_m: float = Field(0.030, gt=0, lt=1.0)
 
 
@@ -288,7 +319,8 @@ class LowerRim(Strict):
     enabled: bool = True
     circle_diameter_m: float | None = Field(None, gt=0, lt=1000)
     tube_diameter_m: float = Field(0.050, gt=0, lt=5.0)
-    weight_in_water_N: float = Field(18482.0, ge=0, lt=1e8)
+    #: > 0: the rim's mass follows from it (and the density), and its nodes need one
+    weight_in_water_N: float = Field(18482.0, gt=0, lt=1e8)
     density_kg_m3: float = Field(7850.0, gt=1100, lt=30000)  # steel
     youngs_modulus_Pa: float = Field(2.1e11, gt=0, lt=1e13)  # steel
     #: side of the cuboids' square section. Any size gives the tube's EI (edge springs are

@@ -239,7 +239,7 @@ class RelaxationSolver:
         it = 0
         row = monitor.sample(0, 0.0, math.nan, 0.0)
         converged = False
-        message = f"not converged after {cfg.max_iterations} iterations"
+        message = ""  # set on convergence, or after the loop
         since_shield = 0
         serial = runtime.current().get("threads") == 1
         shielded = sim.options.shielding.kind != "none"
@@ -283,6 +283,8 @@ class RelaxationSolver:
                     frozen = final_refreshes >= FINAL_REFRESHES
         monitor.progress(row, "relaxation", force=True)
         sim.state.v.fill(0)
+        if not converged:  # whole intervals: the last may run past max_iterations
+            message = f"not converged after {it} iterations"
         return SolveResult(self.name, converged, it, 0.0, message, residual_N=row["residual_N"],
                            kinetic_energy_J=row["kinetic_energy_J"],
                            extra={"fire_restarts": int(fire.restarts[None]),

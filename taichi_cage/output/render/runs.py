@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from taichi_cage.output.files import write_with
+from taichi_cage.output.run_folder import read_summary
 from taichi_cage.output.snapshots import (
     SNAPSHOT_DIR,
     Snapshot,
@@ -77,10 +78,8 @@ def _label_font(size: int):
 
 
 def _summary(run_dir: Path) -> dict:
-    try:
-        return json.loads((Path(run_dir) / "summary.json").read_text())
-    except (OSError, ValueError):
-        return {}
+    """The run's summary ({} without one); a malformed one is a RunFileError."""
+    return read_summary(run_dir, required=False)
 
 
 def run_title(summary: dict, snap: Snapshot, which: str) -> str:
@@ -336,11 +335,9 @@ def _grid_runs(group_dir: Path, row_key: str, col_key: str):
     for run in sorted(p for p in group_dir.iterdir() if p.is_dir()):
         tag = _parse_tag(run.name)
         if row_key in tag and col_key in tag and (run / SNAPSHOT_DIR / "final.vtu").is_file():
-            try:  # a run that did not converge is left out (its cell stays blank)
-                if json.loads((run / "summary.json").read_text()).get("converged") is False:
-                    continue
-            except (OSError, json.JSONDecodeError):
-                pass
+            # a run that did not converge is left out (its cell stays blank)
+            if read_summary(run, required=False).get("converged") is False:
+                continue
             runs[(tag[row_key], tag[col_key])] = run
     if not runs:
         raise FileNotFoundError(f"no finished runs with {row_key} and {col_key} under "
