@@ -45,7 +45,7 @@ from functools import partial
 from multiprocessing.connection import wait as wait_ready
 from pathlib import Path
 
-from .output.files import copy_file, write_text
+from .output.files import copy_file, make_dirs, write_text, writes_below
 
 #: seconds a stopped run has to write its files before its worker is killed
 STOP_GRACE_S = 30.0
@@ -59,6 +59,9 @@ class Job:
     label: dict = field(default_factory=dict)  # parameters to report beside the results
     #: :func:`scene_inputs` of the resolved scene (computed when the job is checked if empty)
     inputs: dict = field(default_factory=dict)
+    #: the output root (a sweep's ``--out``): no link below it is followed when the run writes,
+    #: the run's own folder included (output/files.py); empty: the run's folder
+    out_root: str = ""
 
 
 class Interrupted(Exception):
@@ -138,6 +141,7 @@ def write_summary(path: Path, data: dict) -> None:
     write_text(path, json.dumps(data, indent=2, default=_json_default) + "\n")
 
 
+@writes_below(lambda a: a["job"].out_root or a["job"].out_dir)
 def run_job(job: Job, keep: str = "snapshots", arch: str = "cpu",
             stop_file: str | None = None) -> dict:
     """Run one job in this process (one thread); returns its summary, which (also on disk)
@@ -154,8 +158,9 @@ def run_job(job: Job, keep: str = "snapshots", arch: str = "cpu",
         # started after the stop (a queued task the cluster had already sent out)
         return {"converged": False, "cancelled": True, "error": "cancelled before it started"}
     out = Path(job.out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    os.utime(out)  # first: the folder's time marks the run started (cluster._cancelled)
+    # first: the folder's time marks the run started (cluster._cancelled); a link in its
+    # place (or above it, below the root) is refused before anything is written or removed
+    make_dirs(out, touch=True)
     work = out if keep == "snapshots" else Path(tempfile.mkdtemp(prefix="taichi-cage-run-"))
     try:
         inputs = job_inputs(job)
@@ -173,7 +178,7 @@ def run_job(job: Job, keep: str = "snapshots", arch: str = "cpu",
         summary["worker_pid"] = os.getpid()
         write_summary(work / "summary.json", summary)  # inputs (and error) beside the results
         if work != out:
-            out.mkdir(parents=True, exist_ok=True)
+            make_dirs(out)
             for name in SUMMARY_FILES:
                 if (work / name).is_file():
                     copy_file(work / name, out / name)

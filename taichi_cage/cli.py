@@ -125,12 +125,14 @@ def _cmd_run(args) -> int:
                         quiet=args.quiet, arch=args.arch, threads=args.threads,
                         scene_path=str(args.scene))
     if args.compare_without_egg_net:
+        from .output.files import output_root
         from .run import write_json
 
         bare = load_scene(args.scene, args.overrides + ["egg_net.enabled=false"])
-        ref = run_scene(bare, out / "without_egg_net", render=False,
-                        quiet=args.quiet, arch=args.arch, threads=args.threads,
-                        scene_path=str(args.scene))
+        with output_root(out):  # OUT stays the root: a link at OUT/without_egg_net is refused
+            ref = run_scene(bare, out / "without_egg_net", render=False,
+                            quiet=args.quiet, arch=args.arch, threads=args.threads,
+                            scene_path=str(args.scene))
         summary["volume_ratio_without_egg_net"] = ref["volume_ratio"]
         summary["volume_ratio_loss_pp"] = 100 * (ref["volume_ratio"] - summary["volume_ratio"])
         write_json(out / "summary.json", summary)

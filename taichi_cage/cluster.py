@@ -50,6 +50,7 @@ from .batch import (
     run_job_in_worker,
     write_summary,
 )
+from .output.files import UnsafeOutput, make_dirs, output_root, write_bytes
 
 #: Ray's exceptions that mean the worker, not the run, failed (retried by Ray first)
 _WORKER_FAILURES = ("WorkerCrashedError", "OutOfMemoryError", "NodeDiedError",
@@ -160,7 +161,7 @@ def run_jobs_ray(jobs: Iterable[Job], *, address: str | None = None,
                     k = pending.pop(ref)
                     finish(k, _result(ray, ref, jobs[k], max_retries))
             if stop.signum is not None:
-                stop_file.touch()  # running runs stop at their next check, state kept
+                write_bytes(stop_file, b"")  # running runs stop at their next check, state kept
                 for ref, k in pending.items():
                     if not _started(jobs[k], since):
                         # queued: dropped; running on a worker that does not share this
@@ -195,7 +196,7 @@ def _stop_file(jobs: list[Job]) -> Path:
     file left by a killed driver never stops a resume."""
     root = Path(os.path.commonpath([os.path.dirname(os.path.abspath(j.out_dir))
                                      for j in jobs]))
-    root.mkdir(parents=True, exist_ok=True)
+    make_dirs(root)
     return root / f".stop-{os.getpid()}-{secrets.token_hex(4)}"
 
 
@@ -249,7 +250,11 @@ def _result(ray, ref, job: Job, max_retries: int,
         return summary  # it saw the stop before it began: nothing of it to keep
     # the driver's copy (inputs included) marks the run for a resume, also where the
     # workers' disks are not this one
-    write_summary(Path(job.out_dir) / "summary.json", summary)
+    try:
+        with output_root(job.out_root or job.out_dir):
+            write_summary(Path(job.out_dir) / "summary.json", summary)
+    except UnsafeOutput as exc:  # its folder became a link: a failed row, nothing written there
+        summary = {**summary, "converged": False, "error": str(exc)}
     return summary
 
 

@@ -21,7 +21,7 @@ import numpy as np
 
 from .build import build_structure
 from .components import Component
-from .output.files import write_text
+from .output.files import check_dirs, make_dirs, remove_file, write_text, writes_below
 from .output.metrics import (
     collar_motions,
     collar_warnings,
@@ -91,6 +91,7 @@ def _snapshot(model, x, path: Path, time_s: float) -> None:
                    point_data={"displacement": x - model.position_m})
 
 
+@writes_below(lambda a: a["out_dir"])  # no link below out_dir is followed (output/files.py)
 def run_scene(scene: Scene, out_dir: str | Path, *, render: bool | None = None,
               quiet: bool = False, arch: str = "cpu", threads: int | None = None,
               scene_path: str | None = None, stop_requested=None) -> dict:
@@ -103,13 +104,16 @@ def run_scene(scene: Scene, out_dir: str | Path, *, render: bool | None = None,
     writing the last good state and a summary with ``converged: false`` or, for a transient,
     ``completed: false``) when the run diverges or is interrupted.
     """
+    out = Path(out_dir)
+    render = render if render is not None else scene.output.render
+    if render:
+        check_dirs(out / "renders")  # a planted link refused before the run, not after it
     outcome = simulate(scene, out_dir, quiet=quiet, arch=arch, threads=threads,
                        scene_path=scene_path, stop_requested=stop_requested)
-    out = Path(out_dir)
     summary = outcome.summary
     if outcome.failure:
         raise RunFailed(outcome.failure)
-    if render if render is not None else scene.output.render:
+    if render:
         from .output.render import render_run
 
         summary["renders"] = [str(p) for p in render_run(out)]
@@ -129,6 +133,7 @@ class Outcome:
         self.positions, self.velocities, self.tensions = positions, velocities, tensions
         self.failure, self.interrupted = failure, interrupted
 
+    @writes_below(lambda a: a["out_dir"])
     def write(self, out_dir: str | Path) -> Path:
         """The run's files in ``out_dir``: ``summary.json``, ``timeseries.csv`` and the
         initial and final (``last_good`` after a failure) snapshots."""
@@ -143,6 +148,7 @@ class Outcome:
         return out
 
 
+@writes_below(lambda a: a["out_dir"])
 def simulate(scene: Scene, out_dir: str | Path | None = None, *, quiet: bool = False,
              arch: str = "cpu", threads: int | None = None,
              scene_path: str | None = None, stop_requested=None) -> Outcome:
@@ -163,8 +169,8 @@ def simulate(scene: Scene, out_dir: str | Path | None = None, *, quiet: bool = F
     if problem:
         raise SceneError(problem)
     out = Path(out_dir) if out_dir is not None else None
-    if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
+    if out is not None:  # a link in the way is refused here, before anything compiles
+        make_dirs(out / "snapshots")
     n_threads = threads or scene.solver.threads or runtime.default_threads(model.n_nodes)
     runtime.init(arch=arch, threads=n_threads)
 
@@ -198,7 +204,7 @@ def simulate(scene: Scene, out_dir: str | Path | None = None, *, quiet: bool = F
             spacing = int(monitor.snapshot_every) * 2
             for k, p in written:
                 if k % spacing:
-                    p.unlink(missing_ok=True)
+                    remove_file(p)
             written[:] = [(k, p) for k, p in written if k % spacing == 0]
             monitor.snapshot_every = spacing
             monitor._next_snapshot = (step // spacing + 1) * spacing

@@ -269,7 +269,7 @@ def _plan(sweep_path: str | Path, out_dir: str | Path, confirm: bool = False,
                 structures[key] = scene
             work.append((key, _steps(scene)))
             jobs.append(Job(str(base), str(folder), overrides, {"group": g["name"], **params},
-                            inputs))
+                            inputs, out_root=str(root)))
     return jobs, work, structures
 
 

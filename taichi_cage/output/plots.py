@@ -29,7 +29,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from .files import write_with  # noqa: E402
+from .files import below, make_dirs, write_with, writes_below  # noqa: E402
 
 SPEED = "current.speed_m_s"
 SINKER = "egg_net.sinker_weight_N"
@@ -94,7 +94,7 @@ def read_results(path: str | Path) -> list[dict]:
 
 
 def _save(fig, out_dir: Path, name: str) -> list[Path]:
-    out_dir.mkdir(parents=True, exist_ok=True)
+    make_dirs(out_dir)
     paths = []
     for ext in ("png", "svg"):
         p = out_dir / f"{name}.{ext}"
@@ -175,6 +175,8 @@ def plot_xy(rows: list[dict], out: Path, x: str, y: str, hue: str | None = None,
     return _save(fig, out, name or f"{_name(y)}_vs_{_name(x)}")
 
 
+@writes_below(lambda a: below(a["out_dir"] or Path(a["results_csv"]).parent / "plots",
+                              Path(a["results_csv"]).parent))  # no link below it followed
 def plot_results(results_csv: str | Path, out_dir: str | Path | None = None, *,
                  x: str | None = None, y: str | None = None,
                  hue: str | None = None) -> list[Path]:
@@ -298,6 +300,7 @@ def _title(summary: dict) -> str:
     return ", ".join(p for p in parts if p)
 
 
+@writes_below(lambda a: below(a["out_dir"] or Path(a["run_dir"]) / "plots", a["run_dir"]))
 def plot_run(run_dir: str | Path, out_dir: str | Path | None = None) -> list[Path]:
     """The figures of one run folder (``summary.json`` and ``timeseries.csv``): ``history``
     — a transient's volume ratio, drag (x, z) and largest tension against time, a steady

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from taichi_cage.output.files import write_with
+from taichi_cage.output.files import below, write_with, writes_below
 from taichi_cage.output.run_folder import read_summary
 from taichi_cage.output.snapshots import (
     SNAPSHOT_DIR,
@@ -172,6 +172,7 @@ def _frame_bounds(run_dir: Path, snaps: list[Snapshot], frame: str) -> np.ndarra
     return _union_bounds([bounds] + [scene_bounds(s) for s in snaps])
 
 
+@writes_below(lambda a: below(a["out_dir"], a["run_dir"]))  # no link below the run followed
 def render_run(
     run_dir: str | os.PathLike,
     views: Sequence[str] = ("side", "iso"),
@@ -209,6 +210,7 @@ def render_run(
     return out
 
 
+@writes_below(lambda a: below(Path(a["out_png"]).parent, next(iter(a["run_dirs"]), None)))
 def render_overlay(
     run_dirs: Sequence[str | os.PathLike],
     out_png: str | os.PathLike,
@@ -258,6 +260,7 @@ def _timelapse_snapshots(run_dir: Path) -> list[tuple[str, Snapshot]]:
     return out
 
 
+@writes_below(lambda a: below(Path(a["out_gif"]).parent, a["run_dir"]))
 def render_timelapse(
     run_dir: str | os.PathLike,
     out_gif: str | os.PathLike,
@@ -347,6 +350,7 @@ def _grid_runs(group_dir: Path, row_key: str, col_key: str):
     return runs, rows, cols
 
 
+@writes_below(lambda a: below(Path(a["out_png"]).parent, a["sweep_dir"]))
 def render_sweep_grid(
     sweep_dir: str | os.PathLike,
     out_png: str | os.PathLike,
