@@ -1,11 +1,16 @@
 """Run many scenes in parallel worker processes (one Taichi runtime per worker).
 
-Each job is a scene file plus ``--set`` overrides and an output folder. Every run's
-``summary.json`` records its inputs (:func:`scene_inputs`: the overrides, a SHA-256 of the
-resolved scene and the package version, and one hash of both); a job is not run again only
-when its folder holds a summary with the same inputs hash that finished cleanly
-(:func:`reusable`: not interrupted, not diverged, no error). Anything else is run again, so an
-interrupted batch resumes and a changed input is never answered with an old result.
+Each job is a scene file plus ``--set`` overrides and an output folder, and the resolved scene
+frozen once (``Job.scene_json``: a sweep freezes it when it is planned, anything else when the
+job is first checked): the worker runs that frozen scene and never reads the file again, so an
+edit to the scene file during a batch reaches none of its runs. Every run's ``summary.json``
+records its inputs (:func:`~taichi_cage.run_inputs.scene_inputs`: the overrides, a SHA-256 of
+the resolved scene, the package version and a SHA-256 of the package's source, and one hash of
+all); a job is not run again only when its folder holds a summary with the same scene and code
+hashes that finished cleanly (:func:`reusable`: not interrupted, not diverged, no error).
+Anything else is run again (its folder's old outputs removed first), so an interrupted batch
+resumes and a changed input or changed code is never answered with an old result; a comment
+in the scene file changes nothing that is hashed.
 
 Workers are separate processes started with ``spawn``: Taichi keeps one runtime per process
 and compiles kernels from module source, so each worker imports the library once and runs
@@ -29,7 +34,6 @@ sweep does not fill the disk. The Ray backend for clusters is :mod:`taichi_cage.
 from __future__ import annotations
 
 import contextlib
-import hashlib
 import json
 import multiprocessing as mp
 import os
@@ -45,7 +49,8 @@ from functools import partial
 from multiprocessing.connection import wait as wait_ready
 from pathlib import Path
 
-from .output.files import copy_file, make_dirs, write_text, writes_below
+from .output.files import copy_file, make_dirs, writes_below
+from .run_inputs import scene_inputs
 
 #: seconds a stopped run has to write its files before its worker is killed
 STOP_GRACE_S = 30.0
@@ -59,6 +64,9 @@ class Job:
     label: dict = field(default_factory=dict)  # parameters to report beside the results
     #: :func:`scene_inputs` of the resolved scene (computed when the job is checked if empty)
     inputs: dict = field(default_factory=dict)
+    #: the resolved scene as JSON (``Scene.model_dump_json``), frozen when the job was planned
+    #: or first checked: what the run computes from and what ``inputs`` hashed
+    scene_json: str | None = None
     #: the output root (a sweep's ``--out``): no link below it is followed when the run writes,
     #: the run's own folder included (output/files.py); empty: the run's folder
     out_root: str = ""
@@ -73,30 +81,27 @@ class Interrupted(Exception):
         self.results = results
 
 
-def package_version() -> str:
-    from . import __version__
+def job_scene(job: Job):
+    """The job's :class:`~taichi_cage.scene.Scene`, from its frozen ``scene_json``; a job
+    without one has its file loaded now, once, and the result frozen into the job (raises
+    :class:`~taichi_cage.scene.SceneError`)."""
+    from .scene import load_scene, scene_from_dict
 
-    return __version__
-
-
-def scene_inputs(scene, overrides: list[str]) -> dict:
-    """What a run's result depends on: the resolved scene (every value after the base file
-    and the overrides) and the package version; ``sha256`` identifies the pair."""
-    scene_sha = hashlib.sha256(scene.model_dump_json().encode()).hexdigest()
-    version = package_version()
-    both = hashlib.sha256(f"{scene_sha}\n{version}".encode()).hexdigest()
-    return {"overrides": list(overrides), "scene_sha256": scene_sha,
-            "package_version": version, "sha256": both}
+    if job.scene_json is None:
+        scene = load_scene(job.scene_path, job.overrides)
+        job.scene_json = scene.model_dump_json()
+        return scene
+    return scene_from_dict(json.loads(job.scene_json), source=job.scene_path)
 
 
 def job_inputs(job: Job) -> dict:
-    """``job.inputs``, computed from its scene file and overrides when the job has none (a
-    scene that does not load gives inputs without a hash: never reused)."""
+    """``job.inputs``, computed from its frozen scene (:func:`job_scene`) when the job has
+    none (a scene that does not load gives inputs without a hash: never reused)."""
     if not job.inputs:
-        from .scene import SceneError, load_scene
+        from .scene import SceneError
 
         try:
-            job.inputs = scene_inputs(load_scene(job.scene_path, job.overrides), job.overrides)
+            job.inputs = scene_inputs(job_scene(job), job.overrides)
         except SceneError:
             return {"overrides": list(job.overrides)}
     return job.inputs
@@ -122,12 +127,15 @@ def finished_cleanly(summary: dict) -> bool:
 
 
 def reusable(job: Job, summary: dict | None) -> bool:
-    """``summary`` (from the job's folder) is this job's result: same inputs hash, clean."""
+    """``summary`` (from the job's folder) is this job's result: the same resolved scene and
+    the same code (version and source hash), finished cleanly."""
     if summary is None or not finished_cleanly(summary):
         return False
-    want = job_inputs(job).get("sha256")
+    want = job_inputs(job)
     have = summary.get("inputs")
-    return want is not None and isinstance(have, dict) and have.get("sha256") == want
+    return (want.get("sha256") is not None and isinstance(have, dict)
+            and all(have.get(k) == want[k] for k in ("sha256", "scene_sha256",
+                                                     "package_version", "source_sha256")))
 
 
 KEEP_CHOICES = ("snapshots", "summaries")
@@ -136,9 +144,11 @@ SUMMARY_FILES = ("timeseries.csv", "summary.json")  # summary last: it marks the
 
 
 def write_summary(path: Path, data: dict) -> None:
-    from .run import _json_default
+    """``data`` as strict JSON (a NaN or infinity, a value that does not exist, is ``null``,
+    as in every ``summary.json`` a run writes), atomically."""
+    from .run import write_json
 
-    write_text(path, json.dumps(data, indent=2, default=_json_default) + "\n")
+    write_json(path, data)
 
 
 @writes_below(lambda a: a["job"].out_root or a["job"].out_dir)
@@ -149,8 +159,8 @@ def run_job(job: Job, keep: str = "snapshots", arch: str = "cpu",
     False`` and ``error``; a stopped one also ``interrupted: True``; other exceptions
     propagate. Where ``stop_file`` exists the run stops at its next solver check as on
     Ctrl-C (its state kept): the Ray driver's stop (:mod:`taichi_cage.cluster`)."""
-    from .run import RunFailed, run_scene
-    from .scene import SceneError, load_scene
+    from .run import RunFailed, clear_run_outputs, run_scene, strict_json
+    from .scene import SceneError
 
     if keep not in KEEP_CHOICES:
         raise ValueError(f"keep must be one of {KEEP_CHOICES}, not {keep!r}")
@@ -161,11 +171,14 @@ def run_job(job: Job, keep: str = "snapshots", arch: str = "cpu",
     # first: the folder's time marks the run started (cluster._cancelled); a link in its
     # place (or above it, below the root) is refused before anything is written or removed
     make_dirs(out, touch=True)
+    # a previous run's files (a final.vtu beside a new summary, more step snapshots) go
+    clear_run_outputs(out)
     work = out if keep == "snapshots" else Path(tempfile.mkdtemp(prefix="taichi-cage-run-"))
     try:
         inputs = job_inputs(job)
         try:
-            scene = load_scene(job.scene_path, job.overrides)
+            scene = job_scene(job)  # the frozen scene, never the file read again
+            inputs = scene_inputs(scene, job.overrides)  # the scene and code that run here
             summary = run_scene(scene, work, quiet=True, threads=1, arch=arch,
                                 scene_path=job.scene_path,
                                 render=None if keep == "snapshots" else False,
@@ -174,6 +187,8 @@ def run_job(job: Job, keep: str = "snapshots", arch: str = "cpu",
         except (RunFailed, SceneError) as exc:
             summary = finished_summary(work) or {}
             summary.update(converged=False, error=str(exc))
+        # as the file has it (NaN as None): a reused row reads what a ran one showed
+        summary = strict_json(summary)
         summary["inputs"] = inputs
         summary["worker_pid"] = os.getpid()
         write_summary(work / "summary.json", summary)  # inputs (and error) beside the results

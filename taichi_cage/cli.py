@@ -70,15 +70,13 @@ def _cmd_validate(args) -> int:
     return 0
 
 
-#: what marks a folder as holding a run (``run_scene``'s outputs)
-RUN_FILES = ("summary.json", "timeseries.csv", "snapshots", "renders", "without_egg_net")
-
-
 def _prepare_out(out: Path, overwrite: bool) -> None:
-    """Refuse an output folder that cannot take a run (a file, not writable) or holds
-    another run (unless ``overwrite``: then that run's files are removed first)."""
+    """Refuse an output folder that cannot take a run (a file, not writable, a sweep's
+    folder) or holds another run (unless ``overwrite``: then that run's files are removed
+    first, :data:`taichi_cage.run.RUN_OUTPUTS` and nothing else)."""
     import os
-    import shutil
+
+    from .run import RUN_OUTPUTS, clear_run_outputs
 
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out {out}: is a file, not a folder")
@@ -89,19 +87,18 @@ def _prepare_out(out: Path, overwrite: bool) -> None:
         raise UsageError(f"--out {out}: {probe} is not writable")
     if not out.is_dir():
         return
-    held = [name for name in RUN_FILES if (out / name).exists()]
+    if (out / "results.csv").exists():  # --overwrite would mix a run into the sweep's files
+        raise UsageError(f"--out {out}: is a sweep's folder (results.csv): give a folder of "
+                         "its own")
+    held = [name for name in RUN_OUTPUTS if os.path.lexists(out / name)]
     if held and not overwrite:
         raise UsageError(f"--out {out}: holds another run ({', '.join(held)}); give "
                          "--overwrite to replace it, or another folder")
-    for name in held:
-        path = out / name
-        try:
-            if path.is_dir() and not path.is_symlink():
-                shutil.rmtree(path)
-            else:
-                path.unlink()
-        except OSError as exc:
-            raise UsageError(f"--out {out}: cannot clear {path} ({exc.strerror})") from None
+    try:
+        clear_run_outputs(out)
+    except OSError as exc:
+        raise UsageError(f"--out {out}: cannot clear {exc.filename} ({exc.strerror})") \
+            from None
 
 
 def _cmd_run(args) -> int:

@@ -1,9 +1,11 @@
 """Sweeps on a Ray cluster (``pip install taichi-cage[cluster]``).
 
-One Ray task per run. Ray keeps its worker processes alive between tasks, so a worker runs
-every job it is given, each in a fresh Taichi runtime released when the job ends
-(:func:`taichi_cage.batch.run_job_in_worker`: a runtime frees no field while it lives, and a
-worker that kept one grew with every run). Each task asks
+One Ray task per run, handed the job with its frozen scene (``Job.scene_json``, resolved when
+the sweep was planned): a worker never reads the scene file, so neither an edit to it during
+the sweep nor a worker whose disk holds another copy changes what runs. Ray keeps its worker
+processes alive between tasks, so a worker runs every job it is given, each in a fresh Taichi
+runtime released when the job ends (:func:`taichi_cage.batch.run_job_in_worker`: a runtime
+frees no field while it lives, and a worker that kept one grew with every run). Each task asks
 for ``task_cpus`` CPUs (and ``task_gpus`` GPUs; with a GPU the run uses Taichi's GPU backend).
 
 Results stream back with :func:`ray.wait` as they finish and go to the caller's ``on_result``
@@ -153,7 +155,7 @@ def run_jobs_ray(jobs: Iterable[Job], *, address: str | None = None,
         with StopSignals() as stop:
             pending = {}
             for k in todo:
-                job_inputs(jobs[k])  # the task records them in its summary
+                job_inputs(jobs[k])  # freezes the scene of a job planned without one
                 pending[remote.remote(jobs[k], keep, arch, str(stop_file))] = k
             while pending and stop.signum is None:
                 ready, _ = ray.wait(list(pending), num_returns=1, timeout=0.5)

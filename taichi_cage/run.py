@@ -40,6 +40,41 @@ class RunFailed(RuntimeError):
 
 atomic_write_text = write_text  # the one atomic writer (output/files.py)
 
+#: a run's own outputs in its folder: what ``run --overwrite`` and a sweep's rerun remove
+#: first (and nothing else), so no old file sits beside a new result
+RUN_OUTPUTS = ("summary.json", "timeseries.csv", "snapshots", "renders", "plots",
+               "without_egg_net")
+
+
+def clear_run_outputs(out: str | Path) -> list[str]:
+    """Remove the :data:`RUN_OUTPUTS` in the folder ``out`` (one that is a link is removed,
+    never followed; the folder itself is the caller's to check: a sweep's worker refuses a
+    link there first); returns the names removed. Raises OSError where one cannot be
+    removed."""
+    import os
+    import shutil
+    import stat
+
+    try:
+        fd = os.open(out, os.O_RDONLY | os.O_DIRECTORY | os.O_CLOEXEC)
+    except FileNotFoundError:
+        return []
+    removed = []
+    try:  # by name in the folder opened once: the same folder throughout
+        for name in RUN_OUTPUTS:
+            try:
+                mode = os.lstat(name, dir_fd=fd).st_mode
+            except FileNotFoundError:
+                continue
+            if stat.S_ISDIR(mode):
+                shutil.rmtree(name, dir_fd=fd)
+            else:
+                os.unlink(name, dir_fd=fd)
+            removed.append(name)
+    finally:
+        os.close(fd)
+    return removed
+
 
 def _json_default(o):
     if isinstance(o, (np.floating, np.integer)):

@@ -25,8 +25,11 @@ their shortest exact decimal) and percent-encoded outside ``[A-Za-z0-9._+-]``
 (:func:`run_tag`), so distinct values give distinct folders (0.2000001 and 0.2000004); long
 tags are cut and end in a hash. Every folder is resolved and refused unless inside ``OUT``;
 two combinations with one folder (1 and 1.0), or with the same resolved scene, in a group are
-refused. A run is reused on a resume only when its ``summary.json`` records the same
-inputs hash and a clean finish (:func:`taichi_cage.batch.reusable`); anything else runs again.
+refused (-0.0 is taken as 0.0 first). Each run's resolved scene is frozen when the sweep is
+planned and handed to its worker as data: an edit to the base file during the sweep changes no
+run. A run is reused on a resume only when its ``summary.json`` records the same hash of the
+resolved scene and of the code, and a clean finish (:func:`taichi_cage.batch.reusable`);
+anything else runs again, its folder's old outputs removed first.
 
 ``OUT/results.csv`` has one row per run (group, parameters, ``status``: ``ran``, ``reused``,
 ``failed``, ``interrupted`` or ``not started``; converged, metrics, wall time; for transient
@@ -86,6 +89,18 @@ class SweepInterrupted(Exception):
         super().__init__(f"stopped by {name}: {done}; table written to {table}; the same "
                          "command resumes (finished runs are reused)")
 
+
+
+def _fold_zero(v):
+    """``v`` with every -0.0 as 0.0 (in lists and mappings too): the same physics, so one
+    folder and one run (``[0.0, -0.0]`` is a duplicate, refused)."""
+    if isinstance(v, float) and v == 0.0:
+        return 0.0
+    if isinstance(v, list):
+        return [_fold_zero(x) for x in v]
+    if isinstance(v, dict):
+        return {k: _fold_zero(x) for k, x in v.items()}
+    return v
 
 
 def _encode(text: str) -> str:
@@ -232,9 +247,9 @@ def _plan(sweep_path: str | Path, out_dir: str | Path, confirm: bool = False,
     folders: dict[Path, str] = {}
     for gi, g in enumerate(groups):
         scenes_seen: dict[str, str] = {}
-        fixed = everywhere + [f"{k}={yaml_value(v)}"
+        fixed = everywhere + [f"{k}={yaml_value(_fold_zero(v))}"
                               for k, v in (g.get("set") or {}).items()]
-        vary = g.get("vary") or {}
+        vary = {k: _fold_zero(v) for k, v in (g.get("vary") or {}).items()}
         keys = list(vary)
         group_dir = (root / g["name"]).resolve()
         if not _inside(root, group_dir):
@@ -268,8 +283,9 @@ def _plan(sweep_path: str | Path, out_dir: str | Path, confirm: bool = False,
             if key not in structures and len(structures) < _MAX_BUILDS:
                 structures[key] = scene
             work.append((key, _steps(scene)))
+            # frozen here: the run computes from this scene, whatever becomes of the file
             jobs.append(Job(str(base), str(folder), overrides, {"group": g["name"], **params},
-                            inputs, out_root=str(root)))
+                            inputs, scene.model_dump_json(), out_root=str(root)))
     return jobs, work, structures
 
 
