@@ -47,7 +47,7 @@ def _pairs(values) -> list[tuple[str, object]]:
         if not isinstance(item, str) or "=" not in item:
             raise SceneError(f"{item!r}: expected 'dotted.key=value'")
         key, text = item.split("=", 1)
-        out.append((key, _parse_value(text)))
+        out.append((key, _parse_value(text, key)))
     return out
 
 

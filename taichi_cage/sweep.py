@@ -52,11 +52,10 @@ import sys
 import time
 from pathlib import Path
 
-import yaml
-
 from .batch import Interrupted, Job, run_jobs, scene_inputs
 from .scene import SceneError, apply_overrides, scene_from_dict
 from .scene.loader import read_scene_yaml
+from .scene.yaml_input import load_file
 from .sweep_table import STATUSES, ResultsTable, row_status, yaml_value
 
 #: group names: letters, digits, ``_ . -``, starting with a letter or digit (so never ``..``
@@ -145,10 +144,7 @@ def load_sweep(path: str | Path) -> tuple[Path, list[dict]]:
     path = Path(path)
     if not path.is_file():
         raise SceneError(f"{path}: no such sweep file")
-    try:
-        data = yaml.safe_load(path.read_text())
-    except (yaml.YAMLError, UnicodeDecodeError):
-        raise SceneError(f"{path}: not valid YAML") from None
+    data = load_file(path, "sweep file")  # the scene files' YAML rules and limits
     if not isinstance(data, dict) or "base" not in data or "groups" not in data:
         raise SceneError(f"{path}: a sweep needs 'base' (scene file) and 'groups' (list)")
     unknown = set(data) - {"base", "groups", "description"}

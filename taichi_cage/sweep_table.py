@@ -17,11 +17,10 @@ import math
 import time
 from pathlib import Path
 
-import yaml
-
 from .batch import Job, finished_cleanly
 from .output.files import write_text
 from .run import result_columns
+from .scene.yaml_input import dump_flow
 
 #: seconds between rewrites of results.csv while runs finish
 TABLE_INTERVAL_S = 10.0
@@ -70,8 +69,9 @@ def statistic_columns(summary: dict) -> dict:
 
 
 def yaml_value(v) -> str:
-    """A value as YAML's flow text (the sweep's ``--set`` overrides and non-float cells)."""
-    return yaml.safe_dump(v, default_flow_style=True).strip().removesuffix("...").strip()
+    """A value as YAML's flow text (the sweep's ``--set`` overrides and non-float cells), read
+    back as the same value by the scene reader."""
+    return dump_flow(v)
 
 
 def row_status(summary: dict | None) -> str:

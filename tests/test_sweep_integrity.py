@@ -36,7 +36,11 @@ def _sweep(tmp_path: Path, groups: str, name: str = "sweep.yaml") -> Path:
 
 
 def _group(name: str, vary: str, extra_set: str = "") -> str:
-    return f"  - name: {name}\n    set:\n{COARSE_SET}{extra_set}    vary:\n{vary}"
+    # a key of extra_set replaces COARSE_SET's (a key given twice in one mapping is refused)
+    given = {line.split(":")[0].strip() for line in extra_set.splitlines()}
+    coarse = "".join(f"{line}\n" for line in COARSE_SET.splitlines()
+                     if line.split(":")[0].strip() not in given)
+    return f"  - name: {name}\n    set:\n{coarse}{extra_set}    vary:\n{vary}"
 
 
 # --- folders ------------------------------------------------------------------------------

@@ -15,6 +15,7 @@ from pydantic import ValidationError
 
 from .errors import SceneError
 from .schema import Scene
+from .yaml_input import YamlRefused, load_file, parse_text
 
 
 def _describe(err: dict) -> str:
@@ -314,9 +315,14 @@ def _check_moorings(scene: Scene) -> str | None:
     return None
 
 
-def _parse_value(text: str) -> Any:
+def _parse_value(text: str, name: str = "--set value") -> Any:
+    """A ``--set`` value's YAML (the scene files' rules, :mod:`.yaml_input`); text that is not
+    YAML is taken as the string itself, a refused one (a duplicate key, too deep, too big) is a
+    :class:`SceneError` naming ``name``."""
     try:
-        return yaml.safe_load(text)
+        return parse_text(text, "--set value")
+    except YamlRefused as exc:
+        raise SceneError(f"{name}: {exc}") from None
     except yaml.YAMLError:
         return text
 
@@ -328,7 +334,8 @@ def apply_overrides(data: dict, overrides: list[str] | None) -> dict:
         if "=" not in item:
             raise SceneError(f"--set {item!r}: expected dotted.key=value")
         key, text = item.split("=", 1)
-        assign(data, key, _parse_value(text), where=f"--set {item!r}", name=f"--set {key}")
+        assign(data, key, _parse_value(text, f"--set {key}"), where=f"--set {item!r}",
+               name=f"--set {key}")
     return data
 
 
@@ -370,14 +377,7 @@ def read_scene_yaml(path: str | Path) -> dict:
     path = Path(path)
     if not path.is_file():
         raise SceneError(f"{path}: no such scene file")
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        raise SceneError(f"{path}: not valid YAML{where}") from None
-    except UnicodeDecodeError:
-        raise SceneError(f"{path}: not a text (YAML) file") from None
+    data = load_file(path, "scene file")
     if data is None:
         data = {}
     if not isinstance(data, dict):
