@@ -47,8 +47,12 @@ def gpu_kernel_check() -> None:
         for i in f:
             ti.atomic_add(f[(i + 1) % 4], ti.log(1.0 + ti.sqrt(ti.exp(0.5 * f[i]))))
 
-    probe()
-    ti.sync()
+    ti.set_logging_level(ti.CRITICAL)  # the failure is reported in one line, not also logged
+    try:
+        probe()
+        ti.sync()
+    finally:
+        ti.set_logging_level(ti.WARN)
 
 
 def gpu_problem() -> str | None:

@@ -78,6 +78,16 @@ def test_side_ropes_left_out_follow_the_columns(capsys, tmp_path, no_taichi):
                  "cage.side_ropes.count=5") == 5
 
 
+def test_time_series_of_every_step_refused(capsys, tmp_path, no_taichi):
+    """9e8 steps sampled at every step would keep ~1 TB of rows in memory; 9e5 pass."""
+    sets = ["solver.kind=rk4", "solver.dt_s=1e-4", "solver.check_interval=1"]
+    assert_bad_input(*refused(capsys, tmp_path, *sets, "solver.t_end_s=9e4"),
+                     "solver.check_interval:", "9e+08 time-series rows",
+                     "above limits.max_memory_GB = 16")
+    assert main(["validate", MODEL, *COARSE, *[a for s in sets for a in ("--set", s)],
+                 "--set", "solver.t_end_s=90"]) == 0
+
+
 # ---------------------------------------------------------------- impossible geometry
 def test_lower_rim_below_the_seabed_refused(capsys, tmp_path, no_taichi):
     assert_bad_input(*refused(capsys, tmp_path, "water.depth_m=3", "cage.lower_rim.enabled=true",
@@ -225,8 +235,8 @@ def test_group_named_like_the_sweeps_files_refused(capsys, tmp_path, scene, name
 
 
 # ------------------------------------------------------------------- --arch gpu
-def _gpu_args(scene, tmp_path):
-    return ["run", str(scene), "--out", str(tmp_path / "o"), "--quiet", "--arch", "gpu"]
+def _gpu_args(scene_path, tmp_path):
+    return ["run", str(scene_path), "--out", str(tmp_path / "o"), "--quiet", "--arch", "gpu"]
 
 
 def test_gpu_backend_that_cannot_compile_refused(capsys, tmp_path, scene, fake_run,  # noqa: F811

@@ -77,6 +77,48 @@ def estimated_steps(scene) -> float:
     return steps
 
 
+#: time-series row of a run (solvers.monitor): Python dict bytes a column and the CSV bytes a
+#: column, upper estimates (a row of the 11 columns of a cage took 720 bytes in memory and
+#: 75-90 characters of timeseries.csv)
+ROW_BYTES_PER_COLUMN = 90
+CSV_BYTES_PER_COLUMN = 16
+#: Newton steps between time-series rows (solvers.newton.SAMPLE_EVERY)
+NEWTON_SAMPLE_EVERY = 10
+
+
+def timeseries_rows(scene) -> float:
+    """Rows the monitor keeps in memory (and writes to timeseries.csv): one every
+    ``check_interval`` steps or iterations (Newton: every ten steps, per balance)."""
+    s = scene.solver
+    if s.kind == "steady":  # solvers.newton.SAMPLE_EVERY (not imported: it loads Taichi)
+        return s.max_newton_steps * (s.shielding_refreshes + 1) / NEWTON_SAMPLE_EVERY
+    return estimated_steps(scene) / s.check_interval
+
+
+def timeseries_columns(scene) -> int:
+    """Columns of a time-series row: the cage's, the collar's motions and a few a line."""
+    m = scene.moorings
+    return 12 + 6 * scene.cage.upper_rim.free + 4 * (len(m.lines) + 2 * (m.body is not None))
+
+
+def timeseries_problem(scene) -> str | None:
+    """The time series the run keeps in memory and writes, against ``scene.limits``."""
+    lim = scene.limits
+    rows, cols = timeseries_rows(scene), timeseries_columns(scene)
+    key = "solver.check_interval"
+    memory = rows * cols * ROW_BYTES_PER_COLUMN / 1e9
+    if memory > lim.max_memory_GB:
+        return (f"{key}: {rows:.3g} time-series rows are about {memory:.3g} GB of memory, above "
+                f"limits.max_memory_GB = {lim.max_memory_GB:g} (a longer check_interval, or "
+                "raise the limit to run this on purpose)")
+    out = rows * cols * CSV_BYTES_PER_COLUMN / 1e9
+    if out > lim.max_output_GB:
+        return (f"{key}: {rows:.3g} time-series rows are about {out:.3g} GB of timeseries.csv, "
+                f"above limits.max_output_GB = {lim.max_output_GB:g} (a longer check_interval, "
+                "or raise the limit to write them on purpose)")
+    return None
+
+
 def size_problem(scene) -> str | None:
     """One line naming the key when an estimate exceeds ``scene.limits`` (or a derived count
     or the structure's extent is impossible), else None."""
@@ -102,6 +144,9 @@ def size_problem(scene) -> str | None:
             scene.solver.kind, "solver.t_end_s/solver.dt_s")
         return (f"{key}: {steps:.3g} steps, above limits.max_steps = {lim.max_steps:.3g} "
                 "(raise it to run this on purpose)")
+    problem = timeseries_problem(scene)
+    if problem:
+        return problem
     out = (scene.output.snapshots + 2) * nodes * SNAPSHOT_BYTES_PER_NODE / 1e9
     if out > lim.max_output_GB:
         return (f"output.snapshots: {scene.output.snapshots + 2:,} snapshots of {nodes:,} nodes "
