@@ -58,10 +58,11 @@ def statistic_columns(summary: dict) -> dict:
             for kind in kinds:
                 out[f"{kind}_{key}"] = stats[key][kind]
     for end in ("anchor", "fairlead"):
-        series = {k: v for k, v in stats.items()
-                  if k.startswith(f"{end}_tension_") and isinstance(v, dict)}
-        if series:
-            out[f"max_{end}_tension_N"] = max(v["max"] for v in series.values())
+        # a value that did not exist is null in summary.json (strict JSON): not a maximum
+        peaks = [v["max"] for k, v in stats.items() if k.startswith(f"{end}_tension_")
+                 and isinstance(v, dict) and isinstance(v.get("max"), (int, float))]
+        if peaks:
+            out[f"max_{end}_tension_N"] = max(peaks)
     for key, v in stats.items():
         if key.startswith(TENSION_PREFIXES) and isinstance(v, dict):
             out[f"max_{key}"] = v["max"]

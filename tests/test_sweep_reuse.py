@@ -349,3 +349,18 @@ def test_summaries_are_strict_json_with_null_for_a_missing_value(tmp_path, monke
     on_disk = _strict((Path(job.out_dir) / "summary.json").read_text())
     assert summary["volume_ratio"] is None and on_disk["volume_ratio"] is None
     assert finished_summary(job.out_dir)["inputs"] == summary["inputs"]
+
+
+def test_the_table_reads_null_where_a_summary_has_no_value():
+    """results.csv from a summary with nulls (a NaN written strictly): empty cells, and the
+    largest line tension over the lines that have one."""
+    from taichi_cage.sweep_table import results_rows
+
+    stats = {"anchor_tension_a_N": {"max": None, "min": None},
+             "anchor_tension_b_N": {"max": 5.0, "min": 1.0},
+             "fairlead_tension_a_N": {"max": None, "min": None}}
+    jobs = [Job("s", "a", [], {"group": "g"})]
+    (row,) = results_rows(jobs, {0: {"completed": True, "volume_ratio": None,
+                                     "drag_N": [None, 0.0, 0.0], "statistics": stats}})
+    assert row["max_anchor_tension_N"] == 5.0 and row.get("max_fairlead_tension_N", "") == ""
+    assert row["volume_ratio"] is None and row["drag_x_N"] is None
