@@ -258,6 +258,24 @@ def test_plots_go_through_no_link_in_the_run_folder(normal_run, tmp_path):
     assert written and all(p.is_file() and p.parent == normal_run / "plots" for p in written)
 
 
+def test_a_renders_link_in_a_run_folder_is_refused_before_any_image_is_drawn(normal_run,
+                                                                            tmp_path,
+                                                                            monkeypatch):
+    from taichi_cage.output.render import runs as render_runs
+
+    def forbidden(*args, **kwargs):
+        raise AssertionError("an image was drawn")
+
+    monkeypatch.setattr(render_runs, "decorated_image", forbidden)
+    (normal_run / "renders").symlink_to(tmp_path / "nowhere")
+    try:
+        with pytest.raises(files.UnsafeOutput, match="renders is a link"):
+            render_runs.render_run(normal_run, views=("side",))
+    finally:
+        (normal_run / "renders").unlink()
+    assert not (tmp_path / "nowhere").exists()
+
+
 def _umask() -> int:
     m = os.umask(0)
     os.umask(m)

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from taichi_cage.output.files import below, write_with, writes_below
+from taichi_cage.output.files import below, check_dirs, write_with, writes_below
 from taichi_cage.output.run_folder import read_summary
 from taichi_cage.output.snapshots import (
     SNAPSHOT_DIR,
@@ -203,6 +203,7 @@ def render_run(
         snaps = [read_snapshot(_snapshot_file(run_dir, which))]
     bounds = _frame_bounds(run_dir, snaps, frame)
     target = Path(out_dir) if out_dir is not None else run_dir / "renders"
+    check_dirs(target)  # a link on the way refused before any image is drawn
     out = []
     for view in views:
         img = decorated_image(snaps, run_dir, view, bounds, which, width, height, supersample)
