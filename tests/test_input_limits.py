@@ -277,6 +277,13 @@ def test_gpu_fallback_to_cpu_refused(capsys, tmp_path, scene, fake_run, monkeypa
     assert not fake_run
 
 
+def test_gpu_probe_kernel_compiles(taichi_runtime):
+    """The probe itself is valid Taichi (here on the session's CPU runtime): on a GPU it can
+    fail only for the backend's sake."""
+    checks.gpu_kernel_check()
+    assert checks.taichi_arch() in ("x64", "arm64")
+
+
 def test_flag_problem_accepts_the_defaults(tmp_path):
     args = argparse.Namespace(out=str(tmp_path / "o"), workers=None, max_retries=2,
                               task_cpus=1.0, task_gpus=0.0)

@@ -124,7 +124,7 @@ def size_problem(scene) -> str | None:
     or the structure's extent is impossible), else None."""
     lim = scene.limits
     nodes = estimated_nodes(scene)
-    if nodes == 0:
+    if nodes == 0 and not scene.egg_net.enabled:  # an egg net alone: the loader's line
         return ("cage.enabled: false leaves nothing to simulate: no moorings.lines and no "
                 "moorings.body (enable the cage or give a mooring)")
     problem = count_problem(scene) or extent_problem(scene)
