@@ -299,38 +299,80 @@ def test_chain_modes_lose_energy_as_rho_sets(rho_inf):
 
 
 # ------------------------------------------------------------------ the 001 1:20 cage
-def test_netted_cage_in_waves_agrees_with_the_explicit_run(tmp_path):
+def test_netted_cage_in_waves_agrees_with_the_explicit_run(monkeypatch):
     """The 001 1:20 cage in its Fig. 8 wave (H 0.25 m, T 1.6 s), the first 0.5 s (current and
     waves ramped over 0.25 s): implicit at Δt = 5 ms (120 explicit limits) against symplectic
-    Euler at 4e-5 s. The issue's measures — the largest upstream anchor tension and collar
-    pitch — within 3 %. The netting's largest tension within a factor 2: the twines' axial
-    modes (periods ~1e-3 s) are not resolved by a 5 ms step, so only their size is a check;
-    with ρ∞ = 0.8 they rang from step to step and the cage net reached 50 N (explicit
-    0.08 N), at ρ∞ = 0 (the default) they are damped out in a step."""
-    from taichi_cage.run import run_scene
+    Euler at 4e-5 s.
+
+    Resolved by both steps, so asserted against each other: the largest upstream anchor
+    tension and collar pitch within 3 %, and the collar's heave and pitch histories after the
+    ramp within 1 % of their largest value (the README's "within 1 %"; α_m and α_f swapped
+    put them 2 % apart, the inertia term dropped 7 %).
+
+    Not resolved: the netting's largest tension. Its twines' axial modes (periods ~1e-3 s)
+    ring in the explicit run, switched on and off by twines within 1e-7 of zero strain, so its
+    largest twine tension at an instant follows the last bits of the arithmetic (0.078-0.145 N
+    from starts perturbed by 1e-9, and another CPU's code gave another value in that range);
+    the 5 ms step does not carry them (ρ∞ = 0 damps them out in a step) and its largest
+    tension, 0.056 N, is a function of the inputs (the same to 0.4 % from a perturbed start).
+    So the implicit one is bounded by the explicit's, whatever its round-off (with ρ∞ = 0.8
+    the modes rang from step to step and the net reached 50-140 N), and checked for the same
+    value from a start perturbed by 1e-9 (as another CPU's round-off would)."""
+    import taichi_cage.run as run_module
     from taichi_cage.scene import load_scene
 
     root = Path(__file__).resolve().parents[1]
     sets = ["waves.height_m=0.25", "waves.period_s=1.6", "solver.t_end_s=0.5",
             "solver.ramp_s=0.25", "solver.check_interval=1", "output.snapshots=0",
             "output.render=false"]
-    out = {}
-    for kind, extra in (("explicit", []), ("implicit", ["solver.kind=implicit",
-                                                         "solver.dt_s=5e-3"])):
-        scene = load_scene(root / "scenes" / "gravity_cage_1to20_waves.yaml", sets + extra)
-        out[kind] = run_scene(scene, tmp_path / kind, quiet=True, threads=1)
-    assert not out["implicit"]["solver_step_cuts"], out["implicit"]["message"]
+    implicit_sets = ["solver.kind=implicit", "solver.dt_s=5e-3"]
+    build = run_module.build_structure
 
-    def measures(s):
+    def run(extra, seed=None):
+        def perturbed(scene):
+            model = build(scene)
+            if seed is not None:
+                x = model.position_m
+                x *= 1.0 + 1e-9 * np.random.default_rng(seed).standard_normal(x.shape)
+            return model
+
+        monkeypatch.setattr(run_module, "build_structure", perturbed)
+        scene = load_scene(root / "scenes" / "gravity_cage_1to20_waves.yaml", sets + extra)
+        return run_module.simulate(scene, None, quiet=True, threads=1)
+
+    ex, im, im_perturbed = run([]), run(implicit_sets), run(implicit_sets, seed=1)
+    for out in (ex, im, im_perturbed):
+        assert out.failure is None, out.failure
+    assert not im.summary["solver_step_cuts"], im.summary["message"]
+
+    def peaks(s):
         st = s["statistics"]
         anchor = max(st[f"anchor_tension_up_{side}_N"]["max"] for side in ("left", "right"))
-        return anchor, st["collar_pitch_deg"]["max"], s["max_tension_by_component_N"]["cage_net"]
+        return anchor, st["collar_pitch_deg"]["max"]
 
-    a_ex, p_ex, net_ex = measures(out["explicit"])
-    a_im, p_im, net_im = measures(out["implicit"])
+    (a_ex, p_ex), (a_im, p_im) = peaks(ex.summary), peaks(im.summary)
     assert a_im == pytest.approx(a_ex, rel=0.03)
     assert p_im == pytest.approx(p_ex, rel=0.03)
-    assert 0.5 * net_ex < net_im < 2.0 * net_ex, (net_im, net_ex)
+
+    def history(out, column):
+        return (np.array([r["time_s"] for r in out.rows]),
+                np.array([r[column] for r in out.rows]))
+
+    for column in ("collar_heave_m", "collar_pitch_deg"):
+        t_ex, y_ex = history(ex, column)
+        t_im, y_im = history(im, column)
+        after = t_im >= 0.25
+        gap = np.abs(y_im[after] - np.interp(t_im[after], t_ex, y_ex)).max()
+        assert gap < 0.01 * np.abs(y_ex[t_ex >= 0.25]).max(), (column, gap)
+
+    def netting(out):
+        return out.tensions[out.model.spring_component == int(Component.CAGE_NET)]
+
+    net_ex, net_im = netting(ex), netting(im)
+    # the explicit's largest is at least its quasi-static upper decile (0.048 N) whatever
+    # its ringing, the implicit's 0.056 N: the bound holds for any round-off
+    assert net_im.max() < 2.0 * net_ex.max(), (net_im.max(), net_ex.max())
+    assert netting(im_perturbed).max() == pytest.approx(net_im.max(), rel=0.05)
 
 
 # ------------------------------------------------------------------ landing on the seabed
