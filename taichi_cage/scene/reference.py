@@ -17,10 +17,10 @@ import annotated_types as at
 from pydantic import BaseModel
 from pydantic_core import PydanticUndefined
 
-from . import mooring_schema, run_schema, schema
+from . import mooring_schema, run_schema, schema, twine_schema
 
 #: the modules whose classes make up the scene (their ``#:`` comments are the keys' notes)
-SCHEMA_MODULES = (schema, mooring_schema, run_schema)
+SCHEMA_MODULES = (schema, twine_schema, mooring_schema, run_schema)
 
 
 def _comments() -> dict[tuple[str, str], str]:
@@ -160,7 +160,8 @@ def render() -> str:
         "# Scene reference",
         "",
         "Every key of a scene file with its type, default and allowed values, generated from "
-        "`taichi_cage/scene/schema.py` (with `mooring_schema.py` and `run_schema.py`) by "
+        "`taichi_cage/scene/schema.py` (with `twine_schema.py`, `mooring_schema.py` and "
+        "`run_schema.py`) by "
         "`python -m taichi_cage.scene.reference` "
         "(`tests/test_docs.py` fails when this file and the schema differ). Keys are "
         "dotted as in `--set` and in a sweep's `set`/`vary`; `<i>` is a list index, `<name>` "
