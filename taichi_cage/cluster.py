@@ -22,8 +22,8 @@ Security. A local Ray (no ``address``) is bound to the loopback interface: its n
 (Ray binds its servers to loopback exactly when the node address is loopback); no dashboard or
 Jobs API is started; and token authentication is on (``RAY_AUTH_MODE=token`` with a random
 token kept in this process's environment, which Ray's processes inherit; needs Ray >= 2.52,
-the pinned minimum). Joining a cluster (``address``) uses the cluster's own settings: see the
-README, "Sweeps on a cluster", for a private network, a firewall and a token. On SIGINT or
+the pinned minimum). Joining a cluster (``address``) uses the cluster's own settings: see
+docs/sweeps.md, "Sweeps on a cluster", for a private network, a firewall and a token. On SIGINT or
 SIGTERM, no further task starts, queued tasks are cancelled, running runs are asked to stop
 (each keeps its state and is marked interrupted) and :class:`taichi_cage.batch.Interrupted`
 is raised. The ask is a stop file beside the run folders (in --out), which every run looks
@@ -135,7 +135,8 @@ def run_jobs_ray(jobs: Iterable[Job], *, address: str | None = None,
         if address:
             if address.startswith("ray://"):
                 print("note: ray:// sends unencrypted pickles: use it on a private network or "
-                      "through an SSH tunnel (README, Sweeps on a cluster)", file=sys.stderr)
+                      "through an SSH tunnel (docs/sweeps.md, Sweeps on a cluster)",
+                      file=sys.stderr)
             ray.init(address=address, log_to_driver=False)
         else:
             added_env = start_local_ray(ray, workers or os.cpu_count() or 1)
