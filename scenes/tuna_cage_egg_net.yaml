@@ -27,7 +27,7 @@ hydrodynamics:
   # the egg net's own wake is not counted as a shielding layer: of the three readings of
   # 002's egg → cage → cage → egg shielding (not counted; the recovering wake,
   # hydrodynamics.wake: recovering; Kim's factors chained, 0.13 × 0.84² of the current at the
-  # far side) this one reproduces 002's egg-net depths best (README, egg collection net)
+  # far side) this one reproduces 002's egg-net depths best (docs/validation.md, egg collection net)
   egg_net_shields: false
 solver:
   # Newton statics (docs/physics.md §13.7): 400-700 pseudo steps over 002's egg-net runs

@@ -1,7 +1,7 @@
 # The study of Lee, Kwon & Ji 2025 (§2.4): five current speeds × five sinker weights on the
 # egg collection net, plus the cage without egg net at the same speeds (Fig. 11), plus a
 # sensitivity group with the egg net's wake counted as a recovering wake
-# (hydrodynamics.wake: recovering; README, egg collection net). Kim's factors chained through
+# (hydrodynamics.wake: recovering; docs/validation.md, egg collection net). Kim's factors chained through
 # every layer, 002's reading: egg_net_2025_chained.yaml.
 description: 002 egg-net study, 25 + 5 steady runs, and 15 with the egg net's recovering wake
 base: ../tuna_cage_egg_net.yaml

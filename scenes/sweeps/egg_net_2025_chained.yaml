@@ -1,6 +1,6 @@
 # The 25 egg-net runs of egg_net_2025.yaml with 002's reading of the shielding: Kim's factor of
 # every crossed layer chained (egg → cage → cage → egg: 0.13 × 0.84² of the current at the far
-# side), a sensitivity case (README, egg collection net). Results:
+# side), a sensitivity case (docs/validation.md, egg collection net). Results:
 # benchmarks/results/egg_net_2025_chained.csv.
 description: 002 egg-net study with Kim's factors chained through every layer
 base: ../tuna_cage_egg_net.yaml

@@ -1,6 +1,6 @@
 # The runs of egg_net_2025.yaml's egg_net and cage_only groups from initial positions perturbed
 # by a seeded random 1e-9 relative (as another CPU's last bits would): every depth should
-# match the unperturbed sweep's within 1 cm (README, egg collection net).
+# match the unperturbed sweep's within 1 cm (docs/validation.md, egg collection net).
 description: 002 egg-net study from initial positions perturbed by 1e-9 relative
 base: ../tuna_cage_egg_net.yaml
 groups:

@@ -23,7 +23,7 @@ def _describe(err: dict) -> str:
     msg = err["msg"]
     ctx = err.get("ctx") or {}
     if err["type"] == "extra_forbidden":
-        return f"{loc}: unknown key (check the spelling; see the scene reference in README.md)"
+        return f"{loc}: unknown key (check the spelling; every key: docs/scene_reference.md)"
     if "input" in err and err["type"] not in ("missing",):
         got = err["input"]
         if isinstance(got, (dict, list)):

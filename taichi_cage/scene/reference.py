@@ -169,7 +169,7 @@ def render() -> str:
         "before anything is built, with one line naming the key. "
         "`taichi-cage validate SCENE --resolved` prints a scene with every default filled "
         "in. Cross-key rules (a power-law current needs `water.depth_m`, tubes must fit the "
-        "cage, ...) are listed in the README's \"Checks before a run\".",
+        "cage, ...) are listed in [checks.md](checks.md).",
         "",
     ]
     body: list[str] = []
