@@ -14,12 +14,12 @@ demo: bootstrap
 test: bootstrap
 	.venv/bin/pytest -q -n auto --maxprocesses 4 --dist loadfile
 
-# The README's published comparisons rerun at their stated resolution and asserted with the
-# README's own tolerances (002 cage and egg net, 001, 000, 004; tests/test_validation.py).
+# The published comparisons of docs/validation.md rerun at their stated resolution and asserted
+# with the page's own tolerances (002 cage and egg net, 001, 000, 004; tests/test_validation.py).
 validate: bootstrap
 	.venv/bin/pytest -q -m '' -n auto --maxprocesses 4 tests/test_validation.py
 
-# Example images in renders/ (README): the 002 cage at 0.2 and 0.6 m/s, side and iso views.
+# Example images in renders/ (README, docs/outputs.md): the 002 cage at 0.2 and 0.6 m/s, side and iso views.
 renders: bootstrap
 	.venv/bin/taichi-cage run scenes/tuna_cage.yaml --out runs/renders_0.2 --set current.speed_m_s=0.2 --quiet
 	.venv/bin/taichi-cage run scenes/tuna_cage.yaml --out runs/renders_0.6 --set current.speed_m_s=0.6 --quiet
@@ -38,7 +38,7 @@ renders: bootstrap
 	$(MAKE) egg-renders
 
 # The 40 m example cage (scenes/example_40m_three_lines.yaml): its steady shape, renders and
-# history plots for the README.
+# history plots for docs/outputs.md.
 example-renders: bootstrap
 	.venv/bin/taichi-cage run scenes/example_40m_three_lines.yaml --out runs/example_40m --overwrite --quiet
 	.venv/bin/taichi-cage render runs/example_40m --view side --view iso

@@ -95,3 +95,70 @@ def test_the_validation_tables_are_the_shipped_sweep_results(no_taichi):
                     f"{1000 * float(r['max_penetration_m']):.1f}", r["converged"],
                     r["steps"], f"{float(r['wall_time_s']):.0f}"]
             assert row == want, (title, row, want)
+
+
+#: the Markdown pages the project ships (the front door and docs/)
+PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")),
+         ROOT / "benchmarks" / "README.md"]
+
+
+def _anchor(heading: str) -> str:
+    """GitHub's anchor of a heading: lower case, punctuation but ``-`` and ``_`` dropped,
+    spaces as ``-``."""
+    import re
+
+    text = re.sub(r"[^\w\- ]", "", heading.strip().lower())
+    return text.replace(" ", "-")
+
+
+def _anchors(page: Path) -> set[str]:
+    lines = page.read_text().split("\n")
+    heads, fenced = [], False
+    for line in lines:
+        if line.startswith("```"):
+            fenced = not fenced
+        elif not fenced and line.startswith("#"):
+            heads.append(_anchor(line.lstrip("#")))
+    return set(heads)
+
+
+def _links(page: Path):
+    """(target, anchor) of every relative Markdown link and image outside code."""
+    import re
+
+    text = re.sub(r"```.*?```", "", page.read_text(), flags=re.S)
+    text = re.sub(r"`[^`\n]*`", "", text)
+    for target in re.findall(r"\]\(([^)\s]+)\)", text):
+        if re.match(r"[a-z]+:", target):
+            continue  # https:, mailto:
+        path, _, anchor = target.partition("#")
+        yield path, anchor
+
+
+def test_every_link_of_the_docs_resolves():
+    """Every relative link and image of README.md, docs/ and benchmarks/README.md names a
+    file the project ships, and its #anchor a heading of that file: moving a section
+    breaks no link. Nothing links above the repository (no ../shared)."""
+    bad = []
+    for page in PAGES:
+        for path, anchor in _links(page):
+            target = (page.parent / path).resolve() if path else page
+            if not target.is_relative_to(ROOT) or not target.exists():
+                bad.append(f"{page.relative_to(ROOT)}: {path}")
+            elif anchor and target.suffix == ".md" and anchor not in _anchors(target):
+                bad.append(f"{page.relative_to(ROOT)}: {path}#{anchor}")
+    assert not bad, bad
+
+
+def test_readme_is_a_front_door():
+    """README.md stays short (at most 350 lines) and keeps the map of the package, the
+    verbs of the command line and the pointers to docs/ near its top."""
+    text = (ROOT / "README.md").read_text()
+    lines = text.split("\n")
+    assert len(lines) <= 350, len(lines)
+    heads = [line for line in lines if line.startswith("## ")]
+    for head in ("## The two commands", "## Quick start", "## Python", "## The package",
+                 "## The command line", "## Solvers", "## Documentation"):
+        assert head in heads, head
+    for page in sorted((ROOT / "docs").glob("*.md")):
+        assert f"(docs/{page.name})" in text, page.name

@@ -1,13 +1,13 @@
-"""The README's published comparisons, rerun and asserted.
+"""The published comparisons of docs/validation.md, rerun and asserted.
 
 Two tiers:
 
-- ``@pytest.mark.validation`` (``make validate``, i.e. ``pytest -m validation``): the README's
-  result tables at their stated resolution — the 002 cage's volume ratio at 0.2–0.6 m/s,
-  representative egg-net depths, 001's mooring force and pitch, 000's wave/current tension
-  ratio and 004's line-length study. Every expected number is read from README.md itself, so
-  the tables and the code cannot drift apart silently: a change that moves a result fails
-  here until the README's table is regenerated.
+- ``@pytest.mark.validation`` (``make validate``, i.e. ``pytest -m validation``): the
+  validation page's result tables at their stated resolution — the 002 cage's volume ratio
+  at 0.2–0.6 m/s, representative egg-net depths, 001's mooring force and pitch, 000's
+  wave/current tension ratio and 004's line-length study. Every expected number is read from
+  docs/validation.md itself, so the tables and the code cannot drift apart silently: a
+  change that moves a result fails here until the page's table is regenerated.
 - unmarked: coarse, fast versions of the same claims in the default suite (002 cage at
   0.4 m/s, 001 case 12, 000's ratio over 80 s, and 004 in full: it takes seconds; the
   egg-net one is in tests/test_contact.py).
@@ -35,7 +35,7 @@ from taichi_cage.run import run_scene
 from taichi_cage.scene import load_scene
 
 ROOT = Path(__file__).resolve().parents[1]
-# the README and the validation page it points to (the tables moved there)
+# the validation page, and the README that points to it (the tables are on the page)
 README = (ROOT / "README.md").read_text() + "\n" + (ROOT / "docs" / "validation.md").read_text()
 SCENES = ROOT / "scenes"
 
