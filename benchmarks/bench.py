@@ -278,7 +278,7 @@ def _fmt_t(t: float) -> str:
 
 
 def summary_table(result: dict) -> str:
-    """Markdown table of the headline figures (the README carries it), one block per
+    """Markdown table of the headline figures (benchmarks/README.md carries it), one block per
     precision."""
     an = result["analysis"]
     rows = an["rows"]

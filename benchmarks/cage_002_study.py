@@ -4,8 +4,9 @@ uncertain modelling choice moves them.
     .venv/bin/python benchmarks/cage_002_study.py [--workers 2] [--out runs/study_002]
 
 Runs ``scenes/tuna_cage.yaml`` at 0.2-0.6 m/s for the baseline and for one change at a time,
-then writes ``benchmarks/results/cage_002_study.json`` and prints a Markdown table (the README
-carries it). Every variant keeps its coefficients inside their literature ranges.
+then writes ``benchmarks/results/cage_002_study.json`` and prints a Markdown table
+(docs/validation.md carries it). Every variant keeps its coefficients inside their
+literature ranges.
 """
 
 from __future__ import annotations

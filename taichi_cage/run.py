@@ -1,6 +1,6 @@
 """One run: scene → model → Taichi system → solver → result files.
 
-Output contract (see README "What the outputs mean"): ``summary.json``, ``timeseries.csv``,
+Output contract (see docs/outputs.md): ``summary.json``, ``timeseries.csv``,
 ``snapshots/initial.vtu``, ``snapshots/step_*.vtu``, ``snapshots/final.vtu`` and, with
 rendering on, ``renders/*.png``. Every file is written under a temporary name and renamed, so
 a crash never leaves a half-written result.

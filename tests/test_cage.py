@@ -75,7 +75,7 @@ def test_symmetric_about_current_axis(steady_coarse, mirror_error):
 
 def test_steady_solver_matches_long_rk4(tmp_path, steady_coarse):
     """Dynamic relaxation and a long RK4 transient reach the same shape: positions within 1 %
-    of the cage diameter, volume ratio within 0.5 percentage points (the README's claim). The
+    of the cage diameter, volume ratio within 0.5 pp (docs/validation.md's claim). The
     transient really came to rest: over its last 5 s the volume drifts by less than a tenth
     of that tolerance and the kinetic energy has fallen below 1e-6 of its peak."""
     import csv
@@ -127,7 +127,7 @@ def test_transient_started_from_the_steady_state_stays_there(tmp_path, steady_co
 def test_volume_ratio_converges_with_refinement(tmp_path):
     """Volume ratio at 0.3 m/s for three mesh resolutions (virtual meshes × 1, 1.5, 2):
     the change from medium to fine is smaller than from coarse to medium, and below the
-    README's bound on the mesh effect (≤ 0.6 pp: 48 → 72 → 96 meshes on the 002 cage)."""
+    bound of docs/validation.md on the mesh effect (≤ 0.6 pp: 48 → 72 → 96 meshes, 002 cage)."""
     ratios = []
     for k, (na, nd, nb) in enumerate([(12, 4, 4), (16, 6, 6), (24, 9, 9)]):
         s, _, _ = _run(tmp_path, f"ref{k}", [
@@ -143,7 +143,7 @@ def test_volume_ratio_converges_with_refinement(tmp_path):
 def test_slack_regularisation_moves_volume_less_than_the_readme_claims(tmp_path):
     """Compressed netting keeping 1e-5 of its EA (the default) against none, on the 002 cage
     at its default resolution and 0.6 m/s (where the most netting is slack): the volume ratio
-    moves by less than the README's 0.05 pp ("moves no volume ratio by more than 0.05 pp
+    moves by less than docs/validation.md's 0.05 pp ("moves no volume ratio by more than 0.05 pp
     against none at all")."""
     runs = {}
     for reg in ("1e-5", "0"):
@@ -202,7 +202,8 @@ def test_a_net_edge_on_to_the_current_does_not_shield_by_round_off():
     for seed in (1, 2):
         tilted = x * (1.0 + 1e-9 * np.random.default_rng(seed).standard_normal(x.shape))
         # 1e-4 moves a node's drag by 2e-4 relative: far below what the round-off checks
-        # allow a balance (README, round-off); the tilt itself moves the factors by ~1e-6
+        # allow a balance (docs/validation.md, round-off); the tilt itself moves the factors
+        # by ~1e-6
         assert np.abs(shielding_for(model, options, tilted) - exact).max() < 1e-4
 
     def factor(alpha_deg: float) -> float:

@@ -22,8 +22,8 @@ RHO, G = 1025.0, 9.81  # sea water, docs/physics.md §1.2
 #: the 002 cage (Table 1 tubes, lower rim, bottom sinkers) on a coarse grid, collar free
 COARSE_FREE = {"meshes_around": 24, "meshes_deep": 4, "bottom_meshes_radial": 3,
                "upper_rim": {"free": True}}
-#: the README's claims: the draft within 0.1 % of the hydrostatic one, the long-wave heave
-#: and pitch within 0.3 % of the surface's
+#: docs/scenes.md's claims (free floating collar): the draft within 0.1 % of the hydrostatic
+#: one, the long-wave heave and pitch within 0.3 % of the surface's
 DRAFT_REL, LONG_WAVE_REL = 1e-3, 3e-3
 
 
@@ -114,7 +114,7 @@ def test_free_collar_floats_at_the_hydrostatic_draft(floating):
     three-tube collar in still water: the collar settles where its pipes' submerged segments
     carry the weight of the collar plus the weight in water of everything below it. The
     analytic collar height h solves Σ_t ρ g A_t L_t f(h / r_t) = W (f the segment fraction);
-    the reported collar heave is within the README's 0.1 % of h in draft (the tubes' mean
+    the reported collar heave is within docs/scenes.md's 0.1 % of h in draft (the tubes' mean
     heights, buoyancy-weighted, within 0.15 %: the section rolls), the tubes' segments at
     their heights carry W to 1e-6 (the net hangs from the inner tube, which rolls the
     bracketed section inwards by a fraction of a degree), and the cage
@@ -190,7 +190,7 @@ def test_free_collar_heaves_and_pitches_with_a_long_wave(tmp_path, floating):
     collar's diameter), no current, no moorings. Far below the collar's heave period (under
     1 s) a flexible collar follows the surface: its heave is the mean of η over its nodes
     (a J0(kr) for a ring, 0.83 a here) and its pitch the slope of the plane fitted to η at
-    them (2 a J1(kr) / r). Amplitudes after the ramp within the README's 0.3 % of those (the
+    them (2 a J1(kr) / r). Amplitudes after the ramp within docs/scenes.md's 0.3 % of those (the
     dynamic part of the response is ~0.04 % here: this checks the surface following, not
     the collar's inertia), the mean heave at the still-water equilibrium within 1 mm (0.2 %
     of the wave's amplitude), the horizontal motion bounded (orbital, plus a slow drift)."""

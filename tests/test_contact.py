@@ -615,7 +615,7 @@ def test_hertz002_contact_keeps_the_nets_apart(tmp_path):
 def test_coarse_egg_net_downstream_depth_near_002(tmp_path):
     """Fast version of the validation suite's egg-net check: the coarse egg-net cage at
     0.6 m/s with 19.6 N sinkers, the egg net's wake not counted, puts the downstream lower
-    edge within the README's 0.5 m of 002's 0.533 m, with no node through the other net."""
+    edge within docs/validation.md's 0.5 m of 002's 0.533 m, with no node through the other net."""
     from taichi_cage.output.snapshots import read_snapshot
 
     scene = load_scene(EGG_SCENE, COARSE_EGG + ["current.speed_m_s=0.6",

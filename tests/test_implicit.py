@@ -306,7 +306,7 @@ def test_netted_cage_in_waves_agrees_with_the_explicit_run(monkeypatch):
 
     Resolved by both steps, so asserted against each other: the largest upstream anchor
     tension and collar pitch within 3 %, and the collar's heave and pitch histories after the
-    ramp within 1 % of their largest value (the README's "within 1 %"; α_m and α_f swapped
+    ramp within 1 % of their largest value (docs/solvers.md's "within 1 %"; α_m and α_f swapped
     put them 2 % apart, the inertia term dropped 7 %).
 
     Not resolved: the netting's largest tension. Its twines' axial modes (periods ~1e-3 s)

@@ -314,8 +314,8 @@ def test_numpy_spring_tensions_are_the_kernels_with_damping():
 
 
 def test_initial_perturbation_key_perturbs_the_start(tmp_path):
-    """``solver.initial_perturbation`` (the README's round-off study) starts the run from the
-    positions times (1 + p × a seeded normal): after one Newton step a 1e-3 perturbation
+    """``solver.initial_perturbation`` (docs/validation.md's round-off study) starts the run
+    from the positions times (1 + p × a seeded normal): after one Newton step a 1e-3 perturbation
     still shows as centimetres against the unperturbed run, and the same seed gives the same
     bits again."""
     from taichi_cage.output.snapshots import read_snapshot

@@ -59,7 +59,7 @@ def test_taichi_records_its_kernels_in_a_cache_that_had_a_stale_lock(tmp_path):
 
 def test_a_worker_that_runs_job_after_job_does_not_grow(tmp_path):
     """A sweep's worker releases Taichi's runtime after every job (``run_job_in_worker``):
-    it grows by less than 5 MB a run (the README's claim; 1-2 MB measured), where without
+    it grows by less than 5 MB a run (docs/sweeps.md's claim; 1-2 MB measured), where without
     the release each run of this small model cage added 12-15 MB (fields and
     per-simulation kernels are never freed while a runtime lives). Run in its own process:
     the release frees every field of the process."""

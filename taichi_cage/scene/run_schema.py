@@ -81,7 +81,7 @@ class Solver(Strict):
     slack_stiffness_fraction: float = Field(1e-5, ge=0, le=1)
     #: every initial position multiplied by (1 + this × a seeded standard normal): a check
     #: that an answer does not hang on the last bits of its input (as on another CPU);
-    #: 1e-9 in the README's round-off study
+    #: 1e-9 in docs/validation.md's round-off study
     initial_perturbation: float = Field(0.0, ge=0, le=1e-3)
     perturbation_seed: int = Field(0, ge=0, le=2**32 - 1)
     @field_validator("check_interval")
