@@ -12,13 +12,13 @@ Two tiers:
   0.4 m/s, 001 case 12, 000's ratio over 80 s, and 004 in full: it takes seconds; the
   egg-net one is in tests/test_contact.py).
 
-Tolerances. Against the papers: the README's own stated claims ("within 6 percentage points
+Tolerances. Against the papers: the page's own stated claims ("within 6 percentage points
 of eq. 21", "every 002 depth within 0.5 m", "inside 001's range ... within ±20 %", "within
-30 % of 000's 2.8"). Against the README's own tables (reproduction): the steady runs stop at
+30 % of 000's 2.8"). Against the page's own tables (reproduction): the steady runs stop at
 a residual of 1 N and a volume change of 1e-5 per 500 iterations, and round-off on another
-CPU decides where in that band they stop; the README's own sensitivity study puts the model's
+CPU decides where in that band they stop; the page's own sensitivity study puts the model's
 resolution effect at ≤ 0.6 pp of volume ratio (48 → 72 meshes around), so a reproduced
-volume ratio must be within 0.5 pp, an egg-net depth within 0.1 m (a fifth of the README's
+volume ratio must be within 0.5 pp, an egg-net depth within 0.1 m (a fifth of the page's
 0.5 m claim), a transient's peak tension within 5 %.
 """
 
@@ -35,29 +35,29 @@ from taichi_cage.run import run_scene
 from taichi_cage.scene import load_scene
 
 ROOT = Path(__file__).resolve().parents[1]
-# the validation page, and the README that points to it (the tables are on the page)
-README = (ROOT / "README.md").read_text() + "\n" + (ROOT / "docs" / "validation.md").read_text()
+# the page whose tables and claims this file reruns
+PAGE = (ROOT / "docs" / "validation.md").read_text()
 SCENES = ROOT / "scenes"
 
-VOLUME_PP = 0.5  # reproduction of a README volume ratio (pp)
-DEPTH_M = 0.1  # reproduction of a README egg-net depth (m)
-PEAK_REL = 0.05  # reproduction of a README transient peak tension (relative)
+VOLUME_PP = 0.5  # reproduction of a tabled volume ratio (pp)
+DEPTH_M = 0.1  # reproduction of a tabled egg-net depth (m)
+PEAK_REL = 0.05  # reproduction of a tabled transient peak tension (relative)
 
 
-# ----------------------------------------------------------------- README tables
+# ------------------------------------------------------------ the page's tables
 def _num(cell: str) -> float:
     """First number in a table cell ('−49.9 %', '2373.5 kN', '**2.32**')."""
     m = re.search(r"[-−]?\d+(?:\.\d+)?", cell.replace("**", ""))
-    assert m, f"no number in README cell {cell!r}"
+    assert m, f"no number in the validation page's cell {cell!r}"
     return float(m.group().replace("−", "-"))
 
 
-def readme_table(after: str) -> list[list[str]]:
+def page_table(after: str) -> list[list[str]]:
     """Body rows (cells as strings) of the first markdown table after the line containing
     ``after``."""
-    lines = README.splitlines()
+    lines = PAGE.splitlines()
     start = next((i for i, line in enumerate(lines) if after in line), None)
-    assert start is not None, f"README has no line containing {after!r}"
+    assert start is not None, f"docs/validation.md has no line containing {after!r}"
     rows, seen = [], False
     # the line named may be the table's header row itself
     for line in lines[start if lines[start].startswith("|") else start + 1:]:
@@ -73,27 +73,27 @@ def readme_table(after: str) -> list[list[str]]:
 
 
 def cage_002_table() -> dict[float, tuple[float, float]]:
-    """speed → (002 eq. 21 %, README taichi_cage %)."""
-    rows = readme_table("### 002 tuna cage, volume ratio vs current speed")
+    """speed → (002 eq. 21 %, the page's taichi_cage %)."""
+    rows = page_table("### 002 tuna cage, volume ratio vs current speed")
     return {_num(r[0]): (_num(r[1]), _num(r[2])) for r in rows}
 
 
 def egg_table(heading: str) -> dict[tuple[float, float], dict]:
-    rows = readme_table(heading)
+    rows = page_table(heading)
     return {(_num(r[0]), _num(r[1])): dict(up=_num(r[2]), down=_num(r[3]), ratio=_num(r[4]),
                                            converged=r[7] == "True") for r in rows}
 
 
 def egg_paper_depths() -> dict[str, float]:
-    """002's reported depths, from the header of the README's comparison table."""
-    line = next(x for x in README.splitlines() if x.startswith("| case | downstream 0.2"))
+    """002's reported depths, from the header of the page's comparison table."""
+    line = next(x for x in PAGE.splitlines() if x.startswith("| case | downstream 0.2"))
     found = re.findall(r"(\w+) (0\.\d) m/s, ([\d.]+) N \(002: ([\d.]+)\)", line)
     assert len(found) == 5, line
     return {f"{side} {speed} {w}": float(d) for side, speed, w, d in found}
 
 
 def table_001() -> dict[int, dict]:
-    rows = readme_table("### Results against 001")
+    rows = page_table("### Results against 001")
     out = {}
     for r in rows:
         p8 = [_num(v) for v in r[5].split("/")]
@@ -102,7 +102,7 @@ def table_001() -> dict[int, dict]:
     return out
 
 
-def test_readme_tables_parse():
+def test_validation_page_tables_parse():
     """The parsers find every table the validation suite reads (cheap; default suite)."""
     cage = cage_002_table()
     assert sorted(cage) == [0.2, 0.3, 0.4, 0.5, 0.6]
@@ -113,14 +113,14 @@ def test_readme_tables_parse():
     assert egg_paper_depths()["upstream 0.2 0"] == 1.61
     t = table_001()
     assert len(t) == 12 and t[12]["h"] == 0.35 and t[12]["t"] == 2.0
-    assert len(readme_table("### 004 line length")) == 3
-    rows = readme_table("| quantity (after the 20 s ramp-up)")
+    assert len(page_table("### 004 line length")) == 3
+    rows = page_table("| quantity (after the 20 s ramp-up)")
     assert rows[0][0].startswith("peak upstream-line") and _num(rows[0][2]) == 121.8
     assert any(r[0].startswith("ratio waves / current, peak / peak") for r in rows)
 
 
 # ----------------------------------------------------------------- 002 cage
-#: 002 eq. 21 claim in the README: "At 0.3–0.6 m/s the model is within 6 percentage points"
+#: 002 eq. 21 claim on the page: "At 0.3–0.6 m/s the model is within 6 percentage points"
 EQ21_PP = 6.0
 
 
@@ -136,7 +136,7 @@ def _cage(tmp_path, speed, *sets):
 @pytest.mark.validation
 @pytest.mark.parametrize("speed", [0.2, 0.3, 0.4, 0.5, 0.6])
 def test_002_cage_volume_ratio_table(tmp_path, speed):
-    """README table '002 tuna cage, volume ratio vs current speed' at the default resolution
+    """The page's table '002 tuna cage, volume ratio vs current speed' at the default resolution
     (2305 nodes): our column within 0.5 pp, and 002 eq. 21 within 6 pp at 0.3–0.6 m/s."""
     eq21, ours = cage_002_table()[speed]
     got = 100.0 * _cage(tmp_path, speed)["volume_ratio"]
@@ -146,9 +146,9 @@ def test_002_cage_volume_ratio_table(tmp_path, speed):
 
 
 def test_002_cage_coarse_volume_ratio_near_eq21(tmp_path):
-    """Fast version: the README's 'mesh_coarse' variant (48 × 10 × 8 virtual meshes) at
-    0.4 m/s, within 6 pp of 002 eq. 21 and within 0.6 pp of the full-resolution README value
-    (the README's own coarse-vs-default difference at 0.6 m/s)."""
+    """Fast version: the page's 'mesh_coarse' variant (48 × 10 × 8 virtual meshes) at
+    0.4 m/s, within 6 pp of 002 eq. 21 and within 0.6 pp of the full-resolution value on the page
+    (the page's own coarse-vs-default difference at 0.6 m/s)."""
     eq21, ours = cage_002_table()[0.4]
     s = _cage(tmp_path, 0.4, "cage.meshes_around=48", "cage.meshes_deep=10",
               "cage.bottom_meshes_radial=8")
@@ -157,16 +157,16 @@ def test_002_cage_coarse_volume_ratio_near_eq21(tmp_path):
     assert got == pytest.approx(ours, abs=0.6 + VOLUME_PP), got
 
 
-#: README (sensitivity study): "Mesh refinement converges (48 → 72 → 96 virtual meshes
+#: the page (sensitivity study): "Mesh refinement converges (48 → 72 → 96 virtual meshes
 #: around: 51.9 → 52.5 → 52.7 % at 0.6 m/s)"
 MESHES = {"mesh_coarse": (48, 10, 8), "baseline": (72, 14, 11), "mesh_fine": (96, 20, 15)}
 
 
 @pytest.mark.validation
 def test_002_cage_mesh_refinement(tmp_path):
-    """The README's refinement claim at 0.6 m/s: 48 → 72 moves the volume ratio by at most
-    the README's 0.6 pp, 72 → 96 by less than that (converging), each step by no more than
-    the README's study reports plus the reproduction tolerance."""
+    """The page's refinement claim at 0.6 m/s: 48 → 72 moves the volume ratio by at most
+    the page's 0.6 pp, 72 → 96 by less than that (converging), each step by no more than
+    the page's study reports plus the reproduction tolerance."""
     got = {}
     for name, (na, nd, nb) in MESHES.items():
         s = _cage(tmp_path / name, 0.6, f"cage.meshes_around={na}", f"cage.meshes_deep={nd}",
@@ -174,12 +174,12 @@ def test_002_cage_mesh_refinement(tmp_path):
         got[name] = 100.0 * s["volume_ratio"]
     d1 = abs(got["baseline"] - got["mesh_coarse"])
     d2 = abs(got["mesh_fine"] - got["baseline"])
-    assert d1 <= 0.6 + 0.05, got  # README: 51.9 → 52.5
+    assert d1 <= 0.6 + 0.05, got  # the page: 51.9 → 52.5
     assert d2 < d1, got  # and 52.5 → 52.7
 
 
 # ----------------------------------------------------------------- 002 egg net
-#: the README's claims for the shipped egg-net scene (docs/validation.md, egg collection net):
+#: the page's claims for the shipped egg-net scene (docs/validation.md, egg collection net):
 #: each 002 depth within these of 002's (the egg-net wake issue's tolerances)
 EGG_CASES = {  # (speed, sinker) → [(002 depth's key, tolerance m)]
     (0.2, 0.0): [("downstream 0.2 0", 0.5), ("upstream 0.2 0", 0.5)],
@@ -197,7 +197,7 @@ def _egg_run(tmp_path, speed, sinker, extra=()):
     s = run_scene(scene, tmp_path / "egg", quiet=True, threads=1)
     assert s["converged"], s["message"]
     assert not s["contact_overflow"]
-    # README: "The largest penetration is below the 20 mm contact thickness in every run"
+    # the page: "The largest penetration is below the 20 mm contact thickness in every run"
     assert s["max_penetration_m"] < s["contact_thickness_m"]
     return s
 
@@ -205,9 +205,9 @@ def _egg_run(tmp_path, speed, sinker, extra=()):
 @pytest.mark.validation
 @pytest.mark.parametrize("case", list(EGG_CASES), ids=lambda c: f"{c[0]}-{c[1]}")
 def test_002_egg_net_depths(tmp_path, case):
-    """Representative rows of the README's shipped egg-net table (default resolution,
-    Newton): depths within 0.1 m and volume ratio within 0.5 pp of the README's row, and
-    within the README's claimed distance of 002's depths."""
+    """Representative rows of the page's shipped egg-net table (default resolution,
+    Newton): depths within 0.1 m and volume ratio within 0.5 pp of the page's row, and
+    within the page's claimed distance of 002's depths."""
     speed, sinker = case
     row = egg_table(EGG_HEADING)[(speed, sinker)]
     assert row["converged"]
@@ -223,8 +223,8 @@ def test_002_egg_net_depths(tmp_path, case):
 
 
 # ----------------------------------------------------------------- 001
-#: 001's range of the maximum mooring force (PHYSICS/README: "about 1.5–3.5 N") and the
-#: README's claim at 12 cm/s ("within ±20 % of 001's range everywhere")
+#: 001's range of the maximum mooring force (physics.md, validation.md: "about 1.5–3.5 N") and the
+#: page's claim at 12 cm/s ("within ±20 % of 001's range everywhere")
 F001 = (1.5, 3.5)
 PITCH_001_DEG = 16.0  # "pitch up to about 16°"
 
@@ -246,9 +246,9 @@ def _g20(tmp_path, case, speed, *sets):
 @pytest.mark.parametrize("case", [1, 12])
 def test_001_mooring_force_and_pitch(tmp_path, case):
     """Cases 01 (H 20 cm, T 1.2 s: the smallest force) and 12 (H 35 cm, T 2.0 s: the largest)
-    of the README's 001 table, at full resolution and 20 s: F_max inside 001's 1.5–3.5 N at
+    of the page's 001 table, at full resolution and 20 s: F_max inside 001's 1.5–3.5 N at
     8 cm/s and within ±20 % of it at 12 cm/s, the stronger current raising it by the
-    README's 12–19 %, pitch within 16° and symmetric within 1°; and the README's numbers
+    page's 12–19 %, pitch within 16° and symmetric within 1°; and the page's numbers
     reproduced (F within 5 %, pitch within 0.5°)."""
     t, f8, pitch = _g20(tmp_path, case, 0.08)
     _, f12, _ = _g20(tmp_path, case, 0.12)
@@ -289,8 +289,8 @@ PAPER_000 = 2.8
 def test_000_wave_current_tension_ratio(tmp_path):
     """benchmarks/mediterranean_000.py at its stated resolution (2209 nodes, 300 s, two runs):
     the peak upstream-line tension ratio waves/current within 30 % of 000's 2.8, and the
-    README's 2.32 and 52.5 kN / 121.8 kN reproduced within 5 %."""
-    rows = readme_table("| quantity (after the 20 s ramp-up)")
+    page's 2.32 and 52.5 kN / 121.8 kN reproduced within 5 %."""
+    rows = page_table("| quantity (after the 20 s ramp-up)")
     peak = next(r for r in rows if r[0].startswith("peak upstream-line"))
     ratio_row = next(r for r in rows if r[0].startswith("ratio waves / current, peak / peak"))
     bench = _load("mediterranean_000")
@@ -345,13 +345,13 @@ def _study_004(tmp_path):
 
 
 def _check_004(rows, readme_pp):
-    """Assert the study's rows against 004 and the README's table."""
-    table = {_num(r[0]): r for r in readme_table("### 004 line length")}
+    """Assert the study's rows against 004 and the page's table."""
+    table = {_num(r[0]): r for r in page_table("### 004 line length")}
     for length, mean in PAPER_004_MEAN.items():
         r = rows[length]
         # the mean-offset effect 004 reports, within ±20 % of its mean change
         assert abs(r["change_pct"] / mean - 1.0) <= 0.20, (length, r["change_pct"])
-        # the lumped-mass line balances on the elastic catenary at its offset (README: within
+        # the lumped-mass line balances on the elastic catenary at its offset (the page: within
         # 2.3 kN of ~1.0–1.2 MN)
         assert r["upwind_fairlead_tension_N"] == pytest.approx(
             r["catenary_upwind_fairlead_tension_N"], rel=3e-3)
@@ -360,7 +360,7 @@ def _check_004(rows, readme_pp):
 
 
 def test_004_line_length_study(tmp_path):
-    """The README's 004 table at its stated resolution (40 segments; ~10 s, so in the default
+    """The page's 004 table at its stated resolution (40 segments; ~10 s, so in the default
     suite as well): −49.9 % and −57.5 % reproduced within 0.5 pp, within ±20 % of 004's mean
     change, each line on the elastic catenary within 0.3 %."""
     _check_004(_study_004(tmp_path), readme_pp=0.5)
