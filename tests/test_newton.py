@@ -168,29 +168,51 @@ def test_steady_state_does_not_depend_on_round_off(scene_file, sets):
         assert abs(sim.volume_m3() - sim2.volume_m3()) / v0 < 1e-4
 
 
-def _perturbed_egg_net_balances(sets, seeds):
-    """(undeformed volume, unperturbed simulation, perturbed simulations) of the coarse
-    egg-net cage with ``sets``, every initial position perturbed by a random 1e-9 relative
-    per seed."""
+#: the round-off checks' tolerances, a tenth of those docs/validation.md compares published
+#: results with (volume ratios within 0.5 pp, egg-net depths within 0.1 m)
+VOLUME_PP, DEPTH_M = 0.05, 0.01
+
+
+def _perturbed_egg_net_balances(sets, starts):
+    """(scene, model, undeformed volume, unperturbed simulation, perturbed simulations) of
+    the coarse egg-net cage with ``sets``. Each start is (seed, nodes): every initial
+    position of ``nodes`` ("all" or "free", the fixed rim left as built) perturbed by a
+    random 1e-9 relative, as another CPU's last bits would."""
     scene = load_scene(EGG_SCENE, COARSE_EGG_NET + sets)
     model, sim, _ = _steady(scene)
     others = []
-    for seed in seeds:
-        x0 = model.position_m * (1 + 1e-9 * np.random.default_rng(seed).standard_normal(
-            model.position_m.shape))
+    for seed, nodes in starts:
+        x0 = model.position_m.copy()
+        which = ~model.fixed.astype(bool) if nodes == "free" else np.ones(len(x0), bool)
+        x0[which] *= 1 + 1e-9 * np.random.default_rng(seed).standard_normal(x0[which].shape)
         others.append(_steady(scene, x0)[1])
-    return make_simulation(model, physics_options(scene)).volume_m3(), sim, others
+    v0 = make_simulation(model, physics_options(scene)).volume_m3()
+    return scene, model, v0, sim, others
 
 
 def test_egg_net_steady_state_does_not_depend_on_round_off():
     """The same 1e-9 perturbation on a coarse egg-net cage (both nets, contact, shielding,
     0.2 m/s) with the study's lightest sinkers, 19.6 N (002 §2.4), which hold the egg net's
-    lower edge down: the same state within 1 mm and 0.01 pp for two seeds (seven of seven
-    seeds were measured to agree to 1e-5 m)."""
-    v0, sim, others = _perturbed_egg_net_balances(["egg_net.sinker_weight_N=19.6"], (5, 6))
+    lower edge down. The symmetric balance reached from the unperturbed start is not the
+    only one: most starts perturbed on every node come back to it (to 1e-7 m), but of four
+    perturbed on the free nodes alone three reached states where the egg net folds 2-10 cm
+    to one side (the cage net up to 3 cm), as a start from another CPU's round-off may. So
+    the fold is not asserted; what the study reads is: the volume within 0.05 pp (the
+    folded states: 0.005-0.013 pp) and the egg net's lower-edge depths within 1 cm (0.9-2.5
+    mm), every start reaching the strict stop. Seed 7 on the free nodes folds."""
+    from taichi_cage.output.metrics import metrics
+
+    scene, model, v0, sim, others = _perturbed_egg_net_balances(
+        ["egg_net.sinker_weight_N=19.6"], ((5, "all"), (7, "free")))
+
+    def depths(s):
+        m = metrics(model, s.positions(), scene)
+        return np.array([m[f"egg_net_bottom_depth_{k}_m"]
+                         for k in ("upstream", "downstream", "min")])
+
     for sim2 in others:
-        assert np.abs(sim.positions() - sim2.positions()).max() < 1e-3
-        assert abs(sim.volume_m3() - sim2.volume_m3()) / v0 < 1e-4
+        assert abs(sim.volume_m3() - sim2.volume_m3()) / v0 < VOLUME_PP / 100
+        assert np.abs(depths(sim) - depths(sim2)).max() < DEPTH_M
 
 
 def test_an_unweighted_egg_net_keeps_its_volume_under_round_off():
@@ -200,11 +222,11 @@ def test_an_unweighted_egg_net_keeps_its_volume_under_round_off():
     states 17 cm away from the unperturbed one at one or the other of two mirror egg-net
     nodes beside a cage-net vertex; under another round-off of the assembly 2 cm and 16 cm,
     the cage net up to 7 cm away), so no position is asserted. Every start still reaches
-    the strict stop, and the volume, the study's result, agrees within 0.01 pp (measured:
+    the strict stop, and the volume, the study's result, agrees within 0.05 pp (measured:
     0.0023 pp for a 16 cm state)."""
-    v0, sim, others = _perturbed_egg_net_balances([], (5,))
+    _, _, v0, sim, others = _perturbed_egg_net_balances([], ((5, "all"),))
     for sim2 in others:
-        assert abs(sim.volume_m3() - sim2.volume_m3()) / v0 < 1e-4
+        assert abs(sim.volume_m3() - sim2.volume_m3()) / v0 < VOLUME_PP / 100
 
 
 def test_newton_and_relaxation_find_the_same_balance():
