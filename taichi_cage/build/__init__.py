@@ -1,9 +1,10 @@
 """Builders (numpy only): scene components → one flat :class:`Model`."""
 
+from ..model import Model
 from ..scene import Scene
 from .cage import build_cage
 from .egg_net import build_egg_net
-from .model import Model, ModelBuilder
+from .model import ModelBuilder
 from .mooring import build_moorings
 
 

@@ -28,9 +28,10 @@ import math
 import numpy as np
 
 from ..components import Component
+from ..model import Model
 from ..scene.schema import Scene, Twine
 from .limits import bracket_count, side_rope_count
-from .model import Model, ModelBuilder
+from .model import ModelBuilder
 
 #: 000 §2.1: effective area and effective modulus of netting and rope are each 60 % of nominal
 EFFECTIVE_FRACTION = 0.6

@@ -5,7 +5,7 @@
   :func:`count_problem` (counts the builders derive from a key: brackets, side ropes) and
   :func:`extent_problem` (the structure at rest against the seabed);
 * :func:`stable_dt`: the largest stable explicit time step of a built model, the Gershgorin
-  bound of ``Simulation.stable_dt`` computed from the :class:`~taichi_cage.build.model.Model`
+  bound of ``Simulation.stable_dt`` computed from the :class:`~taichi_cage.model.Model`
   (so ``validate`` refuses the ``solver.dt_s`` that ``run`` would refuse, without compiling).
 """
 

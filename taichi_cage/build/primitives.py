@@ -13,9 +13,10 @@ import math
 import numpy as np
 
 from ..components import Component
+from ..model import Model
 from ..scene.schema import Twine
 from .cage import _net_line_props, knots_per_virtual_knot
-from .model import Model, ModelBuilder
+from .model import ModelBuilder
 
 #: sea water (docs/physics.md §1.2)
 WATER_DENSITY = 1025.0

@@ -1,6 +1,6 @@
 """Model fields: the static per-node, per-spring and adjacency data of a structure, uploaded once.
 
-Made from a built :class:`~taichi_cage.build.model.Model` (numpy) by
+Made from a built :class:`~taichi_cage.model.Model` (numpy) by
 :func:`taichi_cage.physics.system.make_simulation`; the force components read them, nothing
 writes them after the upload. Fields use the runtime's float type (``runtime.real``).
 
@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import taichi as ti
 
-from ..build.model import Model
+from ..model import Model
 from . import runtime
 
 

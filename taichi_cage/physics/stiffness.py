@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from ..build.model import Model
+from ..model import Model
 from .options import PhysicsOptions
 
 #: ratio of RK4's to symplectic Euler's stability limit for an undamped oscillator (2√2 / 2)

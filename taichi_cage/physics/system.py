@@ -18,7 +18,7 @@ velocity times ``use_vel`` (1 in transients, 0 for a load at rest).
 import numpy as np
 import taichi as ti
 
-from ..build.model import Model
+from ..model import Model
 from . import runtime
 from .fields import ModelFields
 from .forces.contact import ContactSet
