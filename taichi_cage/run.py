@@ -241,8 +241,7 @@ def simulate(scene: Scene, out_dir: str | Path | None = None, *, quiet: bool = F
                 if k % spacing:
                     remove_file(p)
             written[:] = [(k, p) for k, p in written if k % spacing == 0]
-            monitor.snapshot_every = spacing
-            monitor._next_snapshot = (step // spacing + 1) * spacing
+            monitor.respace_snapshots(spacing, step)
 
     monitor = make_monitor(system, scene, snapshot_hook=hook if n_snap else None, quiet=quiet,
                            stop_requested=stop_requested)

@@ -65,6 +65,12 @@ class Monitor:
         self._maybe_snapshot(step, time_s, x)
         return row
 
+    def respace_snapshots(self, every: float, after: float) -> None:
+        """Snapshots from now on every ``every``, the next at its first multiple past
+        ``after`` (a hook that thins the ones already written calls this)."""
+        self.snapshot_every = every
+        self._next_snapshot = (after // every + 1) * every
+
     def _maybe_snapshot(self, step: int, time_s: float, x: np.ndarray) -> None:
         if self.snapshot_hook is None or not math.isfinite(self.snapshot_every):
             return
