@@ -36,7 +36,7 @@ def __getattr__(name):  # SceneError, RunFailed without importing the package's 
 def _pairs(values) -> list[tuple[str, object]]:
     """``{"dotted.key": value}`` or ``["dotted.key=value", ...]`` (values as YAML text, as
     ``--set`` takes them) as (key, Python value) pairs."""
-    from .scene.loader import SceneError, _parse_value
+    from .scene.loader import SceneError, parse_value
 
     if values is None:
         return []
@@ -47,7 +47,7 @@ def _pairs(values) -> list[tuple[str, object]]:
         if not isinstance(item, str) or "=" not in item:
             raise SceneError(f"{item!r}: expected 'dotted.key=value'")
         key, text = item.split("=", 1)
-        out.append((key, _parse_value(text, key)))
+        out.append((key, parse_value(text, key)))
     return out
 
 

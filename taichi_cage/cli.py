@@ -148,10 +148,10 @@ def _cmd_sweep(args) -> int:
         raise UsageError(problem)
     ray_options = {}
     if args.backend == "ray":
-        from .cluster import RayUnavailable, _import_ray
+        from .cluster import RayUnavailable, import_ray
 
         try:
-            _import_ray()
+            import_ray()
         except RayUnavailable as exc:
             raise UsageError(f"--backend ray: {exc}") from None
         ray_options = dict(address=args.address, task_cpus=args.task_cpus,

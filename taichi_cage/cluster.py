@@ -63,7 +63,7 @@ class RayUnavailable(RuntimeError):
     """Ray is not installed; message says how to install it."""
 
 
-def _import_ray():
+def import_ray():
     try:
         import ray
     except ImportError as exc:
@@ -123,7 +123,7 @@ def run_jobs_ray(jobs: Iterable[Job], *, address: str | None = None,
 
     ``address``: None starts a local Ray instance with ``workers`` CPUs (default: all cores);
     ``"auto"``, ``"host:6379"`` or ``"ray://head:10001"`` joins a running cluster."""
-    ray = _import_ray()
+    ray = import_ray()
     jobs = list(jobs)
     results: dict[int, dict] = {}
     todo = pending_jobs(jobs, results, on_result)

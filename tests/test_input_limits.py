@@ -213,7 +213,7 @@ def test_sweep_flags_refused_before_workers(capsys, tmp_path, sweep_file, no_wor
                                             needles, monkeypatch):
     import taichi_cage.cluster as cluster
 
-    monkeypatch.setattr(cluster, "_import_ray", lambda: (_ for _ in ()).throw(
+    monkeypatch.setattr(cluster, "import_ray", lambda: (_ for _ in ()).throw(
         AssertionError("Ray imported before the flags were checked")))
     bad(capsys, ["sweep", str(sweep_file), "--out", str(tmp_path / "o"), *flags], *needles)
 

@@ -57,7 +57,7 @@ def fouling_per_twine_metre(twine: Twine, water_density: float = 1025.0,
             max(f.mass_kg_m2 * gravity - w, 0.0) / (water_density * gravity) * per_m)
 
 
-def _net_line_props(twine: Twine, n_parallel, water_density: float = 1025.0,
+def net_line_props(twine: Twine, n_parallel, water_density: float = 1025.0,
                     gravity: float = 9.81):
     """Per-virtual-bar properties for ``n_parallel`` real twines side by side: the clean
     twine's stiffness; its mass and volume plus its fouling's; drag on the fouled diameter
@@ -120,11 +120,11 @@ def cylinder_net(b: ModelBuilder, radius: float, height: float, na: int, nd: int
     band = np.full(nd + 1, Lv)
     band[[0, -1]] = Lv / 2
     wg = (water.density_kg_m3, water.gravity_m_s2) if water is not None else (1025.0, 9.81)
-    props = _net_line_props(twine, np.repeat(band / twine.mesh_bar_m, na), *wg)
+    props = net_line_props(twine, np.repeat(band / twine.mesh_bar_m, na), *wg)
     props.update(drag)
     b.add_springs(ids.ravel(), np.roll(ids, -1, axis=1).ravel(), component=component, **props)
     # vertical bars: column j, ring k → k+1; band width Lh
-    props = _net_line_props(twine, Lh / twine.mesh_bar_m, *wg)
+    props = net_line_props(twine, Lh / twine.mesh_bar_m, *wg)
     props.update(drag)
     b.add_springs(ids[:-1, :].ravel(), ids[1:, :].ravel(), component=component, **props)
     # knots: one real knot per l² of netting, grouped onto the virtual knots
@@ -200,7 +200,7 @@ def build_cage(scene: Scene, b: ModelBuilder | None = None) -> Model | ModelBuil
         # circumferential bars on ring r (r > 0): band of radial width dr (half at the rim ring)
         for k, nodes in enumerate(ring_nodes):
             width = dr / 2 if k == 0 else dr
-            props = _net_line_props(net, width / net.mesh_bar_m, *wg)
+            props = net_line_props(net, width / net.mesh_bar_m, *wg)
             props.update(normal_cd=cn, tangential_cd=ct, reynolds_cd=use_re)
             b.add_springs(nodes, np.roll(nodes, -1), component=Component.BOTTOM_NET, **props)
         # radial bars between consecutive rings and into the centre; band = arc at mid-radius
@@ -208,7 +208,7 @@ def build_cage(scene: Scene, b: ModelBuilder | None = None) -> Model | ModelBuil
             inner = ring_nodes[k + 1] if k + 1 < nb else np.full(na, centre)
             r_mid = 0.5 * (all_r[k] + all_r[k + 1])
             arc = 2 * math.pi * r_mid / na
-            props = _net_line_props(net, arc / net.mesh_bar_m, *wg)
+            props = net_line_props(net, arc / net.mesh_bar_m, *wg)
             props.update(normal_cd=cn, tangential_cd=ct, reynolds_cd=use_re)
             flat = np.linalg.norm(b.positions()[inner] - b.positions()[ring_nodes[k]], axis=1)
             b.add_springs(ring_nodes[k], inner, component=Component.BOTTOM_NET,

@@ -15,7 +15,7 @@ import numpy as np
 from ..components import Component
 from ..model import Model
 from ..scene.schema import Twine
-from .cage import _net_line_props, knots_per_virtual_knot
+from .cage import knots_per_virtual_knot, net_line_props
 from .model import ModelBuilder
 
 #: sea water (docs/physics.md §1.2)
@@ -126,7 +126,7 @@ def net_panel(width_m: float, height_m: float, n_u: int, n_v: int, twine: Twine,
     its row band (``Lv``, half at the top and bottom rows), and likewise a bar along ``v`` for
     the width of its column band (``Lu``, half at the side columns: the panel, unlike the closed
     cylinder, has side edges). Per-bar stiffness, mass, volume and projected width come from
-    the cage's :func:`~taichi_cage.build.cage._net_line_props`.
+    the cage's :func:`~taichi_cage.build.cage.net_line_props`.
 
     Totals equal the real net's: the projected twine area ``Σ drag_width × length`` is
     ``2 (d / l) W H`` exactly (each real l × l mesh has two bars of projected area ``d l``;
@@ -166,13 +166,13 @@ def net_panel(width_m: float, height_m: float, n_u: int, n_v: int, twine: Twine,
     band_u[[0, -1]] = Lu / 2
     drag = dict(normal_cd=normal_cd, tangential_cd=tangential_cd, reynolds_cd=reynolds_cd)
     # bars along u: row k, columns j -> j+1
-    props = _net_line_props(twine, np.repeat(band_v / twine.mesh_bar_m, n_u),
+    props = net_line_props(twine, np.repeat(band_v / twine.mesh_bar_m, n_u),
                             water_density_kg_m3)
     props.update(drag)
     s_u = b.add_springs(grid[:, :-1].ravel(), grid[:, 1:].ravel(), component=component,
                         **props)
     # bars along v: column j, rows k -> k+1
-    props = _net_line_props(twine, np.tile(band_u / twine.mesh_bar_m, n_v),
+    props = net_line_props(twine, np.tile(band_u / twine.mesh_bar_m, n_v),
                             water_density_kg_m3)
     props.update(drag)
     s_v = b.add_springs(grid[:-1, :].ravel(), grid[1:, :].ravel(), component=component,

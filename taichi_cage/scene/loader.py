@@ -315,7 +315,7 @@ def _check_moorings(scene: Scene) -> str | None:
     return None
 
 
-def _parse_value(text: str, name: str = "--set value") -> Any:
+def parse_value(text: str, name: str = "--set value") -> Any:
     """A ``--set`` value's YAML (the scene files' rules, :mod:`.yaml_input`); text that is not
     YAML is taken as the string itself, a refused one (a duplicate key, too deep, too big) is a
     :class:`SceneError` naming ``name``."""
@@ -334,7 +334,7 @@ def apply_overrides(data: dict, overrides: list[str] | None) -> dict:
         if "=" not in item:
             raise SceneError(f"--set {item!r}: expected dotted.key=value")
         key, text = item.split("=", 1)
-        assign(data, key, _parse_value(text, f"--set {key}"), where=f"--set {item!r}",
+        assign(data, key, parse_value(text, f"--set {key}"), where=f"--set {item!r}",
                name=f"--set {key}")
     return data
 

@@ -92,8 +92,8 @@ _WIDTH_FACTOR = {
     Component.UPPER_RIM: 2.5,
     Component.MOORING: 1.5,
 }
-_ARROW_COLOR: RGB = (0.10, 0.60, 0.20)
-_WATERLINE_COLOR: RGB = (0.45, 0.65, 0.90)
+ARROW_COLOR: RGB = (0.10, 0.60, 0.20)
+WATERLINE_COLOR: RGB = (0.45, 0.65, 0.90)
 _BACKGROUND: RGB = (1.0, 1.0, 1.0)
 # Translucent water plane: lit, transparent material (Open3D's unlit transparent material
 # crashes on the Vulkan backend). Intensity tuned so that white seen through it becomes
@@ -210,7 +210,7 @@ def _waterline(frame: Frame):
     return _line_set(np.array([back - r, back + r]), np.array([[0, 1]]))
 
 
-_SEABED_COLOR: RGB = (0.55, 0.40, 0.20)
+SEABED_COLOR: RGB = (0.55, 0.40, 0.20)
 _SURFACE_RGBA = (0.30, 0.55, 0.95, 0.30)
 
 
@@ -395,20 +395,20 @@ def render_image(
         _add_snapshot(scene, snap, k, palette, frame, base_px, sinker_r, tubes)
 
     if show_current and frame.has_current:
-        scene.add_geometry("current_arrow", _arrow(frame), _material("defaultUnlit", _ARROW_COLOR))
+        scene.add_geometry("current_arrow", _arrow(frame), _material("defaultUnlit", ARROW_COLOR))
     if seabed_z is not None:
         if view == "side":
             scene.add_geometry("seabed", _seabed(frame, seabed_z),
-                               _material("unlitLine", _SEABED_COLOR,
+                               _material("unlitLine", SEABED_COLOR,
                                          line_width=frame.line_width(2 * base_px)))
         else:
             scene.add_geometry("seabed", _seabed(frame, seabed_z),
-                               _material("defaultLitTransparency", _SEABED_COLOR, alpha=0.25))
+                               _material("defaultLitTransparency", SEABED_COLOR, alpha=0.25))
     if show_water and surface is not None:
         geom, is_line = _wave_surface(frame, surface)
         if is_line:
             scene.add_geometry("surface", geom, _material(
-                "unlitLine", _WATERLINE_COLOR, line_width=frame.line_width(1.5 * base_px)))
+                "unlitLine", WATERLINE_COLOR, line_width=frame.line_width(1.5 * base_px)))
         else:
             rgba = _SURFACE_RGBA
             scene.add_geometry("surface", geom, _material("defaultLitTransparency", rgba[:3],
@@ -418,7 +418,7 @@ def render_image(
             scene.add_geometry(
                 "waterline",
                 _waterline(frame),
-                _material("unlitLine", _WATERLINE_COLOR, line_width=frame.line_width(base_px)),
+                _material("unlitLine", WATERLINE_COLOR, line_width=frame.line_width(base_px)),
             )
         else:
             rgba = _WATER_RGBA

@@ -132,7 +132,7 @@ def decorated_image(snaps: list[Snapshot], run_dir: Path, view: str, bounds, whi
 
     from .annotate import annotate, legend_for
     from .camera import Frame
-    from .draw import _ARROW_COLOR, _SEABED_COLOR, _WATERLINE_COLOR, PALETTES
+    from .draw import ARROW_COLOR, PALETTES, SEABED_COLOR, WATERLINE_COLOR
 
     summary = _summary(run_dir) if summary is None else summary
     draw = summary.get("drawing") or {}
@@ -152,10 +152,10 @@ def decorated_image(snaps: list[Snapshot], run_dir: Path, view: str, bounds, whi
                        surface=surface)
     extra = []
     if frame.has_current:
-        extra.append(("current", _ARROW_COLOR))
-    extra.append(("water surface" + (" (waves)" if surface else ""), _WATERLINE_COLOR))
+        extra.append(("current", ARROW_COLOR))
+    extra.append(("water surface" + (" (waves)" if surface else ""), WATERLINE_COLOR))
     if seabed is not None:
-        extra.append(("seabed", _SEABED_COLOR))
+        extra.append(("seabed", SEABED_COLOR))
     legend = legend_for(snaps, PALETTES, extra)
     return annotate(img, frame, run_title(summary, snaps[0], which) if title else None,
                     legend)
