@@ -450,14 +450,14 @@ def test_the_contact_secant_sees_the_force_at_a_trials_end(start_mm, end_mm):
     """A node of the upper (egg) panel moved straight down from ``start_mm`` to ``end_mm``
     of penetration into the lower panel's 50 mm layer (onset 12.5 mm: inside it, past it,
     and from a light press), as a rejected trial would: the step matrix with the trial's
-    secant (``solver.contact_secant``, ``_trial_secant``) predicts the change of the
-    contact force on the node over the trial (the law's secant, normal and blend held:
-    exact on a flat panel), where the tangent at the start predicts nothing (outside the
+    secant (``solver.contact_secant``, ``ContactStepControl.trial_secant``) predicts the
+    change of the contact force on the node over the trial (the law's secant, normal and
+    blend held: exact on a flat panel), where the tangent at the start predicts nothing (outside the
     layer) or a fraction of it."""
     import scipy.sparse as sp
     from test_contact import _contact_force_along, _system
 
-    import taichi_cage.solvers.newton as newton
+    from taichi_cage.solvers.contact_control import ContactStepControl
 
     thickness = 0.05
     model, low, up = _two_panels(0.5, mass=0.2)
@@ -473,8 +473,7 @@ def test_the_contact_secant_sees_the_force_at_a_trials_end(start_mm, end_mm):
     x0[node] = start
     sysm.set_state(x0)
     sysm.contact.build(sysm.x)
-    solver = newton.NewtonSolver()
-    solver.sim, solver.tangent = sysm, Tangent(sysm)
+    solver = ContactStepControl(sysm, Tangent(sysm), float("inf"))
     tangent = solver.tangent.step_matrix(np.zeros(solver.tangent.n_dof))
     trial = np.zeros_like(x0)
     trial[node] = end - start
@@ -483,7 +482,7 @@ def test_the_contact_secant_sees_the_force_at_a_trials_end(start_mm, end_mm):
     dof = 3 * int(solver.tangent.node_dof[node])
     hot = np.zeros(sysm.n, bool)
     hot[node] = True  # the rise sits on this node
-    secant = solver._trial_secant(trial, hot)
+    secant = solver.trial_secant(trial, hot)
     assert secant is not None
     s = solver.tangent.free_vector(trial)
     predicted = -((contact + secant) @ s)[dof:dof + 3]

@@ -42,15 +42,14 @@ import math
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.spatial import cKDTree
 
 from ..components import Component
-from ..physics.forces.contact import ONSET, onset_array
 from ..physics.forces.drag import drag_velocity_sensitivity
 from ..physics.forces.springs import spring_geometry
 from ..physics.shielding import update_shielding
 from ..physics.tangent import Tangent
 from .base import SolveResult
+from .contact_control import ContactStepControl
 from .linear import FD_STEP, factorise, gmres, low_rank_corrected
 from .monitor import Monitor
 
@@ -58,17 +57,6 @@ from .monitor import Monitor
 #: these fractions, then, if it still does, undone and Δτ halved
 REJECT_GROWTH = 3.0
 LINE_SEARCH = (1.0, 0.5, 0.25)
-#: where nets touch, an accepted step that raised ‖F‖ more than this factor shrinks Δτ by
-#: ‖F_old‖/‖F_new‖ (switched evolution relaxation, only for large rises: a structure
-#: accelerating into the current raises ‖F‖ a little on the way, and shrinking then cost
-#: 2.4-10x more steps). Without contact the rule is off: there it kept Δτ at 0.03-0.5 s for
-#: hundreds of steps while slack netting crawled. Measured with the strain trust region on,
-#: without the rule against with it: the egg scene's cage alone at 0.2-0.6 m/s 997 against
-#: 1891 steps for the five speeds, scenes/tuna_cage.yaml 633 against 995, the same balances
-#: to 8 digits; the 000 moored cage in its current 777 steps, where with the rule (and no
-#: strain trust) it had not converged in 2000. With the egg net it stays: three 002 cases
-#: took 2329 steps with it and 2336 without (0.6 m/s / 78.5 N 499 → 769)
-SHRINK_GROWTH = 2.0
 #: Newton–Krylov (contact scenes): the most GMRES iterations of a linear step (each one
 #: force evaluation and one LU solve; to ``linear.KRYLOV_RTOL``)
 KRYLOV_ITERATIONS = 10
@@ -80,12 +68,6 @@ KRYLOV_ITERATIONS = 10
 #: 633 steps against 943, the egg scene's cage alone 997 against 742, the 000 moored cage
 #: 777 against 511)
 STRAIN_STEP = 0.03
-#: ``solver.contact_secant``: a rejected step whose rise sits on a few contact nodes (at
-#: most this fraction of the free nodes) is solved again once, with the pairs it drove into
-#: the penalty layer on their law's secant over the trial (the push sets in quadratically,
-#: so a pair just touching has little stiffness in the tangent and the step drives it far
-#: in), before Δτ is halved
-SECANT_NODES = 0.01
 #: springs a step pulls taut (:meth:`NewtonSolver._taut_branch`): up to this many, the
 #: factors of the step matrix are corrected for their taut stiffness by the Woodbury identity
 #: (one multi-column LU solve, ~0.6 ms a spring on the egg-net cage); beyond, the corrected
@@ -124,29 +106,14 @@ class NewtonSolver:
         #: the trust region of a step: the median spring length (one virtual mesh)
         self.max_node_step = (float(np.median(model.rest_length_m)) if model.n_springs
                               else math.inf)
-        #: nodes of the nets in contact move at most a quarter of the contact's search depth
-        #: in a step: a node and the panel it meets, moving towards each other, then close
-        #: by at most half the depth, so a node cannot pass through a panel in one step (the
-        #: penalty holds a node that crossed only while it is within that depth behind the
-        #: panel). With half the depth a node and a panel could close by the whole depth:
-        #: a cage-net node went 0.32 m through the egg net at 0.5 m/s / 19.6 N and the
-        #: solve stalled there
-        self.contact_step = None
         #: nets in contact: GMRES on the force's products, the taut branch of slack bars a
-        #: step pulls taut and the Δτ shrink on a rise (SHRINK_GROWTH). With the strain
-        #: trust region (every scene, STRAIN_STEP) the first two saved a third of the steps
-        #: on the egg-net cage at 0.6 m/s / 78.5 N (465-481 against 750-812), and without
-        #: them the coarse unweighted egg net did not converge in 2000 steps
+        #: step pulls taut and the contact step control (:mod:`.contact_control`). With the
+        #: strain trust region (every scene, STRAIN_STEP) the first two saved a third of the
+        #: steps on the egg-net cage at 0.6 m/s / 78.5 N (465-481 against 750-812), and
+        #: without them the coarse unweighted egg net did not converge in 2000 steps
         self.touching = sim.contact is not None
-        if sim.contact is not None:
-            tagged = np.zeros(sim.n, bool)
-            tagged[sim.contact.contact_nodes] = True
-            tagged |= model.contact_side != 0
-            self.contact_nodes = tagged[free]
-            self.contact_step = 0.25 * sim.contact.depth
-            group = sim.contact.group.to_numpy()
-            self.net_of = group[free]  # 1 cage net, 2 egg net, 0 neither (or fixed)
-            self.contact_panels = sim.contact.tri.to_numpy()[:sim.contact.nt]
+        self.contact = (ContactStepControl(sim, self.tangent, self.max_node_step)
+                        if sim.contact is not None else None)
         self.step, self.rejected = 0, 0
         self.factorisations, self.krylov_iterations, self.restarts = 0, 0, 0
         self.secant_retries = 0
@@ -216,7 +183,8 @@ class NewtonSolver:
                 # no node moves more than one virtual mesh in a step (beyond that the tangent
                 # of a net says little); then backtrack along the step before giving it up (a
                 # force evaluation costs a fraction of a factorisation)
-                dx = self._contact_filter(x, dx)
+                if self.contact is not None:
+                    dx = self.contact.limit_step(x, dx)
                 longest = float(np.linalg.norm(dx.reshape(-1, 3), axis=1).max(initial=0.0))
                 trust = min(1.0, self.max_node_step / longest) if longest > 0 else 1.0
                 trust *= self._strain_trust(x, tangent.node_array(trust * dx))
@@ -230,12 +198,13 @@ class NewtonSolver:
             if not (math.isfinite(norm_new) and norm_new <= REJECT_GROWTH * norm):
                 sim.set_state(x)
                 self.rejected += 1
-                hot = (self._contact_rise(f_new, norm)
-                       if cfg.contact_secant and not retried else None)
+                hot = (self.contact.rise(f_new, norm, REJECT_GROWTH)
+                       if self.contact is not None and cfg.contact_secant and not retried
+                       else None)
                 if hot is not None:
                     # the rise sits on contact pairs the step drove into the layer: the
                     # same step again (same matrix), those pairs on their law's secant
-                    secant = self._trial_secant(tangent.node_array(alpha * dx), hot)
+                    secant = self.contact.trial_secant(tangent.node_array(alpha * dx), hot)
                     if secant is not None:
                         retried = True
                         self.secant_retries += 1
@@ -254,9 +223,9 @@ class NewtonSolver:
                 v[:] = 0.0  # the pseudo motion stopped doing positive work
             if norm_new < norm and alpha == 1.0:
                 self.dtau = min(self.dtau * cfg.pseudo_dt_growth, cfg.pseudo_dt_max_s)
-            elif self.touching and norm_new > SHRINK_GROWTH * norm:
+            elif self.contact is not None:
                 # the residual more than doubled: a shorter pseudo step, in proportion
-                self.dtau *= max(0.5, norm / norm_new)
+                self.dtau *= self.contact.dtau_factor(norm, norm_new)
             x, f, hydro, norm = x_new, f_new, hydro_new, norm_new
             self.increment = float(np.abs(dx).max(initial=0.0))
             scale = self._load_scale(hydro)
@@ -436,98 +405,6 @@ class NewtonSolver:
         np.add.at(pull, ends[:, 1], -push)
         columns = self.tangent.spring_columns(which, e)
         return columns, ea / m.rest_length_m[which], self.tangent.free_vector(pull)
-
-    def _contact_rise(self, f_new: np.ndarray, norm: float) -> np.ndarray | None:
-        """The nodes (a mask over all nodes) a rejected trial's rise sits on, where they are a
-        few nodes of the nets in contact: each with a residual above the whole old ‖F‖, at
-        most SECANT_NODES of the free nodes, the rest within REJECT_GROWTH × ‖F‖; else None."""
-        if not self.touching:
-            return None
-        r = np.linalg.norm(f_new.reshape(-1, 3), axis=1)
-        hot = r > norm
-        if not np.all(np.isfinite(r)) or not np.any(hot) or \
-                hot.sum() > SECANT_NODES * len(r) or not np.all(self.contact_nodes[hot]) or \
-                float(np.sqrt((r[~hot] ** 2).sum())) > REJECT_GROWTH * norm:
-            return None
-        nodes = np.zeros(self.sim.n, bool)
-        nodes[np.flatnonzero(self.tangent.free)[hot]] = True
-        return nodes
-
-    def _trial_secant(self, trial: np.ndarray, hot: np.ndarray) -> sp.csr_matrix | None:
-        """The step matrix's change that gives each contact pair of the rise's nodes, which
-        the rejected ``trial`` (per-node displacements) drove deeper into the penalty layer,
-        the secant of its law over the trial, k (ψ(p_t) − ψ(p₀))/(p_t − p₀), instead of its
-        tangent k ψ′(p₀) (``solver.contact_secant``; docs/physics.md §13.7); ``hot``: the
-        rise's nodes (:meth:`_contact_rise`). None where no such pair is found."""
-        cs = self.sim.contact
-        cs.approach(self.sim.state.x)
-        k_near = cs.near_k.to_numpy()
-        q, slot = np.nonzero(k_near > 0.0)
-        if not len(q):
-            return None
-        n, _, lam, verts = cs.pair_geometry(q, slot)
-        mine = hot[q] | hot[verts].any(axis=1)
-        q, slot, verts, n, lam = q[mine], slot[mine], verts[mine], n[mine], lam[mine]
-        if not len(q):
-            return None
-        d0 = cs.near_d.to_numpy()[q, slot]
-        # the signed distance's change: the node's move less the plane's at the projection
-        rel = trial[q] - np.einsum("pv,pvc->pc", lam, trial[verts])
-        p0 = cs.thickness - d0
-        p1 = p0 - self.sim.model.contact_side[q] * np.einsum("pc,pc->p", n, rel)
-        deeper = (p1 > p0) & (p1 > 0.0)
-        if not np.any(deeper):
-            return None
-        width = ONSET * cs.thickness
-        k = k_near[q, slot]
-        push0, slope0 = onset_array(p0, width)
-        push1, _ = onset_array(p1, width)
-        more = np.where(deeper, k * (push1 - push0) / np.where(deeper, p1 - p0, 1.0)
-                        - k * slope0, 0.0)
-        use = more > 0.0
-        if not np.any(use):
-            return None
-        rows, cols, vals = self.tangent.pair_entries(q[use], slot[use], more[use])
-        n_dof = self.tangent.n_dof
-        return -sp.csr_matrix((vals, (rows, cols)), shape=(n_dof, n_dof))
-
-    def _contact_filter(self, x: np.ndarray, dx: np.ndarray) -> np.ndarray:
-        """Shorten the step of each contact node that may meet the other net in this step to
-        at most ``contact_step``. A node may not where its nearest node of the other net is
-        farther than two trust-region moves (``max_node_step``: the step is scaled so that no
-        node moves more) plus the search depth plus the longest contact panel edge: neither
-        it nor a panel it is a vertex of can come within the depth of the other net. (The
-        cap on every contact node held the 002 cage's lower net, 8-12 m below the egg net,
-        to 8 cm a step while it rose 7 m.)"""
-        if self.contact_step is None:
-            return dx
-        d = dx.reshape(-1, 3).copy()
-        length = np.linalg.norm(d, axis=1)
-        cut = self.contact_nodes & (length > self.contact_step)
-        if np.any(cut) and math.isfinite(self.max_node_step):
-            cut &= self._near_the_other_net(x, cut)
-        d[cut] *= (self.contact_step / length[cut])[:, None]
-        return d.ravel()
-
-    def _near_the_other_net(self, x: np.ndarray, asked: np.ndarray) -> np.ndarray:
-        """Of the free nodes ``asked``, those within reach of the other net this step (see
-        :meth:`_contact_filter`); a node of neither net counts as near."""
-        tri = x[self.contact_panels]  # x: every node's position
-        edge = float(np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2).max(initial=0.0))
-        pos = x[self.tangent.free]
-        reach = 2.0 * self.max_node_step + self.sim.contact.depth + edge
-        near = np.ones(len(asked), bool)
-        for net, other in ((1, 2), (2, 1)):
-            mine = asked & (self.net_of == net)
-            theirs = self.net_of == other
-            if not np.any(mine):
-                continue
-            if not np.any(theirs):
-                near[mine] = False
-                continue
-            dist, _ = cKDTree(pos[theirs]).query(pos[mine], distance_upper_bound=reach)
-            near[np.flatnonzero(mine)] = np.isfinite(dist)
-        return near
 
     def _forces(self) -> tuple[np.ndarray, np.ndarray]:
         """(static force on the free DOFs, per-node fluid load) at the present positions."""
