@@ -26,6 +26,9 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "tests"))  # the hash's all-pairs reference
+
+from contact_oracles import brute_force_pairs, hashed_pairs  # noqa: E402
 
 from taichi_cage.output.files import write_text  # noqa: E402
 
@@ -83,15 +86,14 @@ def main(argv=None) -> int:
             cs.build(sysm.x)
             ti.sync()
             times.append(time.perf_counter() - t0)
-        q, t = cs.pairs_numpy()
-        hashed = set(zip(q.tolist(), t.tolist(), strict=True))
+        hashed = hashed_pairs(cs)
         n_nodes = int((cs.group.to_numpy() > 0).sum())
         row = {"nodes_per_net": n, "contact_nodes": n_nodes, "panels": cs.nt,
                "candidate_pairs": len(hashed), "hash_build_s_median": float(np.median(times)),
                "hash_build_s_min": float(np.min(times)), "first_call_s": compile_s}
         if n <= BRUTE_LIMIT:
             t0 = time.perf_counter()
-            brute = cs.brute_force_pairs(x)
+            brute = brute_force_pairs(cs, x)
             row["brute_force_s"] = time.perf_counter() - t0
             row["same_pairs"] = brute == hashed
         rows.append(row)

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from contact_oracles import brute_force_pairs, hashed_pairs
 from sim_helpers import simulation
 
 from taichi_cage.build import build_structure
@@ -327,9 +328,8 @@ def test_hash_finds_exactly_the_brute_force_pairs():
     sysm.set_state(x)
     cs = sysm.contact
     cs.build(sysm.x)
-    q, t = cs.pairs_numpy()
-    got = set(zip(q.tolist(), t.tolist(), strict=True))
-    want = cs.brute_force_pairs(x)
+    got = hashed_pairs(cs)
+    want = brute_force_pairs(cs, x)
     assert len(want) > 50
     assert got == want
     assert not cs.overflow[None]

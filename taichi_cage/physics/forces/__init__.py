@@ -9,7 +9,8 @@ simulation's kernels (one launch evaluates them all):
 * :mod:`.flow` — the water velocity at the nodes: current, shielding factors, waves;
 * :mod:`.seabed` — penalty reaction and Coulomb friction of a flat seabed;
 * :mod:`.external` — constant nodal loads (a moored body's steady load);
-* :mod:`.contact` — penalty contact between two nets, found by spatial hashing.
+* :mod:`.contact` — penalty contact between two nets, found by spatial hashing (a package:
+  law, hash, pairs, their tangent).
 
-The shared laws (:mod:`.drag`, :mod:`.wetting`) have one definition each.
+The shared laws (:mod:`.drag`, :mod:`.wetting`, :mod:`.hertz`) have one definition each.
 """
