@@ -156,7 +156,7 @@ def contact_options(scene: Scene) -> ContactOptions | None:
     eqs. 12-13 from the two twines (docs/physics.md §11.2)."""
     if not scene.egg_net.enabled:
         return None
-    from ..physics.forces.contact import hertz_alpha
+    from ..physics.forces.hertz import hertz_alpha
 
     c = scene.contact
     stiffness = c.stiffness
