@@ -21,7 +21,6 @@ still within ``depth`` of it and is pushed back to its own side.
 The contact stiffness of Hertz's law is :mod:`taichi_cage.physics.forces.hertz` (no Taichi).
 """
 
-from ..hertz import hertz_alpha
 from .contact_set import ContactSet
 from .law import (
     BLEND_ROUNDING,
@@ -35,4 +34,4 @@ from .law import (
 from .spatial_hash import MAX_CANDIDATES
 
 __all__ = ["BLEND_ROUNDING", "DEPTH_FADE", "EDGE_BLEND", "MAX_CANDIDATES", "ONSET",
-           "QUALITY_SCALE", "SLIVER_QUALITY", "ContactSet", "hertz_alpha", "onset_array"]
+           "QUALITY_SCALE", "SLIVER_QUALITY", "ContactSet", "onset_array"]
