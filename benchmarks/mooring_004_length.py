@@ -77,7 +77,7 @@ def mean_load_N() -> float:
     from taichi_cage.solvers import Monitor, make_solver
 
     s = make_simulation(model, physics_options(scene))
-    res = make_solver(scene.solver.kind).run(s, scene, Monitor(s, scene, quiet=True))
+    res = make_solver(scene.solver).run(s, Monitor(s, scene, quiet=True))
     if not res.converged:
         raise SystemExit(f"calibration did not converge: {res.message}")
     s.evaluate_forces(1.0, 0)

@@ -19,7 +19,7 @@ description: 004 four-line chain mooring of the integrated wind turbine + fishin
 cage: {enabled: false}
 water: {depth_m: 200.0}
 hydrodynamics: {shielding: none}
-solver: {kind: steady, residual_tol_N: 10.0, max_iterations: 2000000, check_interval: 2000}
+solver: {kind: steady, residual_tol_N: 10.0}
 output: {snapshots: 0}
 moorings:
   centre_m: [0.0, 0.0]  # anchors by radius about the platform centre (not the moving body)

@@ -35,9 +35,6 @@ cage:
     diameter_m: 0.04
 solver:
   kind: steady
-  residual_tol_N: 1.0e-4
-  volume_tol: 1.0e-6
-  check_interval: 200
-  shielding_interval: 1000
+  residual_tol_N: 1.0e-4    # the balance's largest residual with stop: absolute
 output:
   snapshots: 0

@@ -40,8 +40,6 @@ hydrodynamics:
   shielding: kim2009      # Lee et al. 2025 eq. 10
 solver:
   kind: steady
-  residual_tol_N: 1.0
-  volume_tol: 1.0e-5
 output:
   snapshots: 5
   render: true

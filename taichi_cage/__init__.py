@@ -55,10 +55,15 @@ def _apply(data: dict, values) -> dict:
     import copy
 
     from .scene.loader import assign
+    from .scene.run_schema import retarget_solver
 
     data = copy.deepcopy(data)
+    before = copy.deepcopy(data.get("solver"))
+    given = set()
     for key, value in _pairs(values):
         assign(data, key, copy.deepcopy(value))
+        given.add(key.strip())
+    retarget_solver(before, data, given)  # a new solver.kind: the scene's other keys left out
     return data
 
 

@@ -62,10 +62,15 @@ def _cmd_validate(args) -> int:
     msg = (f"ok: {args.scene}: scene '{scene.name}', {model.n_nodes} nodes, "
            f"{model.n_springs} springs, {len(model.triangles)} net panels, solver "
            f"{scene.solver.kind}")
-    if scene.solver.kind != "steady":
-        from .build.limits import max_dt
+    from .solvers.registry import solver_kind
 
-        msg += f" (dt {scene.solver.dt_s:g} s, stable up to {max_dt(model, scene):.3g} s)"
+    entry = solver_kind(scene.solver.kind)
+    if entry.transient:
+        from .build.limits import max_dt, stable_dt
+
+        # the explicit bound for every transient (the implicit scheme's for comparison)
+        limit = max_dt(model, scene) if entry.step_limited else stable_dt(model, scene)
+        msg += f" (dt {scene.solver.dt_s:g} s, stable up to {limit:.3g} s)"
     print(msg, file=sys.stderr if args.resolved else sys.stdout)
     return 0
 

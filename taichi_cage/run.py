@@ -26,7 +26,6 @@ from .output.metrics import (
     collar_motions,
     collar_warnings,
     metrics,
-    mooring_summary,
     time_statistics,
 )
 from .scene import Scene
@@ -341,7 +340,7 @@ def make_monitor(system, scene, **kwargs):
     moorings = model.info.get("moorings") is not None
     if not (collar or moorings):
         return Monitor(system, scene, **kwargs)
-    from .build.mooring import anchor_uplifts, body_columns, end_tensions
+    from .output.mooring_results import anchor_uplifts, body_columns, end_tensions
 
     class _SceneMonitor(Monitor):
         def sample(self, step, time_s, residual, ke):
@@ -378,7 +377,7 @@ def _summary(scene, model, system, monitor, result, x, volume_initial, wall, thr
     """The run's ``summary.json``: only the fields that apply to this scene and solver
     (no volume without a cage, no rim load without a fixed rim, no residual for a transient;
     a steady run says ``converged``, a transient ``completed``: reached ``t_end_s``)."""
-    from .build.mooring import strength_warnings
+    from .output.mooring_results import mooring_summary, strength_warnings
     from .physics import runtime
     from .physics.forces.springs import spring_tensions
 

@@ -195,10 +195,9 @@ def _inside(root: Path, path: Path) -> bool:
 
 
 def _steps(scene) -> int:
-    s = scene.solver
-    if s.kind == "steady":
-        return s.max_iterations
-    return math.ceil(s.t_end_s / s.dt_s) + (s.max_iterations if s.start_from == "steady" else 0)
+    from .build.limits import estimated_steps
+
+    return math.ceil(estimated_steps(scene))
 
 
 def _sweep_overrides(sweep_path: Path, groups: list[dict], overrides) -> list[str]:

@@ -13,6 +13,6 @@ def relax_scene(scene):
     """(model, simulation) at the steady state of ``scene`` (asserts that it converged)."""
     model = build_structure(scene)
     s = make_simulation(model, physics_options(scene))
-    res = make_solver(scene.solver.kind).run(s, scene, Monitor(s, scene, quiet=True))
+    res = make_solver(scene.solver).run(s, Monitor(s, scene, quiet=True))
     assert res.converged, res.message
     return model, s

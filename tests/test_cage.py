@@ -83,7 +83,7 @@ def test_steady_solver_matches_long_rk4(tmp_path, steady_coarse):
     s_steady, x_steady, _ = steady_coarse
     s_rk4, x_rk4, out = _run(tmp_path, "rk4", COARSE + [
         "solver.kind=rk4", "solver.dt_s=5e-4", "solver.t_end_s=25", "solver.ramp_s=2",
-        "solver.check_interval=5000"])
+        "solver.check_interval=5000", "solver.shielding_interval=1000"])
     d = load_scene(MODEL_CAGE).cage.diameter_m
     assert np.abs(x_rk4 - x_steady).max() < 0.01 * d
     assert abs(s_rk4["volume_ratio"] - s_steady["volume_ratio"]) < 0.005
@@ -102,7 +102,7 @@ def test_symplectic_euler_matches_steady(tmp_path, steady_coarse):
     s_steady, x_steady, _ = steady_coarse
     s_se, x_se, _ = _run(tmp_path, "se", COARSE + [
         "solver.kind=symplectic_euler", "solver.dt_s=2e-4", "solver.t_end_s=25",
-        "solver.ramp_s=2", "solver.check_interval=10000"])
+        "solver.ramp_s=2", "solver.check_interval=10000", "solver.shielding_interval=1000"])
     d = load_scene(MODEL_CAGE).cage.diameter_m
     assert np.abs(x_se - x_steady).max() < 0.01 * d
     assert abs(s_se["volume_ratio"] - s_steady["volume_ratio"]) < 0.005
@@ -116,7 +116,8 @@ def test_transient_started_from_the_steady_state_stays_there(tmp_path, steady_co
     s_steady, x_steady, _ = steady_coarse
     s_se, x_se, out = _run(tmp_path, "se_from_steady", COARSE + [
         "solver.kind=symplectic_euler", "solver.dt_s=2e-4", "solver.t_end_s=2",
-        "solver.ramp_s=2", "solver.check_interval=1000", "solver.start_from=steady"])
+        "solver.ramp_s=2", "solver.check_interval=1000", "solver.start_from=steady",
+        "solver.shielding_interval=1000"])
     assert s_se["solver_steady_start"]["converged"]
     assert np.abs(x_se - x_steady).max() < 1e-3
     rows = (out / "timeseries.csv").read_text().splitlines()
@@ -225,7 +226,8 @@ def test_divergence_guard_keeps_last_good_state(tmp_path):
     out = tmp_path / "diverged"
     scene = load_scene(MODEL_CAGE, COARSE + [
         "solver.kind=symplectic_euler", "solver.dt_s=2e-4", "solver.t_end_s=5",
-        "solver.check_interval=500", "solver.max_speed_m_s=0.001"])
+        "solver.check_interval=500", "solver.max_speed_m_s=0.001",
+        "solver.shielding_interval=1000"])
     with pytest.raises(RunFailed, match=r"diverged at step 500 .*node \d+ .*last good state"):
         run_scene(scene, out, quiet=True, threads=1)
     summary = json.loads((out / "summary.json").read_text())
@@ -254,7 +256,8 @@ def test_sigterm_stops_a_run_and_keeps_its_files(tmp_path):
     cmd = [sys.executable, "-m", "taichi_cage.cli", "run", str(MODEL_CAGE), "--out", str(out),
            *[f"--set={o}" for o in COARSE], "--set=solver.kind=symplectic_euler",
            "--set=solver.dt_s=2e-4", "--set=solver.t_end_s=1000", "--set=solver.threads=1",
-           "--set=solver.check_interval=500", "--set=output.progress_interval_s=0.01"]
+           "--set=solver.check_interval=500", "--set=solver.shielding_interval=1000",
+           "--set=output.progress_interval_s=0.01"]
     proc = subprocess.Popen(cmd, cwd=str(ROOT), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)
     for line in proc.stdout:  # wait until it is stepping

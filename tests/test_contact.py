@@ -103,10 +103,9 @@ def test_panels_pushed_together_rest_at_contact_thickness():
     model, low, up = _two_panels(0.3, mass=m)
     sysm = _system(model, thickness=thickness, stiffness=k)
     scene = scene_from_dict({"hydrodynamics": {"shielding": "none"},
-                             "solver": {"residual_tol_N": 1e-4, "volume_tol": 0.5,
-                                        "check_interval": 200, "max_iterations": 40000},
+                             "solver": {"residual_tol_N": 1e-4},
                              "output": {"progress_interval_s": 1e9}})
-    result = make_solver("steady").run(sysm, scene, Monitor(sysm, scene, quiet=True))
+    result = make_solver(scene.solver).run(sysm, Monitor(sysm, scene, quiet=True))
     assert result.converged, result.message
     assert not sysm.contact_stats()["contact_overflow"]
     x = sysm.positions()
@@ -602,8 +601,7 @@ def test_hertz002_contact_keeps_the_nets_apart(tmp_path):
 
     scene = load_scene(EGG_SCENE, COARSE_EGG + ["current.speed_m_s=0.2",
                                                 "egg_net.column_offset=0",
-                                                "contact.stiffness=hertz002",
-                                                "solver.max_iterations=50000"])
+                                                "contact.stiffness=hertz002"])
     s = run_scene(scene, tmp_path / "hertz", quiet=True, threads=1)
     assert s["contacts"] > 0 and not s["contact_overflow"]
     assert s["max_penetration_m"] < s["contact_thickness_m"]
@@ -620,8 +618,7 @@ def test_coarse_egg_net_downstream_depth_near_002(tmp_path):
 
     scene = load_scene(EGG_SCENE, COARSE_EGG + ["current.speed_m_s=0.6",
                                                 "egg_net.sinker_weight_N=19.6",
-                                                "hydrodynamics.egg_net_shields=false",
-                                                "solver.max_iterations=250000"])
+                                                "hydrodynamics.egg_net_shields=false"])
     s = run_scene(scene, tmp_path / "egg", quiet=True, threads=1)
     assert s["converged"], s["message"]
     assert not s["contact_overflow"]

@@ -84,7 +84,7 @@ def test_render_failure_exits_4_naming_the_packages(tmp_path):
                PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
     proc = subprocess.run([sys.executable, "-m", "taichi_cage.cli", "run", str(MODEL_CAGE),
                            "--out", str(tmp_path / "r"), "--render", "--quiet",
-                           *_sets(COARSE + ["solver.max_iterations=2000"])],
+                           *_sets(COARSE)],
                           env=env, capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert proc.returncode == 4, (proc.returncode, proc.stderr[-2000:])
     assert "mesa-vulkan-drivers" in proc.stderr and "libvulkan1" in proc.stderr

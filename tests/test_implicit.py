@@ -20,6 +20,7 @@ from sim_helpers import G, simulation
 from taichi_cage.build.model import ModelBuilder
 from taichi_cage.components import Component
 from taichi_cage.scene import SceneError, scene_from_dict
+from taichi_cage.scene.run_schema import ImplicitOptions
 from taichi_cage.solvers import RK4, ImplicitSolver, Monitor, implicit
 from taichi_cage.solvers.base import Diverged
 from taichi_cage.solvers.implicit import alpha_parameters
@@ -71,7 +72,7 @@ def tracked(sim, solver, sc, record):
             rows.append(record(time_s, self.system.positions(), self.system.velocities()))
             return row
 
-    res = solver.run(sim, sc, _Track(sim, sc, quiet=True))
+    res = solver(sc.solver).run(sim, _Track(sim, sc, quiet=True))
     return res, np.array(rows)
 
 
@@ -114,7 +115,7 @@ def test_energy_conserved_without_dissipation():
     model, k = pendulum(0.05, stretch=5e-3)
     sim = simulation(model)
     k_of[id(sim)] = k
-    res, rows = run(sim, ImplicitSolver(), scene("implicit", 0.02, 4.0, spectral_radius=1.0,
+    res, rows = run(sim, ImplicitSolver, scene("implicit", 0.02, 4.0, spectral_radius=1.0,
                                                  step_rtol=1e-9))
     e = rows[:, 3]
     axial = 0.5 * k * (5e-3 * LENGTH) ** 2
@@ -127,7 +128,7 @@ def test_dissipation_only_at_high_frequency(stiff_pendulum):
     ρ∞ a step), while the swing (ω Δt ≈ 0.06) keeps its amplitude to 0.5 % over two periods
     and its period to 0.5 % of the RK4 reference."""
     sim, k = stiff_pendulum
-    res, rows = run(sim, ImplicitSolver(), scene("implicit", 0.02, 4.0, spectral_radius=0.5,
+    res, rows = run(sim, ImplicitSolver, scene("implicit", 0.02, 4.0, spectral_radius=0.5,
                                                  step_rtol=1e-9))
     t, x, e = rows[:, 0], rows[:, 1], rows[:, 3]
     axial = 0.5 * k * (2e-3 * LENGTH) ** 2
@@ -144,8 +145,8 @@ def test_agrees_with_rk4():
     model, k = pendulum(0.1)
     sim = simulation(model)
     k_of[id(sim)] = k
-    _, ref = run(sim, RK4(), scene("rk4", 5e-4, 3.0, check_interval=20))
-    res, imp = run(sim, ImplicitSolver(), scene("implicit", 0.01, 3.0, spectral_radius=0.8,
+    _, ref = run(sim, RK4, scene("rk4", 5e-4, 3.0, check_interval=20))
+    res, imp = run(sim, ImplicitSolver, scene("implicit", 0.01, 3.0, spectral_radius=0.8,
                                                 step_rtol=1e-6))
     assert res.converged and res.extra["dt_s"] == 0.01
     assert imp[:, 0] == pytest.approx(ref[:, 0])
@@ -162,18 +163,18 @@ def test_a_step_matrix_without_diagonal_pivots_falls_back_then_cuts(monkeypatch)
     sim = simulation(model)
     k_of[id(sim)] = k
     sc = scene("implicit", 0.01, 0.5, spectral_radius=0.8, step_rtol=1e-8)
-    _, plain = run(sim, ImplicitSolver(), sc)
+    _, plain = run(sim, ImplicitSolver, sc)
 
     def zero_pivot(a):
         raise RuntimeError("Factor is exactly singular")
 
     monkeypatch.setattr(implicit, "factorise", zero_pivot)
-    res, pivoted = run(sim, ImplicitSolver(), sc)
+    res, pivoted = run(sim, ImplicitSolver, sc)
     assert res.converged and res.extra["singular_matrices"] == 0
     assert np.abs(pivoted[:, 1:3] - plain[:, 1:3]).max() < 1e-6 * LENGTH
     monkeypatch.setattr(implicit.spla, "splu", zero_pivot)
     with pytest.raises(Diverged, match=r"t = 0 s .*cut to .*its step matrix was singular"):
-        run(sim, ImplicitSolver(), sc)
+        run(sim, ImplicitSolver, sc)
 
 
 def test_implicit_scene_keys():
@@ -227,7 +228,7 @@ def chain_energy(x, v):
 
 def run_chain(model, rho_inf, t_end):
     sc = scene("implicit", CHAIN_DT, t_end, spectral_radius=rho_inf, step_rtol=1e-10)
-    res, rows = tracked(simulation(model), ImplicitSolver(), sc,
+    res, rows = tracked(simulation(model), ImplicitSolver, sc,
                         lambda t, x, v: (t, chain_energy(x, v), *x[1:, 2]))
     assert res.converged and not res.extra.get("step_cuts"), res.message
     return rows
@@ -408,7 +409,7 @@ def test_a_line_dropped_on_the_seabed_lands_as_rk4_says_and_rests_on_its_penalty
     def landing(kind, dt, **solver):
         sim = simulation(falling_line(), seabed=BED)
         sc = scene(kind, dt, 2.0, **solver)
-        res, rows = tracked(sim, RK4() if kind == "rk4" else ImplicitSolver(), sc,
+        res, rows = tracked(sim, RK4 if kind == "rk4" else ImplicitSolver, sc,
                             lambda t, x, v: (t, x[:, 2].min() + BED["depth_m"],
                                              *(x[:, 2] + BED["depth_m"]),
                                              np.abs(v).max()))
@@ -441,7 +442,7 @@ def test_the_step_matrix_is_corrected_for_springs_that_changed_branch():
 
     sim, x = _net_in_current()
     m = sim.model
-    solver = ImplicitSolver()
+    solver = ImplicitSolver(ImplicitOptions())
     solver.sim, solver.tangent, solver.hold_taut = sim, Tangent(sim), False
     solver.am, solver.af, solver.gamma, solver.beta = alpha_parameters(0.5)
     solver.branch_corrections = 0

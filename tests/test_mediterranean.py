@@ -12,7 +12,7 @@ import pytest
 from steady_helpers import relax_scene
 
 from taichi_cage.build import build_structure
-from taichi_cage.build.mooring import end_tensions
+from taichi_cage.output.mooring_results import end_tensions
 from taichi_cage.run import run_scene
 from taichi_cage.scene import load_scene
 

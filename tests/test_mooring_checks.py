@@ -11,15 +11,9 @@ import pytest
 import yaml
 
 from taichi_cage.build import build_structure
-from taichi_cage.build.mooring import (
-    CHAIN_GRADE_FACTOR_KN,
-    anchor_uplifts,
-    chain_mbl_N,
-    line_properties,
-    line_strength,
-    strength_warnings,
-)
+from taichi_cage.build.mooring import CHAIN_GRADE_FACTOR_KN, chain_mbl_N, line_properties
 from taichi_cage.cli import main
+from taichi_cage.output.mooring_results import anchor_uplifts, line_strength, strength_warnings
 from taichi_cage.scene import SceneError, scene_from_dict
 
 #: an 80 m studless chain (Ø 50 mm, grade R3 by default) from a seabed anchor 20 m deep to a

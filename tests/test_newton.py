@@ -20,6 +20,7 @@ from taichi_cage.physics.system import make_simulation
 from taichi_cage.physics.tangent import Tangent
 from taichi_cage.scene import load_scene
 from taichi_cage.scene.options import physics_options
+from taichi_cage.scene.run_schema import SteadyOptions
 from taichi_cage.scene.schema import Twine
 from taichi_cage.solvers import Monitor, make_solver
 
@@ -138,7 +139,7 @@ def _steady(scene, x0=None):
     if x0 is not None:
         model = dataclasses.replace(model, position_m=x0)
     sim = make_simulation(model, physics_options(scene))
-    result = make_solver(scene.solver.kind).run(sim, scene, Monitor(sim, scene, quiet=True))
+    result = make_solver(scene.solver).run(sim, Monitor(sim, scene, quiet=True))
     assert result.converged, result.message
     return model, sim, result
 
@@ -236,7 +237,9 @@ def test_newton_and_relaxation_find_the_same_balance():
     sets = ["cage.meshes_around=12", "cage.meshes_deep=4", "cage.bottom_meshes_radial=3",
             "current.speed_m_s=0.3", "output.snapshots=0"]
     _, newton, res = _steady(load_scene(MODEL_CAGE, sets))
-    model, relax, _ = _steady(load_scene(MODEL_CAGE, sets + ["solver.kind=relaxation"]))
+    model, relax, _ = _steady(load_scene(MODEL_CAGE, sets + [
+        "solver.kind=relaxation", "solver.volume_tol=1e-6", "solver.check_interval=200",
+        "solver.shielding_interval=1000"]))
     v0 = make_simulation(model, physics_options(load_scene(MODEL_CAGE, sets))).volume_m3()
     assert abs(newton.volume_m3() - relax.volume_m3()) / v0 < 1e-3
     assert np.abs(newton.positions() - relax.positions()).max() < 0.01
@@ -288,7 +291,7 @@ def test_a_run_stopped_short_says_which_node_holds_the_largest_residual():
     scene = load_scene(MODEL_CAGE, sets + ["solver.max_newton_steps=8"])
     model = build_structure(scene)
     sim = make_simulation(model, physics_options(scene))
-    res = make_solver("steady").run(sim, scene, Monitor(sim, scene, quiet=True))
+    res = make_solver(scene.solver).run(sim, Monitor(sim, scene, quiet=True))
     assert not res.converged
     worst = res.extra["worst_node"]
     sim.evaluate_forces(1.0, 0)
@@ -373,7 +376,7 @@ def test_krylov_product_stays_on_a_nearly_taut_bars_branch(slack_by_m):
     model = dataclasses.replace(model, position_m=np.array(
         [[25.0, 0.0, -5.0], [25.0 + chord / 2, 0.0, -5.0], [25.0 + chord, 0.0, -5.0]]))
     sim = simulation(model, slack)
-    solver = NewtonSolver()
+    solver = NewtonSolver(SteadyOptions())
     solver.sim, solver.tangent = sim, Tangent(sim)
     x = model.position_m.copy()
     sim.set_state(x)
@@ -400,7 +403,7 @@ def test_the_taut_branch_solve_is_that_of_the_corrected_matrix(monkeypatch, low_
 
     monkeypatch.setattr(newton, "LOW_RANK_SPRINGS", low_rank_limit)
     sim, x = _net_in_current()
-    solver = newton.NewtonSolver()
+    solver = newton.NewtonSolver(SteadyOptions())
     solver.sim, solver.tangent = sim, Tangent(sim)
     solver.factorisations = 0
     sim.set_state(x)

@@ -30,17 +30,17 @@ def make_system(model, slack=0.0) -> Simulation:
 
 
 def solve(solver, system, scene):
-    result = solver.run(system, scene, Monitor(system, scene, quiet=True))
+    result = solver(scene.solver).run(system, Monitor(system, scene, quiet=True))
     return result
 
 
 def relax(system, make_scene, residual_tol_N, max_iterations, check_interval):
     """Steady solve without shielding; asserts it converged."""
-    scene = make_scene(solver={"kind": "steady", "residual_tol_N": residual_tol_N,
+    scene = make_scene(solver={"kind": "relaxation", "residual_tol_N": residual_tol_N,
                                "max_iterations": max_iterations,
                                "check_interval": check_interval},
                        hydrodynamics={"shielding": "none"})
-    res = solve(RelaxationSolver(), system, scene)
+    res = solve(RelaxationSolver, system, scene)
     assert res.converged, res.message
     return res
 
@@ -66,7 +66,7 @@ def test_free_fall_rk4_exact(body_in_air, make_scene):
     constant acceleration exactly, so only round-off remains."""
     s = body_in_air
     s.set_state(s.model.position_m)
-    res = solve(RK4(), s, transient_scene(make_scene, "rk4", 0.01, 1.2))
+    res = solve(RK4, s, transient_scene(make_scene, "rk4", 0.01, 1.2))
     t = res.sim_time_s
     assert res.steps == 120 and t == pytest.approx(1.2, rel=1e-12)
     drop = s.model.position_m[0, 2] - s.positions()[0, 2]
@@ -84,7 +84,7 @@ def test_free_fall_symplectic_euler_first_order(body_in_air, make_scene):
     dts = (0.02, 0.01, 0.005)
     for dt in dts:
         s.set_state(s.model.position_m)
-        res = solve(SymplecticEuler(), s, transient_scene(make_scene, "symplectic_euler", dt,
+        res = solve(SymplecticEuler, s, transient_scene(make_scene, "symplectic_euler", dt,
                                                           1.2))
         n, t = res.steps, res.sim_time_s
         drop = s.model.position_m[0, 2] - s.positions()[0, 2]
@@ -103,7 +103,7 @@ def test_no_added_mass_above_the_surface(make_scene):
                        added_mass_coefficient=0.5)
     s = make_system(model)
     dt = 0.01
-    res = solve(SymplecticEuler(), s, transient_scene(make_scene, "symplectic_euler", dt, 0.5))
+    res = solve(SymplecticEuler, s, transient_scene(make_scene, "symplectic_euler", dt, 0.5))
     n = res.steps
     drop = model.position_m[0, 2] - s.positions()[0, 2]
     assert drop == pytest.approx(G * dt * dt * n * (n + 1) / 2, rel=1e-9)
@@ -124,10 +124,10 @@ def test_terminal_sinking_velocity(make_scene):
     w_t = math.sqrt(2 * (mass - RHO * vol) * G / (RHO * cd * area))
     tau = (mass + 0.5 * RHO * vol) * w_t / ((mass - RHO * vol) * G)
     t1 = 0.25
-    res = solve(RK4(), s, transient_scene(make_scene, "rk4", 0.005, t1))
+    res = solve(RK4, s, transient_scene(make_scene, "rk4", 0.005, t1))
     w1 = -s.velocities()[0, 2]
     assert w1 == pytest.approx(w_t * math.tanh(res.sim_time_s / tau), rel=1e-6)
-    solve(RK4(), s, transient_scene(make_scene, "rk4", 0.01, 2.25))  # continues: t = 2.5 s
+    solve(RK4, s, transient_scene(make_scene, "rk4", 0.01, 2.25))  # continues: t = 2.5 s
     w = -s.velocities()[0, 2]
     assert 2.5 / tau > 8  # tanh(8) = 1 - 2e-7: steady to far below the tolerance
     assert abs(w - w_t) / w_t < 5e-3

@@ -200,7 +200,7 @@ def test_rim_load_is_the_rims_not_the_anchors(tmp_path):
     """A coarse model cage in still water with a chain from its fixed rim to an anchor on the
     seabed: the rim carries the cage (as without the line) plus the line's pull at the
     fairlead; the anchor's reaction is not in rim_load_N."""
-    from taichi_cage.build.mooring import _end_force
+    from taichi_cage.output.mooring_results import _end_force
     from taichi_cage.scene import load_scene
 
     root = __import__("pathlib").Path(__file__).resolve().parents[1]

@@ -139,8 +139,9 @@ def test_a_huge_sweep_needs_confirmation_and_says_its_size(tmp_path):
     small = _sweep(tmp_path, _group("g", "      current.speed_m_s: [0.2, 0.3]\n"), "s.yaml")
     jobs, work, structures = _plan(small, tmp_path / "out")
     size = size_estimate(work, structures)
-    assert size["runs"] == 2 and size["nodes_max"] > 0 and size["steps_max"] == 200000
-    assert size["node_steps"] == 2 * size["nodes_max"] * 200000
+    # the steady solver's steps: solver.max_newton_steps (not the relaxation's max_iterations)
+    assert size["runs"] == 2 and size["nodes_max"] > 0 and size["steps_max"] == 2000
+    assert size["node_steps"] == 2 * size["nodes_max"] * 2000
     assert describe_size(size).startswith("2 runs x ")
 
 

@@ -168,9 +168,10 @@ def test_every_value_of_the_resolved_scene_changes_the_reuse_hash():
             assert not reusable(job, summary), path
             changed += 1
             break
-    # 146 of 159: the rest cannot change alone (an empty list or None needing a structure, a
-    # key another one rules, such as the fixed collar)
-    assert len(leaves) > 150 and changed > 0.9 * len(leaves), (changed, len(leaves))
+    # 134 of 148 (the steady solver's own keys): the rest cannot change alone (an empty list
+    # or None needing a structure, a key another one rules, such as the fixed collar, or
+    # solver.kind beside the steady solver's keys)
+    assert len(leaves) > 140 and changed > 0.9 * len(leaves), (changed, len(leaves))
 
 
 def _finish_all(jobs: list[Job]) -> None:
@@ -203,8 +204,8 @@ def test_reuse_needs_the_same_resolved_scene_and_the_same_code(tmp_path, monkeyp
     base.write_text(original.replace("weight_in_water_N: 5.35", "weight_in_water_N: 5.36"))
     assert _todo(sweep, out) == [0, 1, 2]
     base.write_text(original)
-    assert _todo(_sweep(tmp_path, base, [0.2, 0.3, 0.4], "      solver.volume_tol: 2.0e-6\n",
-                         "set.yaml"),
+    assert _todo(_sweep(tmp_path, base, [0.2, 0.3, 0.4],
+                        "      solver.displacement_tol_m: 2.0e-6\n", "set.yaml"),
                   out) == [0, 1, 2]
     assert _todo(sweep, out, ["water.density_kg_m3=1026"]) == [0, 1, 2]
     # one run's folder holding a result of another scene (the file edited while it ran)

@@ -111,7 +111,7 @@ def _transient(make_scene, kind, dt, t_end):
 def _run(system, scene):
     from taichi_cage.solvers import Monitor, make_solver
 
-    return make_solver(scene.solver.kind).run(system, scene, Monitor(system, scene, quiet=True))
+    return make_solver(scene.solver).run(system, Monitor(system, scene, quiet=True))
 
 
 def test_neutral_particle_follows_the_wave_orbit(make_scene):
@@ -290,7 +290,8 @@ def test_cage_in_regular_waves_responds_at_the_wave_period(tmp_path):
     out = tmp_path / "waves"
     sets = ["cage.meshes_around=12", "cage.meshes_deep=4", "cage.bottom_meshes_radial=3",
             "solver.kind=rk4", "solver.dt_s=2e-4", "solver.t_end_s=10", "solver.ramp_s=1",
-            "solver.check_interval=125", "water.depth_m=2.0", "waves.kind=regular",
+            "solver.check_interval=125", "solver.shielding_interval=1000",
+            "water.depth_m=2.0", "waves.kind=regular",
             "waves.height_m=0.1", "waves.period_s=1.0", "output.snapshots=0"]
     root = __import__("pathlib").Path(__file__).resolve().parents[1]
     rc = main(["run", str(root / "scenes" / "model_cage.yaml"), "--out", str(out), "--quiet",

@@ -101,7 +101,7 @@ def test_sexagesimal_in_a_scene_file_is_refused(capsys, tmp_path, no_taichi):
 # --- booleans are not numbers -------------------------------------------------------------
 
 @pytest.mark.parametrize("item,key,why", [
-    ("solver.check_interval=true", "solver.check_interval", ">= 1"),
+    ("solver.max_newton_steps=true", "solver.max_newton_steps", ">= 1"),
     ("current.speed_m_s=true", "current.speed_m_s", "<= 5"),
     ("water.depth_m=false", "water.depth_m", "> 0"),
     ("cage.meshes_around=true", "cage.meshes_around", ">= 3"),

@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import math
 
+from ..solvers.registry import solver_kind
+
 #: host memory per node of the model arrays and the system's fields (positions, velocities,
 #: RK4 stages, forces, springs and their adjacency; ~2.5 springs a node): an upper estimate
 BYTES_PER_NODE = 3000
@@ -65,16 +67,8 @@ def _mooring_nodes(scene) -> int:
 
 
 def estimated_steps(scene) -> float:
-    """Time steps (transient, plus the steady start's iterations) or iterations (steady)."""
-    s = scene.solver
-    if s.kind == "steady":
-        return float(s.max_newton_steps)
-    if s.kind == "relaxation":
-        return float(s.max_iterations)
-    steps = s.t_end_s / s.dt_s
-    if s.start_from == "steady":
-        steps += s.max_iterations
-    return steps
+    """Time steps (transient, plus the steady start's Newton steps) or iterations (steady)."""
+    return solver_kind(scene.solver.kind).estimated_steps(scene.solver)
 
 
 #: time-series row of a run (solvers.monitor): Python dict bytes a column and the CSV bytes a
@@ -82,17 +76,10 @@ def estimated_steps(scene) -> float:
 #: 75-90 characters of timeseries.csv)
 ROW_BYTES_PER_COLUMN = 90
 CSV_BYTES_PER_COLUMN = 16
-#: Newton steps between time-series rows (solvers.newton.SAMPLE_EVERY)
-NEWTON_SAMPLE_EVERY = 10
-
-
 def timeseries_rows(scene) -> float:
     """Rows the monitor keeps in memory (and writes to timeseries.csv): one every
     ``check_interval`` steps or iterations (Newton: every ten steps, per balance)."""
-    s = scene.solver
-    if s.kind == "steady":  # solvers.newton.SAMPLE_EVERY (not imported: it loads Taichi)
-        return s.max_newton_steps * (s.shielding_refreshes + 1) / NEWTON_SAMPLE_EVERY
-    return estimated_steps(scene) / s.check_interval
+    return solver_kind(scene.solver.kind).timeseries_rows(scene.solver)
 
 
 def timeseries_columns(scene) -> int:
@@ -140,8 +127,7 @@ def size_problem(scene) -> str | None:
                 "on purpose)")
     steps = estimated_steps(scene)
     if steps > lim.max_steps:
-        key = {"steady": "solver.max_newton_steps", "relaxation": "solver.max_iterations"}.get(
-            scene.solver.kind, "solver.t_end_s/solver.dt_s")
+        key = solver_kind(scene.solver.kind).steps_key
         return (f"{key}: {steps:.3g} steps, above limits.max_steps = {lim.max_steps:.3g} "
                 "(raise it to run this on purpose)")
     problem = timeseries_problem(scene)
@@ -238,21 +224,18 @@ def stable_dt(model, scene) -> float:
     return stable_time_step(model, physics_options(scene))
 
 
-def max_dt(model, scene) -> float:
-    """The explicit solver's limit: :func:`stable_dt` × RK4's stability ratio for ``rk4``."""
-    from ..physics.stiffness import RK4_STABILITY_RATIO
-
-    ratio = RK4_STABILITY_RATIO if scene.solver.kind == "rk4" else 1.0
-    return ratio * stable_dt(model, scene)
+def max_dt(model, scene) -> float | None:
+    """The solver's largest stable step (:func:`stable_dt` × its scheme's stability ratio),
+    None for a solver without one (steady, implicit)."""
+    entry = solver_kind(scene.solver.kind)
+    return entry.max_dt(stable_dt(model, scene)) if entry.step_limited else None
 
 
 def time_step_problem(model, scene) -> str | None:
     """The one line ``run`` would fail with for an unstable ``solver.dt_s``, or None."""
-    from ..scene.schema import TRANSIENT_KINDS
-
-    if scene.solver.kind not in TRANSIENT_KINDS or scene.solver.kind == "implicit":
-        return None  # the implicit scheme is unconditionally stable
     limit = max_dt(model, scene)
+    if limit is None:
+        return None  # no step limit: steady, or the unconditionally stable implicit scheme
     dt = scene.solver.dt_s
     if dt > limit:
         return (f"solver.dt_s: {dt:g} s is above the stability limit {limit:.3g} s of the "

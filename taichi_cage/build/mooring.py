@@ -1,5 +1,6 @@
 """Mooring lines, anchors, fairleads, bridles, buoys, clump weights and a floating body
-(numpy only; the ``moorings:`` scene section).
+(numpy only; the ``moorings:`` scene section): the line types' material catalogue and the
+builder. What a state says of the lines is :mod:`taichi_cage.output.mooring_results`.
 
 A line is ``segments`` equal massless springs between lumped masses (000 §2.1, as
 :func:`taichi_cage.build.primitives.chain`; the lumped-mass line model of MoorDyn, Hall &
@@ -72,12 +73,6 @@ CHAIN_GRADE_FACTOR_KN = {"R3": 0.0223, "R3S": 0.0249, "R4": 0.0274, "R4S": 0.030
 ROPE_BREAKING_STRAIN = 0.20
 #: end-to-end distances below this are a zero-length line (fairlead on its anchor)
 ZERO_CHORD_M = 1e-3
-#: an anchor on the seabed is "lifted" when the line pulls it up by more than this fraction
-#: of the horizontal pull (about 1.1°) and at least UPLIFT_MIN_N: drag anchors take no
-#: vertical load (DNV-RP-E301, fluke anchors: designed for a horizontal pull, the line lying
-#: on the seabed at the anchor)
-UPLIFT_FRACTION = 0.02
-UPLIFT_MIN_N = 1.0
 
 
 def chain_mbl_N(diameter_m: float, grade: str = "R3") -> float:
@@ -320,7 +315,8 @@ def _add_body(b: ModelBuilder, scene: Scene) -> int | None:
 
 def build_moorings(scene: Scene, b: ModelBuilder) -> None:
     """Add the body and every line of ``scene.moorings`` to ``b``; the line ends, springs and
-    weights go into ``b.info['moorings']`` for the tension outputs (:func:`end_tensions`)."""
+    weights go into ``b.info["moorings"]`` for the tension outputs
+    (:func:`taichi_cage.output.mooring_results.end_tensions`)."""
     m = scene.moorings
     rho, g = scene.water.density_kg_m3, scene.water.gravity_m_s2
     bed_z = -scene.water.depth_m if scene.water.depth_m is not None else None
@@ -397,136 +393,4 @@ def build_moorings(scene: Scene, b: ModelBuilder) -> None:
     b.info["moorings"] = info
 
 
-def _spring_tension(model, x, s: int, slack: float) -> tuple[float, np.ndarray]:
-    i, j = model.springs[s]
-    d = x[j] - x[i]
-    length = float(np.linalg.norm(d))
-    eps = length / model.rest_length_m[s] - 1.0
-    t = model.axial_stiffness_N[s] * eps + model.quadratic_stiffness_N[s] * eps * max(eps, 0.0)
-    if eps < 0 and model.tension_only[s]:
-        t *= slack
-    return t, d / max(length, 1e-300)
-
-
-def _end_force(model, x, s: int, end: int, other: int, half_weight: float, slack: float):
-    """Pull of the line on its end node ``end``: the end segment's tension towards ``other``
-    plus the half segment's weight in water lumped on that node (the line's tension at its
-    very end, not at the segment's middle)."""
-    t, _ = _spring_tension(model, x, s, slack)
-    e = x[other] - x[end]
-    e = e / max(np.linalg.norm(e), 1e-300)
-    return t * e - np.array([0.0, 0.0, half_weight])
-
-
-def end_tensions(model, x: np.ndarray, slack: float = 0.0) -> dict:
-    """Fairlead and anchor tension of every line (and bridle leg) at positions ``x``:
-    ``{"fairlead_tension_<name>_N": ..., "anchor_tension_<name>_N": ...,
-    "leg_tension_<name>_<j>_N": ...}``. On a seabed anchor the grounded segment's weight is
-    carried by the seabed, so the anchor sees no downward pull from it."""
-    out = {}
-    for ln in model.info.get("moorings", []):
-        f = _end_force(model, x, ln["top_spring"], ln["top"], ln["top_below"],
-                       ln["half_weight_N"], slack)
-        out[f"fairlead_tension_{ln['name']}_N"] = float(np.linalg.norm(f))
-        t, _ = _spring_tension(model, x, ln["anchor_spring"], slack)
-        e = x[ln["anchor_next"]] - x[ln["anchor"]]
-        fa = t * e / max(np.linalg.norm(e), 1e-300)
-        fa[2] -= ln["half_weight_N"]
-        if ln["anchor_on_seabed"]:
-            fa[2] = max(fa[2], 0.0)
-        out[f"anchor_tension_{ln['name']}_N"] = float(np.linalg.norm(fa))
-        for j, leg in enumerate(ln["legs"]):
-            fl = _end_force(model, x, leg["spring"], leg["top"], leg["below"],
-                            leg["half_weight_N"], slack)
-            out[f"leg_tension_{ln['name']}_{j}_N"] = float(np.linalg.norm(fl))
-    return out
-
-
-def anchor_uplifts(model, x: np.ndarray, slack: float = 0.0) -> dict:
-    """Vertical pull of every seabed anchor's line on it at positions ``x``, upward positive
-    and 0 when the line lies on the seabed there: ``{"anchor_uplift_<name>_N": ...}``."""
-    out = {}
-    for ln in model.info.get("moorings", []):
-        if not ln["anchor_on_seabed"]:
-            continue
-        t, _ = _spring_tension(model, x, ln["anchor_spring"], slack)
-        e = x[ln["anchor_next"]] - x[ln["anchor"]]
-        fa = t * e / max(np.linalg.norm(e), 1e-300)
-        lift = float(fa[2] - ln["half_weight_N"])
-        horizontal = float(np.hypot(fa[0], fa[1]))
-        lifted = lift > max(UPLIFT_FRACTION * horizontal, UPLIFT_MIN_N)
-        out[f"anchor_uplift_{ln['name']}_N"] = lift if lifted else 0.0
-    return out
-
-
-def _tensions(model, x: np.ndarray, slack: float) -> np.ndarray:
-    """Axial force of every spring (as ``solvers.base.spring_tensions``, numpy only)."""
-    if not model.n_springs:
-        return np.zeros(0)
-    d = x[model.springs[:, 1]] - x[model.springs[:, 0]]
-    eps = np.linalg.norm(d, axis=1) / model.rest_length_m - 1.0
-    t = model.axial_stiffness_N * eps + model.quadratic_stiffness_N * eps * np.maximum(eps, 0)
-    return np.where(model.tension_only & (eps < 0), t * slack, t)
-
-
-def _strength(tension: float, mbl: float | None) -> dict:
-    out = {"max_tension_N": tension, "mbl_N": mbl}
-    if mbl is not None:
-        out["utilisation"] = tension / mbl
-        out["safety_factor"] = mbl / tension if tension > 0 else None
-    return out
-
-
-def line_strength(model, x: np.ndarray, slack: float = 0.0,
-                  series_max: dict | None = None) -> dict:
-    """Per line (and bridle leg ``<name>_leg<j>``): the largest tension — over the line's
-    segments at ``x`` and the largest end tension of ``series_max`` (time-series maxima,
-    keys as :func:`end_tensions`) — its MBL, utilisation (tension / MBL) and safety factor
-    (MBL / tension); no utilisation where the line type has no MBL."""
-    tensions = _tensions(model, x, slack)
-    ends = end_tensions(model, x, slack)
-    series_max = series_max or {}
-    out = {}
-    for ln in model.info.get("moorings", []):
-        name = ln["name"]
-        keys = [f"fairlead_tension_{name}_N", f"anchor_tension_{name}_N"]
-        t = max([float(tensions[ln["springs"]].max())]
-                + [ends[k] for k in keys] + [series_max[k] for k in keys if k in series_max])
-        out[name] = _strength(t, ln["mbl_N"])
-        for j, leg in enumerate(ln["legs"]):
-            key = f"leg_tension_{name}_{j}_N"
-            t = max([float(tensions[leg["springs"]].max()), ends[key]]
-                    + ([series_max[key]] if key in series_max else []))
-            out[f"{name}_leg{j}"] = _strength(t, leg["mbl_N"])
-    return out
-
-
-def strength_warnings(strength: dict, safety_factor: float) -> list[str]:
-    """One line for each line above its MBL or below the chosen safety factor."""
-    out = []
-    for name, s in strength.items():
-        if s.get("utilisation") is None:
-            continue
-        if s["utilisation"] > 1.0:
-            out.append(f"line {name}: largest tension {s['max_tension_N']:.4g} N exceeds its "
-                       f"minimum breaking load {s['mbl_N']:.4g} N (utilisation "
-                       f"{s['utilisation']:.3g})")
-        elif s["safety_factor"] is not None and s["safety_factor"] < safety_factor:
-            out.append(f"line {name}: safety factor {s['safety_factor']:.3g} (MBL "
-                       f"{s['mbl_N']:.4g} N / largest tension {s['max_tension_N']:.4g} N) is "
-                       f"below moorings.safety_factor = {safety_factor:g}")
-    return out
-
-
-def body_columns(model, x: np.ndarray) -> dict:
-    """Position of the floating body (surge, sway, heave read from it)."""
-    nodes = model.node_sets.get("moorings.body")
-    if nodes is None:
-        return {}
-    p = x[int(nodes[0])]
-    return {"body_x_m": float(p[0]), "body_y_m": float(p[1]), "body_z_m": float(p[2])}
-
-
-__all__ = ["build_moorings", "line_properties", "end_tensions", "body_columns",
-           "anchor_position", "anchor_uplifts", "line_strength", "strength_warnings",
-           "chain_mbl_N"]
+__all__ = ["build_moorings", "line_properties", "anchor_position", "chain_mbl_N"]

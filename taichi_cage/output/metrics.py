@@ -1,7 +1,7 @@
 """What a deformed state and a run's time series say, as numbers: the collar's rigid-body
-motions and freeboard, depths of the nets' edges and the bottom centre, the moorings' line
-tensions, strength and anchor uplift, and the statistics of a transient's series (numpy
-only; :mod:`taichi_cage.run` writes them into ``summary.json``)."""
+motions and freeboard, depths of the nets' edges and the bottom centre, and the statistics of
+a transient's series (numpy only; :mod:`taichi_cage.run` writes them into ``summary.json``).
+The mooring lines' results are :mod:`.mooring_results`."""
 
 from __future__ import annotations
 
@@ -104,42 +104,6 @@ def metrics(model, x: np.ndarray, scene: Scene) -> dict:
     if "cage_net.lower_edge" in sets:
         edge = x[sets["cage_net.lower_edge"]]
         out["cage_lower_edge_depth_min_m"] = float(-edge[:, 2].max())
-    return out
-
-
-def mooring_summary(model, x: np.ndarray, rows: list[dict], slack: float,
-                    discard_s: float | None, statistics: bool = True) -> dict:
-    """Per line: the final fairlead/anchor tension and, with ``statistics``, their max and
-    mean over the sampled rows (transients: after ``discard_s``, the ramp-up; a steady run's
-    rows are the relaxation's iterations, so only when asked); the body's final position;
-    ``strength``: every line's largest tension (the final state's segments and, for
-    transients, the time series' maxima), MBL, utilisation and safety factor; ``anchor_uplift_N``
-    of every seabed anchor (largest over the kept rows, or final)."""
-    from ..build.mooring import anchor_uplifts, body_columns, end_tensions, line_strength
-
-    final = end_tensions(model, x, slack)
-    kept = rows if discard_s is None else [r for r in rows if r.get("time_s", 0.0) > discard_s]
-    lines: dict = {}
-    series_max: dict = {}
-    for key, value in final.items():
-        kind, _, rest = key.partition("_tension_")
-        name = rest[:-2]  # strip "_N"
-        series = np.array([r[key] for r in kept if key in r], float)
-        entry = lines.setdefault(name, {})
-        entry[f"{kind}_tension_N"] = value
-        if len(series) and discard_s is not None:
-            series_max[key] = float(series.max())
-        if len(series) and statistics:
-            entry[f"{kind}_tension_max_N"] = float(series.max())
-            entry[f"{kind}_tension_mean_N"] = float(series.mean())
-    uplift = anchor_uplifts(model, x, slack)
-    for key in list(uplift):
-        if discard_s is not None:
-            uplift[key] = max([uplift[key]] + [r[key] for r in kept if key in r])
-    out = {"lines": lines, **body_columns(model, x),
-           "strength": line_strength(model, x, slack, series_max)}
-    if uplift:
-        out["anchor_uplift_N"] = {k[len("anchor_uplift_"):-2]: v for k, v in uplift.items()}
     return out
 
 

@@ -14,12 +14,16 @@ import yaml
 from pydantic import ValidationError
 
 from .errors import SceneError
+from .run_schema import TransientOptions, retarget_solver, solver_error, untagged
 from .schema import Scene
 from .yaml_input import YamlRefused, load_file, parse_text
 
 
 def _describe(err: dict) -> str:
-    loc = ".".join(str(p) for p in err["loc"]) or "<scene>"
+    line = solver_error(err)
+    if line:
+        return line
+    loc = ".".join(str(p) for p in untagged(err["loc"])) or "<scene>"
     msg = err["msg"]
     ctx = err.get("ctx") or {}
     if err["type"] == "extra_forbidden":
@@ -191,7 +195,7 @@ def _wave_check(scene: Scene) -> str | None:
         return None
     if scene.water.depth_m is None:
         return f"waves.kind: {w.kind} waves need water.depth_m (finite-depth kinematics)"
-    if scene.solver.kind in ("steady", "relaxation"):
+    if not isinstance(scene.solver, TransientOptions):
         return (f"waves.kind: {w.kind} waves need a transient solver (solver.kind: rk4, "
                 "symplectic_euler or implicit); the steady solver finds the current's equilibrium")
     if w.kind == "regular" and w.height_m <= 0:
@@ -330,12 +334,16 @@ def parse_value(text: str, name: str = "--set value") -> Any:
 def apply_overrides(data: dict, overrides: list[str] | None) -> dict:
     """Return a copy of ``data`` with each ``dotted.key=value`` applied (value parsed as YAML)."""
     data = copy.deepcopy(data) if data else {}
+    before = copy.deepcopy(data.get("solver"))
+    given = set()
     for item in overrides or []:
         if "=" not in item:
             raise SceneError(f"--set {item!r}: expected dotted.key=value")
         key, text = item.split("=", 1)
         assign(data, key, parse_value(text, f"--set {key}"), where=f"--set {item!r}",
                name=f"--set {key}")
+        given.add(key.strip())
+    retarget_solver(before, data, given)  # a new solver.kind: the file's other keys left out
     return data
 
 

@@ -68,6 +68,8 @@ def _models_in(annotation) -> list[tuple[str, type[BaseModel]]]:
     ('.<name>', M) for dict[str, M]."""
     origin = typing.get_origin(annotation)
     args = typing.get_args(annotation)
+    if origin is typing.Annotated:  # a member of a discriminated union (its tag)
+        return _models_in(args[0])
     if isinstance(annotation, type) and issubclass(annotation, BaseModel):
         return [("", annotation)]
     if origin in (typing.Union, types.UnionType):
@@ -134,14 +136,15 @@ def _rows(model: type[BaseModel], prefix: str, notes: dict, out: list[str],
     for name, info in model.model_fields.items():
         key = f"{prefix}{name}"
         nested = _models_in(info.annotation)
+        union = len(nested) > 1 and all(suffix == "" for suffix, _ in nested)
         if nested and info.default is not None or nested and info.default_factory:
             for suffix, sub in nested:
                 sections.append((f"{key}{suffix}", sub, _default(info) if suffix == ".<i>"
-                                 else ""))
+                                 else "", _tag(sub) if union else ""))
             continue
         if nested:  # an optional nested model, None by default
             for suffix, sub in nested:
-                sections.append((f"{key}{suffix}", sub, "`null` (left out)"))
+                sections.append((f"{key}{suffix}", sub, "`null` (left out)", ""))
             continue
         note = notes.get((model.__name__, name), "")
         if not note:
@@ -151,6 +154,12 @@ def _rows(model: type[BaseModel], prefix: str, notes: dict, out: list[str],
                     break
         out.append(f"| `{key}` | {_type(info.annotation)} | {_default(info)} | "
                    f"{_range(info)} | {note.replace('|', '/').replace('``', '`')} |")
+
+
+def _tag(model: type[BaseModel]) -> str:
+    """A union member's heading: the value of its ``kind`` (the union's discriminator)."""
+    values = typing.get_args(model.model_fields["kind"].annotation)
+    return f" with `kind: {' | '.join(values)}`"
 
 
 def render() -> str:
@@ -173,13 +182,13 @@ def render() -> str:
         "",
     ]
     body: list[str] = []
-    queue: list = [("", schema.Scene, "")]
+    queue: list = [("", schema.Scene, "", "")]
     while queue:
-        key, model, default = queue.pop(0)
+        key, model, default, tag = queue.pop(0)
         rows: list[str] = []
         sections: list = []
         _rows(model, f"{key}." if key else "", notes, rows, sections)
-        title = f"`{key}`" if key else "Top level"
+        title = (f"`{key}`" if key else "Top level") + tag
         body.append(f"## {title}")
         body.append("")
         doc = _doc(model) if model is not schema.Scene else ""
@@ -191,7 +200,7 @@ def render() -> str:
             body += ["| key | type | default | allowed | meaning |", "|---|---|---|---|---|"]
             body += rows
             body.append("")
-        sub = [f"`{k}`" for k, _, _ in sections]
+        sub = list(dict.fromkeys(f"`{k}`" for k, _, _, _ in sections))
         if sub:
             body += ["Sections: " + ", ".join(sub) + ".", ""]
         queue[0:0] = sections

@@ -1,81 +1,34 @@
 """Scene keys of a run rather than of the structure: the solver, the outputs and the sanity
-limits (re-exported by :mod:`taichi_cage.scene.schema`)."""
+limits (re-exported by :mod:`taichi_cage.scene.schema`).
+
+``solver`` is one model per ``solver.kind`` (a union discriminated on the kind), each with
+only the keys its solver reads; a key of another kind is refused with one line naming the
+kind it belongs to (:func:`solver_error`). A kind set by an override (``--set solver.kind``,
+a sweep's ``set``/``vary``, ``taichi_cage.with_values``) replaces the scene's solver: its keys
+that the new kind does not have are left out (:func:`retarget_solver`); keys the override
+itself gives are checked against the new kind.
+"""
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal
 
-from pydantic import Field, field_validator
+from pydantic import Discriminator, Field, Tag, field_validator
 
 from .strict import Strict
 
-#: solver kinds whose clock is physical time (the others solve for the current's steady state)
-TRANSIENT_KINDS = ("rk4", "symplectic_euler", "implicit")
 #: the implicit solver's default time step: this fraction of the wave period (regular waves;
 #: the peak period of an irregular sea), or IMPLICIT_DT_S without waves
 IMPLICIT_DT_PERIOD_FRACTION = 0.01
 IMPLICIT_DT_S = 0.01
 
 
-class Solver(Strict):
+class SolverOptions(Strict):
+    """Keys of every solver kind."""
+
     #: steady: the current's equilibrium (relaxation: FIRE dynamic relaxation); rk4 and
     #: symplectic_euler: explicit transients; implicit: generalized-α transient
-    kind: Literal["steady", "relaxation", "rk4", "symplectic_euler", "implicit"] = "steady"
-    #: transient time step (002 uses RK4 with 5e-5 s); steady solver ignores it. Implicit
-    #: runs without the key take 1/100 of the wave period (Scene._implicit_dt)
-    dt_s: float = Field(5e-5, gt=0, lt=1.0)
-    #: implicit: generalized-α's spectral radius at infinite frequency ρ∞ (1: no numerical
-    #: dissipation; 0, the default: the unresolved modes — twines' and lines' axial ones —
-    #: annihilated in one step; docs/physics.md §13.8)
-    spectral_radius: float = Field(0.0, ge=0, le=1)
-    #: implicit: a step's Newton iterations stop when every free node's residual is below
-    #: this fraction of its load scale (weight, buoyancy, fluid load, inertia, spring tensions)
-    step_rtol: float = Field(1e-3, gt=0, lt=1)
-    t_end_s: float = Field(60.0, gt=0, lt=1e6)
-    #: seconds over which the current ramps up in transient runs (avoids an impulsive start)
-    ramp_s: float = Field(5.0, ge=0, lt=1e5)
-    #: transients: start from the undeformed structure (``rest``: current and waves ramp up
-    #: together) or from the steady state in the current (``steady``: solved first with the
-    #: steady solver's settings; then only the waves ramp up over ramp_s)
-    start_from: Literal["rest", "steady"] = "rest"
-    #: steady state (dynamic relaxation): stop when the largest out-of-balance force on a free
-    #: node is below residual_tol_N and the volume changed by less than volume_tol (relative)
-    #: over the last check interval
-    residual_tol_N: float = Field(1.0, gt=0, lt=1e6)
-    volume_tol: float = Field(1e-5, gt=0, lt=1)
-    max_iterations: int = Field(200000, ge=10, le=100_000_000)
-    #: iterations between convergence checks (relaxation: at most max_iterations) or steps
-    #: between time-series rows (transients)
-    check_interval: int = Field(500, ge=1, le=1_000_000)
-    #: how often the shielding factors are recomputed from the deformed geometry (iterations or
-    #: steps)
-    shielding_interval: int = Field(2000, ge=1, le=10_000_000)
-    #: steady solver: water damping of the relaxation's pseudo motion, as this multiple of the
-    #: drag's sensitivity to velocity (see solvers.relaxation.FireIntegrator.reset; numerical,
-    #: the balance does not depend on it). With 100 the coarse egg-net case at 0.3 m/s
-    #: converges, with 0 its streaming egg net flutters; 1000 overdamps (creeps)
-    relax_drag_velocity_scale: float = Field(100.0, ge=0, le=1e5)
-    #: steady (Newton) solver, docs/physics.md §13.7: stop when every free node's residual
-    #: force is below residual_rtol × its own load scale (weight + buoyancy + drag) and the
-    #: largest node displacement of the last step below displacement_tol_m; ``absolute``: the
-    #: largest residual below residual_tol_N instead of the relative test
-    stop: Literal["relative", "absolute"] = "relative"
-    residual_rtol: float = Field(1e-6, gt=0, lt=1)
-    displacement_tol_m: float = Field(1e-6, gt=0, lt=1)
-    max_newton_steps: int = Field(2000, ge=1, le=1_000_000)
-    #: pseudo-transient continuation (backward Euler on the physical masses and the water's
-    #: drag damping, one Newton step per pseudo step; Kelley & Keyes 1998): first step, growth
-    #: after a step that lowered the residual, largest step [s]
-    pseudo_dt_initial_s: float = Field(0.05, gt=0, lt=1e6)
-    pseudo_dt_growth: float = Field(1.6, gt=1, le=10)
-    pseudo_dt_max_s: float = Field(1000.0, gt=0, le=1e9)
-    #: steady (Newton): balances solved again with the shielding factors of the previous
-    #: balanced shape (the first uses the initial shape's)
-    shielding_refreshes: int = Field(3, ge=0, le=100)
-    #: steady (Newton), nets in contact: a step rejected for a rise on a few contact nodes
-    #: is solved again once with the pairs it drove into the penalty layer on their law's
-    #: secant over the trial, before Δτ is halved (docs/physics.md §13.7)
-    contact_secant: bool = False
+    kind: str
     #: slack-spring regularisation: compressed netting/rope keeps this fraction of its axial
     #: stiffness (0 = pure tension-only); 1e-5 moves the 002 volume ratios by < 0.1 pp
     slack_stiffness_fraction: float = Field(1e-5, ge=0, le=1)
@@ -84,21 +37,207 @@ class Solver(Strict):
     #: 1e-9 in docs/validation.md's round-off study
     initial_perturbation: float = Field(0.0, ge=0, le=1e-3)
     perturbation_seed: int = Field(0, ge=0, le=2**32 - 1)
+    threads: int | None = Field(None, ge=1, le=256)
+
+
+class SteadyOptions(SolverOptions):
+    """``kind: steady``: the current's equilibrium by Newton's method with pseudo-transient
+    continuation (docs/physics.md §13.7)."""
+
+    kind: Literal["steady"] = "steady"
+    #: stop when every free node's residual force is below residual_rtol × its own load
+    #: scale (weight + buoyancy + drag) and the largest node displacement of the last step
+    #: below displacement_tol_m; ``absolute``: the largest residual below residual_tol_N
+    #: instead of the relative test
+    stop: Literal["relative", "absolute"] = "relative"
+    residual_rtol: float = Field(1e-6, gt=0, lt=1)
+    displacement_tol_m: float = Field(1e-6, gt=0, lt=1)
+    #: the largest out-of-balance force on a free node of a balance (``stop: absolute``)
+    residual_tol_N: float = Field(1.0, gt=0, lt=1e6)
+    max_newton_steps: int = Field(2000, ge=1, le=1_000_000)
+    #: pseudo-transient continuation (backward Euler on the physical masses and the water's
+    #: drag damping, one Newton step per pseudo step; Kelley & Keyes 1998): first step, growth
+    #: after a step that lowered the residual, largest step [s]
+    pseudo_dt_initial_s: float = Field(0.05, gt=0, lt=1e6)
+    pseudo_dt_growth: float = Field(1.6, gt=1, le=10)
+    pseudo_dt_max_s: float = Field(1000.0, gt=0, le=1e9)
+    #: advanced: the solve gives up when rejected steps have halved the pseudo step below
+    #: this [s]
+    pseudo_dt_min_s: float = Field(1e-8, gt=0, lt=1)
+    #: balances solved again with the shielding factors of the previous balanced shape (the
+    #: first uses the initial shape's)
+    shielding_refreshes: int = Field(3, ge=0, le=100)
+    #: nets in contact: a step rejected for a rise on a few contact nodes is solved again
+    #: once with the pairs it drove into the penalty layer on their law's secant over the
+    #: trial, before Δτ is halved (docs/physics.md §13.7)
+    contact_secant: bool = False
+
+
+class RelaxationOptions(SolverOptions):
+    """``kind: relaxation``: the current's equilibrium by dynamic relaxation (FIRE)."""
+
+    kind: Literal["relaxation"] = "relaxation"
+    #: stop when the largest out-of-balance force on a free node is below residual_tol_N and
+    #: the volume changed by less than volume_tol (relative) over the last check interval
+    residual_tol_N: float = Field(1.0, gt=0, lt=1e6)
+    volume_tol: float = Field(1e-5, gt=0, lt=1)
+    max_iterations: int = Field(200000, ge=10, le=100_000_000)
+    #: iterations between convergence checks (and time-series rows), at most max_iterations
+    check_interval: int = Field(500, ge=1, le=1_000_000)
+    #: iterations between recomputations of the shielding factors from the deformed geometry
+    shielding_interval: int = Field(2000, ge=1, le=10_000_000)
+    #: water damping of the relaxation's pseudo motion, as this multiple of the drag's
+    #: sensitivity to velocity (see solvers.relaxation.FireIntegrator.reset; numerical, the
+    #: balance does not depend on it). With 100 the coarse egg-net case at 0.3 m/s converges,
+    #: with 0 its streaming egg net flutters; 1000 overdamps (creeps)
+    relax_drag_velocity_scale: float = Field(100.0, ge=0, le=1e5)
+
     @field_validator("check_interval")
     @classmethod
     def _interval_within_iterations(cls, v, info):
         """The relaxation runs whole check intervals: one longer than max_iterations would
         run past the limit it reports."""
         top = info.data.get("max_iterations")
-        if info.data.get("kind") == "relaxation" and top is not None and v > top:
+        if top is not None and v > top:
             raise ValueError(f"must be at most solver.max_iterations = {top} for the "
                              "relaxation (it checks convergence every check_interval "
                              "iterations)")
         return v
 
+
+class TransientOptions(SolverOptions):
+    """Keys of the transient kinds (rk4, symplectic_euler, implicit)."""
+
+    #: time step (002 uses RK4 with 5e-5 s). Implicit runs without the key take 1/100 of the
+    #: wave period (Scene._implicit_dt)
+    dt_s: float = Field(5e-5, gt=0, lt=1.0)
+    t_end_s: float = Field(60.0, gt=0, lt=1e6)
+    #: seconds over which the current ramps up (avoids an impulsive start)
+    ramp_s: float = Field(5.0, ge=0, lt=1e5)
+    #: start from the undeformed structure (``rest``: current and waves ramp up together) or
+    #: from the steady state in the current (``steady``: solved first by the steady solver
+    #: with its default keys; then only the waves ramp up over ramp_s)
+    start_from: Literal["rest", "steady"] = "rest"
+    #: steps between time-series rows (and divergence checks)
+    check_interval: int = Field(500, ge=1, le=1_000_000)
+    #: steps between recomputations of the shielding factors from the deformed geometry
+    shielding_interval: int = Field(2000, ge=1, le=10_000_000)
     #: stop when speeds or displacements exceed these (divergence guard)
     max_speed_m_s: float = Field(50.0, gt=0)
-    threads: int | None = Field(None, ge=1, le=256)
+
+
+class ExplicitOptions(TransientOptions):
+    """Keys of the explicit transients: their time step below the stiffest spring's
+    stability limit."""
+
+
+class RK4Options(ExplicitOptions):
+    """``kind: rk4``: classical Runge-Kutta (002's scheme)."""
+
+    kind: Literal["rk4"] = "rk4"
+
+
+class SymplecticEulerOptions(ExplicitOptions):
+    """``kind: symplectic_euler``: semi-implicit Euler."""
+
+    kind: Literal["symplectic_euler"] = "symplectic_euler"
+
+
+class ImplicitOptions(TransientOptions):
+    """``kind: implicit``: generalized-α transient with Newton iterations in each step
+    (docs/physics.md §13.8)."""
+
+    kind: Literal["implicit"] = "implicit"
+    #: generalized-α's spectral radius at infinite frequency ρ∞ (1: no numerical dissipation;
+    #: 0, the default: the unresolved modes — twines' and lines' axial ones — annihilated in
+    #: one step; docs/physics.md §13.8)
+    spectral_radius: float = Field(0.0, ge=0, le=1)
+    #: a step's Newton iterations stop when every free node's residual is below this fraction
+    #: of its load scale (weight, buoyancy, fluid load, inertia, spring tensions)
+    step_rtol: float = Field(1e-3, gt=0, lt=1)
+    #: advanced: Newton iterations of a step before it is cut in two half steps
+    max_step_iterations: int = Field(12, ge=1, le=1000)
+    #: advanced: a step that does not converge is halved, into at most this many parts, before
+    #: the run stops
+    max_step_cuts: int = Field(64, ge=1, le=2**20)
+
+
+#: each kind's options
+OPTIONS: dict[str, type[SolverOptions]] = {
+    "steady": SteadyOptions, "relaxation": RelaxationOptions, "rk4": RK4Options,
+    "symplectic_euler": SymplecticEulerOptions, "implicit": ImplicitOptions}
+KINDS = tuple(OPTIONS)
+
+
+def _kind_of(value):
+    """The union's tag: the section's ``kind`` (left out: the steady solver's)."""
+    kind = value.get("kind", "steady") if isinstance(value, dict) else \
+        getattr(value, "kind", None)
+    return kind if isinstance(kind, str) else None
+
+
+#: ``solver``: the options of its ``kind``
+Solver = Annotated[Annotated[SteadyOptions, Tag("steady")]
+                   | Annotated[RelaxationOptions, Tag("relaxation")]
+                   | Annotated[RK4Options, Tag("rk4")]
+                   | Annotated[SymplecticEulerOptions, Tag("symplectic_euler")]
+                   | Annotated[ImplicitOptions, Tag("implicit")],
+                   Discriminator(_kind_of)]
+
+
+def kinds_with(key: str) -> list[str]:
+    """The solver kinds that have the option ``key``."""
+    return [k for k, model in OPTIONS.items() if key in model.model_fields]
+
+
+def _kind_list(kinds) -> str:
+    names = [repr(k) for k in kinds]
+    return names[0] if len(names) == 1 else ", ".join(names[:-1]) + " or " + names[-1]
+
+
+def solver_error(err: dict) -> str | None:
+    """One line for a validation error of ``solver`` that pydantic's words would misplace: an
+    unknown kind, or a key of another kind (``solver.spectral_radius: a key of solver.kind
+    implicit, not relaxation``); None for the others (see :func:`untagged`)."""
+    loc = tuple(err.get("loc") or ())
+    if loc[:1] != ("solver",):
+        return None
+    if err["type"] in ("union_tag_invalid", "union_tag_not_found"):
+        got = (err.get("input") or {}).get("kind") if isinstance(err.get("input"), dict) \
+            else err.get("input")
+        return f"solver.kind: Input should be {_kind_list(KINDS)} (got {got!r})"
+    if err["type"] == "extra_forbidden" and len(loc) == 3 and loc[1] in OPTIONS:
+        owners = kinds_with(str(loc[2]))
+        if owners:
+            return (f"solver.{loc[2]}: a key of solver.kind {' or '.join(owners)}, not "
+                    f"{loc[1]}")
+    return None
+
+
+def untagged(loc: tuple) -> tuple:
+    """An error's location without the union's tag (``solver.rk4.dt_s`` → ``solver.dt_s``)."""
+    loc = tuple(loc)
+    if len(loc) >= 2 and loc[0] == "solver" and loc[1] in OPTIONS:
+        return loc[:1] + loc[2:]
+    return loc
+
+
+def retarget_solver(before, data: dict, given: set[str]) -> None:
+    """After overrides were applied to the scene mapping ``data``: where they changed
+    ``solver.kind`` from the kind of ``before`` (the scene's solver section before them),
+    leave out the section's keys that the new kind does not have, except those the
+    overrides ``given`` (their dotted keys) set themselves — the scene's keys were written
+    for its own kind."""
+    solver = data.get("solver")
+    if "solver.kind" not in given or not isinstance(solver, dict):
+        return
+    old = before.get("kind", "steady") if isinstance(before, dict) else "steady"
+    new = solver.get("kind")
+    if new == old or new not in OPTIONS:
+        return
+    keep = OPTIONS[new].model_fields
+    for key in [k for k in solver if k not in keep and f"solver.{k}" not in given]:
+        del solver[key]
 
 
 class Output(Strict):

@@ -25,10 +25,11 @@ from .mooring_schema import (  # noqa: F401  (re-exported: one import path for s
 from .run_schema import (  # noqa: F401
     IMPLICIT_DT_PERIOD_FRACTION,
     IMPLICIT_DT_S,
-    TRANSIENT_KINDS,
+    ImplicitOptions,
     Limits,
     Output,
     Solver,
+    SteadyOptions,
 )
 from .strict import Strict
 from .twine_schema import EggNetTwine, Fouling, Twine  # noqa: F401  (re-exported)
@@ -389,7 +390,7 @@ class Scene(Strict):
     moorings: Moorings = Field(default_factory=Moorings)
     contact: Contact = Field(default_factory=Contact)
     hydrodynamics: Hydrodynamics = Field(default_factory=Hydrodynamics)
-    solver: Solver = Field(default_factory=Solver)
+    solver: Solver = Field(default_factory=SteadyOptions)
     output: Output = Field(default_factory=Output)
     limits: Limits = Field(default_factory=Limits)
 
@@ -398,7 +399,7 @@ class Scene(Strict):
         """An implicit run without ``solver.dt_s`` takes a step chosen for accuracy: 1/100 of
         the wave period (the peak period of an irregular sea), else IMPLICIT_DT_S."""
         s = self.solver
-        if s.kind == "implicit" and "dt_s" not in s.model_fields_set:
+        if isinstance(s, ImplicitOptions) and "dt_s" not in s.model_fields_set:
             w = self.waves
             period = {"regular": w.period_s, "jonswap": w.peak_period_s}.get(w.kind)
             s.dt_s = (IMPLICIT_DT_PERIOD_FRACTION * period if period is not None

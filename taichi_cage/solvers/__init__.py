@@ -1,20 +1,22 @@
-"""Solvers sharing one interface: ``solver.run(sim, scene, monitor) -> SolveResult``."""
+"""Solvers sharing one interface: ``make_solver(scene.solver).run(simulation, monitor) ->
+SolveResult`` (:mod:`.registry`: what other code asks about a kind). The names below are
+imported when first asked for, so the registry is read without loading Taichi."""
 
-from .base import Diverged, SolveResult
-from .explicit import RK4, SymplecticEuler, UnstableTimeStep
-from .implicit import ImplicitSolver
-from .monitor import TRANSIENT_KINDS, Monitor
-from .newton import NewtonSolver
-from .relaxation import RelaxationSolver
+import importlib
 
-SOLVERS = {"steady": NewtonSolver, "relaxation": RelaxationSolver, "rk4": RK4,
-           "symplectic_euler": SymplecticEuler, "implicit": ImplicitSolver}
+from .registry import make_solver
+
+_HOMES = {"Diverged": "base", "SolveResult": "base", "RK4": "explicit",
+          "SymplecticEuler": "explicit", "UnstableTimeStep": "explicit",
+          "ImplicitSolver": "implicit", "Monitor": "monitor", "NewtonSolver": "newton",
+          "RelaxationSolver": "relaxation"}
 
 
-def make_solver(kind: str):
-    return SOLVERS[kind]()
+def __getattr__(name):
+    if name in _HOMES:
+        return getattr(importlib.import_module(f"{__name__}.{_HOMES[name]}"), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 __all__ = ["Diverged", "Monitor", "SolveResult", "RK4", "SymplecticEuler", "ImplicitSolver",
-           "NewtonSolver", "RelaxationSolver", "UnstableTimeStep", "SOLVERS", "TRANSIENT_KINDS",
-           "make_solver"]
+           "NewtonSolver", "RelaxationSolver", "UnstableTimeStep", "make_solver"]

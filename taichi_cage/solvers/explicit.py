@@ -18,9 +18,11 @@ from ..physics import runtime
 from ..physics.forces.flow import ramp_factor, ramp_factor_ti
 from ..physics.shielding import update_shielding
 from ..physics.state import State
-from ..physics.stiffness import RK4_STABILITY_RATIO
+from ..scene.run_schema import SteadyOptions
 from .base import SolveResult
 from .monitor import Monitor
+from .newton import NewtonSolver
+from .registry import solver_kind
 
 #: RK4's stages: (time of the stage as a fraction of dt, fraction of dt to the next stage's
 #: state, weight of the stage's slope, first stage, last stage)
@@ -204,14 +206,16 @@ class RK4Integrator(_KineticEnergy):
 
 class _Transient:
     name = "explicit"
-    stability_ratio = 1.0
     integrator = SymplecticEulerIntegrator
 
-    def max_dt(self, sim) -> float:
-        return self.stability_ratio * sim.stable_dt()
+    def __init__(self, options):
+        self.cfg = options  # the scene's solver section (scene.run_schema.ExplicitOptions)
 
-    def run(self, sim, scene, monitor: Monitor) -> SolveResult:
-        cfg = scene.solver
+    def max_dt(self, sim) -> float:
+        return solver_kind(self.name).max_dt(sim.stable_dt())
+
+    def run(self, sim, monitor: Monitor) -> SolveResult:
+        cfg = self.cfg
         dt = cfg.dt_s
         limit = self.max_dt(sim)
         if dt > limit:
@@ -220,7 +224,7 @@ class _Transient:
                 f"stiffest spring for {self.name}; use solver.dt_s <= {limit:.3g}")
         pre = None
         if cfg.start_from == "steady":
-            pre = steady_start(sim, scene, monitor)
+            pre = steady_start(sim, monitor)
         integ = self.integrator(sim)
         sim.set_current(sim.options.current_m_s)
         sim.flow.waves_on[None] = 1
@@ -254,13 +258,12 @@ class _Transient:
                                   **({"steady_start": pre} if pre else {})})
 
 
-def steady_start(sim, scene, monitor: Monitor) -> dict:
-    """Solve the current's steady state (its own quiet monitor with an iteration clock), then
-    hold the current at full strength so only the waves ramp up."""
-    from . import make_solver
-
-    pre = make_solver("steady").run(sim, scene, Monitor(sim, scene, quiet=True,
-                                                        transient=False))
+def steady_start(sim, monitor: Monitor) -> dict:
+    """Solve the current's steady state (the steady solver with its default keys, its own
+    quiet monitor with an iteration clock), then hold the current at full strength so only
+    the waves ramp up."""
+    pre = NewtonSolver(SteadyOptions()).run(sim, Monitor(sim, monitor.scene, quiet=True,
+                                                         transient=False))
     if not monitor.quiet:
         print(f"steady start: {pre.message}", flush=True)
     sim.state.v.fill(0)
@@ -270,11 +273,9 @@ def steady_start(sim, scene, monitor: Monitor) -> dict:
 
 class SymplecticEuler(_Transient):
     name = "symplectic_euler"
-    stability_ratio = 1.0
     integrator = SymplecticEulerIntegrator
 
 
 class RK4(_Transient):
     name = "rk4"
-    stability_ratio = RK4_STABILITY_RATIO
     integrator = RK4Integrator

@@ -43,7 +43,8 @@ or quartered until it does not raise the residuals' root sum of squares more tha
 (``LINE_SEARCH``). Predictor: the last step's displacement. A step converges when every free
 node's residual is below ``solver.step_rtol`` × its load scale (weight, buoyancy, fluid
 load, inertia force and the tensions of its springs). A step that does not converge in
-``MAX_ITERATIONS`` is retried as two half steps (down to 1/``MAX_CUTS`` of Δt).
+``solver.max_step_iterations`` is retried as two half steps (down to
+1/``solver.max_step_cuts`` of Δt).
 
 Status: exact on smooth problems; on the 001 1:20 cage at Δt = 5 ms the upstream anchor
 tension and collar pitch follow the explicit run within 1 % over its 20 s
@@ -75,10 +76,6 @@ from .monitor import Monitor
 REFACTOR_RATE = 0.5
 #: iterations of a step on reused factors before they are refreshed
 REUSE_ITERATIONS = 4
-#: iterations of a step before it is cut in two
-MAX_ITERATIONS = 12
-#: a step is cut at most into this many parts
-MAX_CUTS = 64
 #: most GMRES products of one Newton iteration (each a force evaluation and an LU solve):
 #: on the 001 1:20 cage 10 left half the iterations' linear solves short of 1e-3 and steps
 #: were cut (35 cuts in 0.5 s); 30 left none. Without the correction (0: the step S⁻¹R
@@ -143,15 +140,14 @@ class SingularStep(Exception):
 class ImplicitSolver:
     name = "implicit"
 
-    def run(self, sim, scene, monitor: Monitor) -> SolveResult:
-        cfg = scene.solver
+    def __init__(self, options):
+        self.cfg = options  # the scene's solver section (scene.run_schema.ImplicitOptions)
+
+    def run(self, sim, monitor: Monitor) -> SolveResult:
+        cfg = self.cfg
         dt = cfg.dt_s
-        pre = None
-        if cfg.start_from == "steady":
-            pre = steady_start(sim, scene, monitor)
-        self.sim, self.cfg = sim, cfg
-        self.ramp_s = cfg.ramp_s
-        self.rtol = cfg.step_rtol
+        pre = steady_start(sim, monitor) if cfg.start_from == "steady" else None
+        self.sim, self.ramp_s, self.rtol = sim, cfg.ramp_s, cfg.step_rtol
         self.am, self.af, self.gamma, self.beta = alpha_parameters(cfg.spectral_radius)
         self.tangent = Tangent(sim)
         model = sim.model
@@ -243,12 +239,12 @@ class ImplicitSolver:
         if out is not None:
             self.steps_done += 1
             return out
-        if 2 ** (depth + 1) > MAX_CUTS:
+        if 2 ** (depth + 1) > self.cfg.max_step_cuts:
             why = ("its step matrix was singular" if self.last_singular else
                    f"largest relative residual {self.last_rel:.3g}")
             raise Diverged(f"implicit step at t = {t:.6g} s did not converge in "
-                           f"{MAX_ITERATIONS} Newton iterations even cut to {dt:.3g} s "
-                           f"({why}); try a smaller solver.dt_s or a smaller "
+                           f"{self.cfg.max_step_iterations} Newton iterations even cut to "
+                           f"{dt:.3g} s ({why}); try a smaller solver.dt_s or a smaller "
                            "solver.spectral_radius")
         self.cuts += 1
         x, v, a = self._advance(x, v, a, t, 0.5 * dt, depth + 1)
@@ -307,7 +303,7 @@ class ImplicitSolver:
         if fresh:
             self._factorise(dt, m, va, ramp)
         prev = math.inf
-        for it in range(1, MAX_ITERATIONS + 1):
+        for it in range(1, self.cfg.max_step_iterations + 1):
             self.last_rel = rel
             if rel <= self.rtol:
                 self.max_iters = max(self.max_iters, it)

@@ -15,8 +15,8 @@ import numpy as np
 from ..components import Component
 from ..physics.forces.flow import ramp_factor
 from ..physics.forces.springs import spring_tensions
-from ..scene.schema import TRANSIENT_KINDS
 from .base import Diverged
+from .registry import is_transient
 
 
 class Monitor:
@@ -29,7 +29,7 @@ class Monitor:
         #: state kept): a sweep's driver asks its runs to stop this way
         self.stop_requested = stop_requested
         self.scene = scene
-        self.transient = (scene.solver.kind in TRANSIENT_KINDS if transient is None
+        self.transient = (is_transient(scene.solver) if transient is None
                           else bool(transient))
         self.rows: list[dict] = []
         self.snapshot_hook = snapshot_hook
@@ -104,9 +104,9 @@ class Monitor:
         scale = 10.0 * max(1.0, float(np.ptp(self.x0, axis=0).max()))
         bad = ~np.isfinite(x).all(axis=1) | ~np.isfinite(v).all(axis=1)
         far = np.linalg.norm(x - self.x0, axis=1) > scale
-        fast = np.linalg.norm(v, axis=1) > self.scene.solver.max_speed_m_s
-        if not self.transient:
-            fast[:] = False  # pseudo-velocities of a steady solve are not speeds
+        # pseudo-velocities of a steady solve are not speeds
+        fast = (np.linalg.norm(v, axis=1) > self.scene.solver.max_speed_m_s if self.transient
+                else np.zeros(len(v), bool))
         worst = bad | far | fast
         if np.any(worst):
             i = int(np.flatnonzero(worst)[0])

@@ -52,6 +52,7 @@ from .base import SolveResult
 from .contact_control import ContactStepControl
 from .linear import FD_STEP, factorise, gmres, low_rank_corrected
 from .monitor import Monitor
+from .registry import NEWTON_SAMPLE_EVERY
 
 #: a pseudo step that raises ‖F‖ more than this factor is cut back along its direction by
 #: these fractions, then, if it still does, undone and Δτ halved
@@ -73,10 +74,8 @@ STRAIN_STEP = 0.03
 #: (one multi-column LU solve, ~0.6 ms a spring on the egg-net cage); beyond, the corrected
 #: matrix is factorised again (~40 ms there, the cost of ~60 columns)
 LOW_RANK_SPRINGS = 40
-#: smallest pseudo step before the solver gives up [s]
-PSEUDO_DT_MIN = 1e-8
-#: steps between time-series samples
-SAMPLE_EVERY = 10
+#: steps between time-series samples (the registry's: it spaces the snapshots too)
+SAMPLE_EVERY = NEWTON_SAMPLE_EVERY
 #: a pseudo-time path whose largest residual has not halved in this many steps starts again
 #: from where it is (v = 0, Δτ back to its first value), checked at the sampled steps. On the
 #: egg-net cage with the recovering wake at 0.5 m/s / 19.6 N the path cycled at 6 N from step
@@ -88,8 +87,11 @@ STALL_STEPS = 500
 class NewtonSolver:
     name = "steady"
 
-    def run(self, sim, scene, monitor: Monitor) -> SolveResult:
-        cfg = scene.solver
+    def __init__(self, options):
+        self.cfg = options  # the scene's solver section (scene.run_schema.SteadyOptions)
+
+    def run(self, sim, monitor: Monitor) -> SolveResult:
+        cfg = self.cfg
         model = sim.model
         sim.set_current(sim.options.current_m_s)
         sim.flow.waves_on[None] = 0  # the steady state is that of the current alone
@@ -211,8 +213,9 @@ class NewtonSolver:
                         continue
                 retried = False
                 self.dtau *= 0.5
-                if self.dtau < PSEUDO_DT_MIN:
-                    return False, (f"pseudo step fell below {PSEUDO_DT_MIN:g} s at Newton "
+                if self.dtau < cfg.pseudo_dt_min_s:
+                    return False, (f"pseudo step fell below solver.pseudo_dt_min_s = "
+                                   f"{cfg.pseudo_dt_min_s:g} s at Newton "
                                    f"step {self.step}")
                 continue
             dx = alpha * dx

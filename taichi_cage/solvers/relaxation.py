@@ -227,8 +227,11 @@ class FireIntegrator:
 class RelaxationSolver:
     name = "relaxation"
 
-    def run(self, sim, scene, monitor: Monitor) -> SolveResult:
-        cfg = scene.solver
+    def __init__(self, options):
+        self.cfg = options  # the scene's solver section (scene.run_schema.RelaxationOptions)
+
+    def run(self, sim, monitor: Monitor) -> SolveResult:
+        cfg = self.cfg
         fire = FireIntegrator(sim)
         sim.set_current(sim.options.current_m_s)
         sim.flow.waves_on[None] = 0  # the steady state is that of the current alone

@@ -97,8 +97,10 @@ def run_title(summary: dict, snap: Snapshot, which: str) -> str:
     elif draw.get("bottom_sinkers"):
         n, w = draw["bottom_sinkers"]
         parts.append(f"sinkers {n} x {w:g} N")
+    from ...solvers.registry import REGISTRY
+
     solver = summary.get("solver")
-    steady = solver in ("steady", "relaxation")
+    steady = solver in REGISTRY and not REGISTRY[solver].transient
     parts.append(("steady, " if steady else f"{solver}, t = {snap.time_s:.2f} s, ") + which
                  if solver else which)
     return ", ".join(parts)
