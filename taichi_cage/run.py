@@ -30,7 +30,7 @@ from .output.metrics import (
 )
 from .scene import Scene
 from .scene.options import physics_options
-from .scene.schema import TRANSIENT_KINDS
+from .solvers.registry import is_transient, make_solver, solver_kind
 
 
 class RunFailed(RuntimeError):
@@ -209,7 +209,7 @@ def simulate(scene: Scene, out_dir: str | Path | None = None, *, quiet: bool = F
     runtime.init(arch=arch, threads=n_threads)
 
     from .physics.system import make_simulation
-    from .solvers import Diverged, UnstableTimeStep, make_solver
+    from .solvers import Diverged, UnstableTimeStep
 
     system = make_simulation(model, options)
     volume_initial = system.volume_m3()
@@ -220,11 +220,11 @@ def simulate(scene: Scene, out_dir: str | Path | None = None, *, quiet: bool = F
     if out is not None:
         _snapshot(model, model.position_m, out / "snapshots" / "initial.vtu", 0.0)
 
-    solver = make_solver(scene.solver.kind)
+    solver = make_solver(scene.solver)
     n_snap = scene.output.snapshots if out is not None else 0
 
     written: list[tuple[int, Path]] = []
-    steady = scene.solver.kind not in TRANSIENT_KINDS
+    steady = not is_transient(scene.solver)
 
     def hook(step, time_s, x):
         if not steady and len(written) >= n_snap:
@@ -253,7 +253,7 @@ def simulate(scene: Scene, out_dir: str | Path | None = None, *, quiet: bool = F
     failure = None
     interrupted = False
     try:
-        result = solver.run(system, scene, monitor)
+        result = solver.run(system, monitor)
     except (Diverged, UnstableTimeStep) as exc:
         failure = str(exc)
         result = None
@@ -360,16 +360,7 @@ def make_monitor(system, scene, **kwargs):
 def _snapshot_spacing(scene: Scene, n_snap: int) -> float:
     if n_snap <= 0:
         return math.inf
-    if scene.solver.kind == "steady":
-        # Newton steps: the first snapshots one sample apart, then thinned and spaced further
-        # (run_scene's hook) so that they span the whole solve
-        from .solvers.newton import SAMPLE_EVERY
-
-        return float(SAMPLE_EVERY)
-    if scene.solver.kind == "relaxation":
-        # iterations: one check interval apart at first, thinned the same way
-        return float(scene.solver.check_interval)
-    return scene.solver.t_end_s / (n_snap + 1)
+    return solver_kind(scene.solver.kind).snapshot_spacing(scene.solver, n_snap)
 
 
 def _summary(scene, model, system, monitor, result, x, volume_initial, wall, threads,
@@ -383,7 +374,7 @@ def _summary(scene, model, system, monitor, result, x, volume_initial, wall, thr
 
     last = monitor.rows[-1] if monitor.rows else {}
     volume = float(system.volume_m3())
-    transient = scene.solver.kind in TRANSIENT_KINDS
+    transient = is_transient(scene.solver)
     if transient:
         system.flow.flow_time[None] = float(result.sim_time_s) if result else 0.0
     system.evaluate_forces(1.0, 1 if transient else 0)
@@ -472,7 +463,7 @@ def drawing_info(scene: Scene) -> dict:
         out["bottom_sinkers"] = [c.bottom_sinkers.count, c.bottom_sinkers.weight_in_water_N]
     if scene.egg_net.enabled:
         out["egg_net_sinker_weight_N"] = scene.egg_net.sinker_weight_N
-    sea = sea_for(scene) if scene.solver.kind in TRANSIENT_KINDS else None
+    sea = sea_for(scene) if is_transient(scene.solver) else None
     if sea is not None:
         out["waves"] = {"amplitude_m": sea.amplitude_m, "omega_rad_s": sea.omega_rad_s,
                         "k_rad_m": sea.k, "phase_rad": sea.phase_rad,

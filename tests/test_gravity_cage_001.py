@@ -69,8 +69,7 @@ def test_mirror_lines_carry_equal_tensions(speed):
     the same tension to 1e-3 relative; at rest all four do; in the 8 cm/s current the upstream
     pair holds the cage (more than the downstream pair)."""
     scene = coarse("waves.kind=none", f"current.speed_m_s={speed}", "solver.kind=steady",
-                   "solver.residual_tol_N=1e-4", "solver.max_iterations=400000",
-                   "solver.check_interval=500")
+                   "solver.residual_tol_N=1e-4")
     tens = _steady(scene)
     t = {n: tens[f"anchor_tension_{n}_N"] for n in LINES}
     assert t["up_left"] == pytest.approx(t["up_right"], rel=1e-3, abs=1e-6)

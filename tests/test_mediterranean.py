@@ -71,7 +71,7 @@ def test_mirror_lines_carry_equal_tensions_at_rest():
     from taichi_cage.physics.catenary import line_with_touchdown
 
     scene = coarse("waves.kind=none", "current.speed_m_s=0", "solver.kind=steady",
-                   f"solver.residual_tol_N={RESIDUAL_TOL_N}", "solver.max_iterations=400000")
+                   f"solver.residual_tol_N={RESIDUAL_TOL_N}")
     model, s = relax_scene(scene)
     x = s.positions()
     t = end_tensions(model, x)
