@@ -173,7 +173,6 @@ def build_cage(scene: Scene, b: ModelBuilder | None = None) -> Model | ModelBuil
     cn = hyd.normal_drag_coefficient
     use_re = hyd.twine_drag == "reynolds"
     sn = net.fouled_solidity  # the shielding's: fouling closes the meshes
-    wg = (scene.water.density_kg_m3, scene.water.gravity_m_s2)
 
     # ---------------------------------------------------------- side net
     theta = 2 * math.pi * np.arange(na) / na
@@ -189,47 +188,7 @@ def build_cage(scene: Scene, b: ModelBuilder | None = None) -> Model | ModelBuil
 
     # -------------------------------------------------------- bottom net
     if c.bottom_net:
-        radii = R * (1 - np.arange(1, nb) / nb)  # inner rings (outer ring = side lower edge)
-        bt, br = np.meshgrid(theta, radii)
-        bpos = np.stack([br * np.cos(bt), br * np.sin(bt), np.full_like(br, -H)], -1)
-        bottom = b.add_nodes(bpos.reshape(-1, 3), Component.BOTTOM_NET).reshape(nb - 1, na)
-        centre = b.add_nodes([[0.0, 0.0, -H]], Component.BOTTOM_NET)[0]
-        all_r = np.concatenate([[R], radii, [0.0]])  # ring radii from the rim to the centre
-        ring_nodes = [side[-1]] + [bottom[k] for k in range(nb - 1)]
-        dr = R / nb
-        # circumferential bars on ring r (r > 0): band of radial width dr (half at the rim ring)
-        for k, nodes in enumerate(ring_nodes):
-            width = dr / 2 if k == 0 else dr
-            props = net_line_props(net, width / net.mesh_bar_m, *wg)
-            props.update(normal_cd=cn, tangential_cd=ct, reynolds_cd=use_re)
-            b.add_springs(nodes, np.roll(nodes, -1), component=Component.BOTTOM_NET, **props)
-        # radial bars between consecutive rings and into the centre; band = arc at mid-radius
-        for k in range(nb):
-            inner = ring_nodes[k + 1] if k + 1 < nb else np.full(na, centre)
-            r_mid = 0.5 * (all_r[k] + all_r[k + 1])
-            arc = 2 * math.pi * r_mid / na
-            props = net_line_props(net, arc / net.mesh_bar_m, *wg)
-            props.update(normal_cd=cn, tangential_cd=ct, reynolds_cd=use_re)
-            flat = np.linalg.norm(b.positions()[inner] - b.positions()[ring_nodes[k]], axis=1)
-            b.add_springs(ring_nodes[k], inner, component=Component.BOTTOM_NET,
-                          rest_length_m=flat * (1 + c.bottom_net_slack), **props)
-        if net.knot_diameter_m > 0:
-            # annulus areas around each inner ring node and the centre
-            area = [math.pi * ((r + dr / 2) ** 2 - (r - dr / 2) ** 2) / na for r in radii]
-            n_knots = knots_per_virtual_knot(net, np.repeat(area, na))
-            vol_knot = math.pi * net.knot_diameter_m**3 / 6
-            b.add_point_mass(bottom.ravel(), n_knots * vol_knot * net.density_kg_m3,
-                             n_knots * vol_knot,
-                             cda_m2=hyd.knot_drag_coefficient * n_knots * math.pi
-                             * net.knot_diameter_m**2 / 4)
-        tris = quad_triangles(ring_nodes + [np.full(na, centre)])
-        b.add_triangles(tris, sn, Component.BOTTOM_NET)
-        rings += [bottom[k] for k in range(nb - 1)] + [np.full(na, centre)]
-        b.node_sets["bottom_net.centre"] = np.array([centre])
-        # bottom sinkers at the centre (002: two 245.3 N weights)
-        s = c.bottom_sinkers
-        if s.count > 0 and s.weight_in_water_N > 0:
-            _add_sinker_load(b, np.array([centre]), s.count * s.weight_in_water_N, s, scene)
+        rings += _build_bottom_net(b, scene, side, theta)
     b.volume_rings = np.stack(rings).astype(np.int64)
     es = c.lower_edge_sinkers
     if es.count > 0 and es.weight_in_water_N > 0:
@@ -280,6 +239,61 @@ def build_cage(scene: Scene, b: ModelBuilder | None = None) -> Model | ModelBuil
         virtual_mesh_m=(Lh, Lv),
     )
     return b.finish() if own else b
+
+
+def _build_bottom_net(b: ModelBuilder, scene: Scene, side: np.ndarray,
+                      theta: np.ndarray) -> list[np.ndarray]:
+    """The bottom panel: node rings inside the side net's lower edge, circumferential and radial
+    bars (hung with ``cage.bottom_net_slack``), knots, panels, bottom sinkers; returns the rings."""
+    c, hyd = scene.cage, scene.hydrodynamics
+    R, H = c.diameter_m / 2, c.depth_m
+    na, nb = c.meshes_around, c.bottom_meshes_radial
+    net = c.net
+    cn, ct = hyd.normal_drag_coefficient, hyd.tangential_drag_coefficient
+    use_re = hyd.twine_drag == "reynolds"
+    wg = (scene.water.density_kg_m3, scene.water.gravity_m_s2)
+    sn = net.fouled_solidity
+    radii = R * (1 - np.arange(1, nb) / nb)  # inner rings (outer ring = side lower edge)
+    bt, br = np.meshgrid(theta, radii)
+    bpos = np.stack([br * np.cos(bt), br * np.sin(bt), np.full_like(br, -H)], -1)
+    bottom = b.add_nodes(bpos.reshape(-1, 3), Component.BOTTOM_NET).reshape(nb - 1, na)
+    centre = b.add_nodes([[0.0, 0.0, -H]], Component.BOTTOM_NET)[0]
+    all_r = np.concatenate([[R], radii, [0.0]])  # ring radii from the rim to the centre
+    ring_nodes = [side[-1]] + [bottom[k] for k in range(nb - 1)]
+    dr = R / nb
+    # circumferential bars on ring r (r > 0): band of radial width dr (half at the rim ring)
+    for k, nodes in enumerate(ring_nodes):
+        width = dr / 2 if k == 0 else dr
+        props = net_line_props(net, width / net.mesh_bar_m, *wg)
+        props.update(normal_cd=cn, tangential_cd=ct, reynolds_cd=use_re)
+        b.add_springs(nodes, np.roll(nodes, -1), component=Component.BOTTOM_NET, **props)
+    # radial bars between consecutive rings and into the centre; band = arc at mid-radius
+    for k in range(nb):
+        inner = ring_nodes[k + 1] if k + 1 < nb else np.full(na, centre)
+        r_mid = 0.5 * (all_r[k] + all_r[k + 1])
+        arc = 2 * math.pi * r_mid / na
+        props = net_line_props(net, arc / net.mesh_bar_m, *wg)
+        props.update(normal_cd=cn, tangential_cd=ct, reynolds_cd=use_re)
+        flat = np.linalg.norm(b.positions()[inner] - b.positions()[ring_nodes[k]], axis=1)
+        b.add_springs(ring_nodes[k], inner, component=Component.BOTTOM_NET,
+                      rest_length_m=flat * (1 + c.bottom_net_slack), **props)
+    if net.knot_diameter_m > 0:
+        # annulus areas around each inner ring node and the centre
+        area = [math.pi * ((r + dr / 2) ** 2 - (r - dr / 2) ** 2) / na for r in radii]
+        n_knots = knots_per_virtual_knot(net, np.repeat(area, na))
+        vol_knot = math.pi * net.knot_diameter_m**3 / 6
+        b.add_point_mass(bottom.ravel(), n_knots * vol_knot * net.density_kg_m3,
+                         n_knots * vol_knot,
+                         cda_m2=hyd.knot_drag_coefficient * n_knots * math.pi
+                         * net.knot_diameter_m**2 / 4)
+    tris = quad_triangles(ring_nodes + [np.full(na, centre)])
+    b.add_triangles(tris, sn, Component.BOTTOM_NET)
+    b.node_sets["bottom_net.centre"] = np.array([centre])
+    # bottom sinkers at the centre (002: two 245.3 N weights)
+    s = c.bottom_sinkers
+    if s.count > 0 and s.weight_in_water_N > 0:
+        _add_sinker_load(b, np.array([centre]), s.count * s.weight_in_water_N, s, scene)
+    return [bottom[k] for k in range(nb - 1)] + [np.full(na, centre)]
 
 
 def _add_sinker_load(b: ModelBuilder, nodes, total_weight_in_water_N, s, scene):
@@ -448,8 +462,24 @@ def _build_collar(b: ModelBuilder, scene: Scene, theta: np.ndarray, net_top: np.
         b.node_sets[f"collar.tube{t}"] = centre.copy()
         b.node_sets[f"upper_rim.tube{t}"] = centre.copy()
         tubes.append(dict(centre=centre, cor=cor, k=k, radius=Rr))
-    # brackets between consecutive tubes
     inner = tubes[0]
+    stations = _add_brackets(b, scene, tubes)
+    # lacing: each knot of the net's top ring to the inner tube at its station
+    if not np.array_equal(inner["centre"], net_top):
+        b.add_springs(net_top, inner["centre"], component=Component.ROPE, **lacing)
+    b.node_sets["collar.all"] = np.concatenate(all_nodes)
+    b.node_sets["collar.centreline"] = np.concatenate([t["centre"] for t in tubes])
+    b.node_sets["collar.inner"] = tubes[0]["centre"].copy()
+    b.node_sets["collar.outer"] = tubes[-1]["centre"].copy()  # by angle from +x, as theta
+    b.node_sets["collar.brackets"] = tubes[0]["centre"][stations].copy()
+    b.info.update(collar_mass_kg=mass_total, collar_displaced_volume_m3=vol_total,
+                  collar_brackets=len(stations))
+
+
+def _add_brackets(b: ModelBuilder, scene: Scene, tubes: list[dict]) -> np.ndarray:
+    """Brackets between consecutive collar tubes (:func:`_build_collar`) at the inner tube's
+    stations every ``bracket_spacing_m`` (every station by default); returns those stations."""
+    na = len(tubes[0]["centre"])
     n_br = bracket_count(scene)  # refused above na by the scene's checks (limits.py)
     if n_br is None:
         stations = np.arange(na)
@@ -466,13 +496,4 @@ def _build_collar(b: ModelBuilder, scene: Scene, theta: np.ndarray, net_top: np.
         length = np.linalg.norm(pos[sj] - pos[si], axis=1)
         b.add_springs(si, sj, component=Component.UPPER_RIM, tension_only=False,
                       axial_stiffness_N=k * length)
-    # lacing: each knot of the net's top ring to the inner tube at its station
-    if not np.array_equal(inner["centre"], net_top):
-        b.add_springs(net_top, inner["centre"], component=Component.ROPE, **lacing)
-    b.node_sets["collar.all"] = np.concatenate(all_nodes)
-    b.node_sets["collar.centreline"] = np.concatenate([t["centre"] for t in tubes])
-    b.node_sets["collar.inner"] = tubes[0]["centre"].copy()
-    b.node_sets["collar.outer"] = tubes[-1]["centre"].copy()  # by angle from +x, as theta
-    b.node_sets["collar.brackets"] = tubes[0]["centre"][stations].copy()
-    b.info.update(collar_mass_kg=mass_total, collar_displaced_volume_m3=vol_total,
-                  collar_brackets=len(stations))
+    return stations
