@@ -409,7 +409,7 @@ def test_the_taut_branch_solve_is_that_of_the_corrected_matrix(monkeypatch, low_
     sim.set_state(x)
     step = np.where(sim.model.fixed[:, None], 0.0,
                     np.random.default_rng(5).normal(0.0, 0.05, x.shape))
-    columns, k, _offset = solver._taut_branch(x, step)
+    columns, k, _offset = newton.taut_branch(sim, solver.tangent, x, step)
     assert 0 < len(k) < 0.5 * sim.model.n_springs  # some bars, not all, change branch
     diag = np.full(solver.tangent.n_dof, 1e3)
     base = solver.tangent.step_matrix(diag)

@@ -69,7 +69,7 @@ KRYLOV_ITERATIONS = 10
 #: 633 steps against 943, the egg scene's cage alone 997 against 742, the 000 moored cage
 #: 777 against 511)
 STRAIN_STEP = 0.03
-#: springs a step pulls taut (:meth:`NewtonSolver._taut_branch`): up to this many, the
+#: springs a step pulls taut (:func:`taut_branch`): up to this many, the
 #: factors of the step matrix are corrected for their taut stiffness by the Woodbury identity
 #: (one multi-column LU solve, ~0.6 ms a spring on the egg-net cage); beyond, the corrected
 #: matrix is factorised again (~40 ms there, the cost of ~60 columns)
@@ -189,7 +189,7 @@ class NewtonSolver:
                     dx = self.contact.limit_step(x, dx)
                 longest = float(np.linalg.norm(dx.reshape(-1, 3), axis=1).max(initial=0.0))
                 trust = min(1.0, self.max_node_step / longest) if longest > 0 else 1.0
-                trust *= self._strain_trust(x, tangent.node_array(trust * dx))
+                trust *= strain_trust(sim.model, x, tangent.node_array(trust * dx))
                 for alpha in (trust * c for c in LINE_SEARCH):
                     x_new = x + tangent.node_array(alpha * dx)
                     sim.set_state(x_new)
@@ -281,7 +281,7 @@ class NewtonSolver:
         nets touch, GMRES preconditioned by it (:func:`~.linear.gmres`): the assembled tangent
         holds the panels' normals and edge-blend weights fixed, the force does not; and if
         the LU's step pulls slack tension-only springs taut, the step is that of their taut
-        branch (:meth:`_taut_branch`), with the preconditioner's factors corrected for the
+        branch (:func:`taut_branch`), with the preconditioner's factors corrected for the
         taut stiffness (:meth:`_taut_solver`). None if A is singular even with the
         pseudo-time terms. (Keeping a factorisation over several
         steps as the preconditioner was measured on the egg-net cage: the extra GMRES
@@ -305,7 +305,7 @@ class NewtonSolver:
             return dx
         if not self.touching:
             return dx  # the assembled tangent is the exact one
-        taut = self._taut_branch(x, self.tangent.node_array(dx))
+        taut = taut_branch(self.sim, self.tangent, x, self.tangent.node_array(dx))
         extra, precondition = None, lu.solve
         if taut is not None:
             columns, stiffness, offset = taut
@@ -366,49 +366,6 @@ class NewtonSolver:
 
         return product
 
-    def _strain_trust(self, x: np.ndarray, step: np.ndarray) -> float:
-        """Fraction of ``step`` (per-node displacements) that raises no spring's tensile
-        strain by more than ``STRAIN_STEP``: the tension-only law's linearisation says nothing
-        about a slack bar that the step pulls taut, and such steps ran away (a cage net
-        stretched 300 % after sixty steps)."""
-        m = self.sim.model
-        if not m.n_springs:
-            return 1.0
-        old, _ = spring_geometry(m, x)
-        new, _ = spring_geometry(m, x + step)
-        rise = float((np.maximum(new, 0.0) - np.maximum(old, 0.0)).max(initial=0.0))
-        return min(1.0, STRAIN_STEP / rise) if rise > STRAIN_STEP else 1.0
-
-    def _taut_branch(self, x: np.ndarray, step: np.ndarray
-                     ) -> tuple[sp.csr_matrix, np.ndarray, np.ndarray] | None:
-        """For the tension-only springs that are slack at x and taut after ``step``: their
-        taut branch, T = EA ε (extended to ε < 0), in place of the slack one — the Newton
-        step of the law the step predicts for them (a semi-smooth Newton step). With
-        the slack stiffness alone (~1e-5 EA/l) the step overshoots to far too taut, and the
-        lower edge of an unweighted egg net, its bars at zero strain, cycled between the
-        two. Returns (B, k, Δrhs): the step matrix's change is B diag(k) Bᵀ (B: one column
-        per such spring, +e on its first node's DOFs, −e on its second's; k = EA/l) and the
-        right-hand side's is Δrhs. Where no spring changes branch (at a balance) nothing
-        changes, so the balance solved for is the law's own. None when no spring changes
-        branch."""
-        m = self.sim.model
-        if not m.n_springs:
-            return None
-        strain, e = spring_geometry(m, x)
-        after, _ = spring_geometry(m, x + step)
-        which = np.flatnonzero((m.tension_only != 0) & (strain < 0.0) & (after > 0.0))
-        if not len(which):
-            return None
-        ea = (1.0 - self.sim.slack) * m.axial_stiffness_N[which]
-        # the taut branch's extra (compressive) tension ΔT = EA ε: +ΔT e on i, −ΔT e on j
-        pull = np.zeros((m.n_nodes, 3))
-        push = (ea * strain[which])[:, None] * e[which]
-        ends = m.springs[which]
-        np.add.at(pull, ends[:, 0], push)
-        np.add.at(pull, ends[:, 1], -push)
-        columns = self.tangent.spring_columns(which, e)
-        return columns, ea / m.rest_length_m[which], self.tangent.free_vector(pull)
-
     def _forces(self) -> tuple[np.ndarray, np.ndarray]:
         """(static force on the free DOFs, per-node fluid load) at the present positions."""
         self.sim.evaluate_forces(1.0, 0)
@@ -421,6 +378,51 @@ class NewtonSolver:
         own = o.gravity * (m.mass_kg + o.water_density * m.volume_m3)
         scale = (own + np.linalg.norm(hydro, axis=1))[self.tangent.free]
         return np.maximum(scale, 1e-9 * max(float(scale.max(initial=0.0)), 1e-12))
+
+
+def strain_trust(model, x: np.ndarray, step: np.ndarray) -> float:
+    """Fraction of ``step`` (per-node displacements) that raises no spring's tensile
+    strain by more than ``STRAIN_STEP``: the tension-only law's linearisation says nothing
+    about a slack bar that the step pulls taut, and such steps ran away (a cage net
+    stretched 300 % after sixty steps)."""
+    m = model
+    if not m.n_springs:
+        return 1.0
+    old, _ = spring_geometry(m, x)
+    new, _ = spring_geometry(m, x + step)
+    rise = float((np.maximum(new, 0.0) - np.maximum(old, 0.0)).max(initial=0.0))
+    return min(1.0, STRAIN_STEP / rise) if rise > STRAIN_STEP else 1.0
+
+
+def taut_branch(sim, tangent: Tangent, x: np.ndarray, step: np.ndarray
+                ) -> tuple[sp.csr_matrix, np.ndarray, np.ndarray] | None:
+    """For the tension-only springs that are slack at x and taut after ``step``: their
+    taut branch, T = EA ε (extended to ε < 0), in place of the slack one — the Newton
+    step of the law the step predicts for them (a semi-smooth Newton step). With
+    the slack stiffness alone (~1e-5 EA/l) the step overshoots to far too taut, and the
+    lower edge of an unweighted egg net, its bars at zero strain, cycled between the
+    two. Returns (B, k, Δrhs): the step matrix's change is B diag(k) Bᵀ (B: one column
+    per such spring, +e on its first node's DOFs, −e on its second's; k = EA/l) and the
+    right-hand side's is Δrhs. Where no spring changes branch (at a balance) nothing
+    changes, so the balance solved for is the law's own. None when no spring changes
+    branch."""
+    m = sim.model
+    if not m.n_springs:
+        return None
+    strain, e = spring_geometry(m, x)
+    after, _ = spring_geometry(m, x + step)
+    which = np.flatnonzero((m.tension_only != 0) & (strain < 0.0) & (after > 0.0))
+    if not len(which):
+        return None
+    ea = (1.0 - sim.slack) * m.axial_stiffness_N[which]
+    # the taut branch's extra (compressive) tension ΔT = EA ε: +ΔT e on i, −ΔT e on j
+    pull = np.zeros((m.n_nodes, 3))
+    push = (ea * strain[which])[:, None] * e[which]
+    ends = m.springs[which]
+    np.add.at(pull, ends[:, 0], push)
+    np.add.at(pull, ends[:, 1], -push)
+    columns = tangent.spring_columns(which, e)
+    return columns, ea / m.rest_length_m[which], tangent.free_vector(pull)
 
 
 def _max_residual(f: np.ndarray) -> float:
