@@ -450,8 +450,9 @@ def _summary(scene, model, system, monitor, result, x, volume_initial, wall, thr
 
 def drawing_info(scene: Scene) -> dict:
     """What a render needs beyond the snapshot (``summary.json`` ``drawing``): the rims' tube
-    diameters, the seabed's depth, the sinkers and the current profile for the title, and
-    the waves' components (the surface at a snapshot's time)."""
+    diameters, the seabed's depth, the sinkers, fouling, sea state and current profile for
+    the title, the lines' required safety factor and the ramp for the plots, and the waves'
+    components (the surface at a snapshot's time)."""
     from .scene.options import sea_for
 
     c = scene.cage
@@ -459,11 +460,29 @@ def drawing_info(scene: Scene) -> dict:
                  "water_depth_m": scene.water.depth_m}
     if c.enabled and c.lower_rim.enabled:
         out["lower_rim_tube_diameter_m"] = c.lower_rim.tube_diameter_m
+        out["lower_rim_weight_N"] = c.lower_rim.weight_in_water_N
     if c.enabled and c.bottom_sinkers.count:
         out["bottom_sinkers"] = [c.bottom_sinkers.count, c.bottom_sinkers.weight_in_water_N]
+    if c.enabled and c.lower_edge_sinkers.count:
+        out["lower_edge_sinkers"] = [c.lower_edge_sinkers.count,
+                                     c.lower_edge_sinkers.weight_in_water_N]
+    f = c.net.fouling
+    if c.enabled and (f.solidity_increase > 0 or f.added_diameter_m > 0):
+        out["fouling"] = {"solidity_increase": f.solidity_increase,
+                          "added_diameter_m": f.added_diameter_m}
     if scene.egg_net.enabled:
         out["egg_net_sinker_weight_N"] = scene.egg_net.sinker_weight_N
+    if scene.moorings.lines:
+        out["mooring_safety_factor"] = scene.moorings.safety_factor
     sea = sea_for(scene) if is_transient(scene.solver) else None
+    if is_transient(scene.solver):
+        out["ramp_s"] = scene.solver.ramp_s
+    w = scene.waves
+    if sea is not None and w.kind != "none":
+        out["sea_state"] = ({"kind": "regular", "height_m": w.height_m, "period_s": w.period_s}
+                            if w.kind == "regular" else
+                            {"kind": w.kind, "significant_height_m": w.significant_height_m,
+                             "peak_period_s": w.peak_period_s})
     if sea is not None:
         out["waves"] = {"amplitude_m": sea.amplitude_m, "omega_rad_s": sea.omega_rad_s,
                         "k_rad_m": sea.k, "phase_rad": sea.phase_rad,
