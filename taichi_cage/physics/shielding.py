@@ -41,9 +41,10 @@ def _basis(direction: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 #: shadow edges: a ray that passes a panel within this barycentric distance outside it still
 #: counts with a weight falling linearly to zero (as the contact blend does, see
-#: physics/contact.py). A net's wake has no sharp edge, and a hard one makes the load of a
-#: node at the edge of a shadow (the downstream egg net's lower edge) jump as it moves, which
-#: a relaxation cannot settle and which amplifies round-off into asymmetric shapes.
+#: physics/forces/contact/pairs.py). A net's wake has no sharp edge, and a hard one makes the
+#: load of a node at the edge of a shadow (the downstream egg net's lower edge) jump as it
+#: moves, which a relaxation cannot settle and which amplifies round-off into asymmetric
+#: shapes.
 SHADOW_EDGE_BLEND = 0.25
 #: panels turned edge-on to the flow: a panel inclined at α to the current counts with a
 #: weight sin α / sin 1° below 1° (full above). A net parallel to the flow leaves no wake to
