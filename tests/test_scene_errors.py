@@ -3,6 +3,8 @@ before anything is built, compiled or written."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from taichi_cage.cli import main
@@ -116,6 +118,33 @@ def test_bad_set_names_key(capsys, tmp_path, no_taichi, item, key, why):
     path = write(tmp_path, "cage:\n  depth_m: 15.0\n")
     code, captured, out = run_cli(capsys, tmp_path, path, "--set", item)
     assert_bad_input(code, captured, out, key, why)
+
+
+@pytest.mark.parametrize("item,hint", [
+    ("cage.net.diamter_m=0.004", "did you mean 'diameter_m'?"),
+    ("current.sped_m_s=0.3", "did you mean 'speed_m_s'?"),
+    ("moorings.lines.0.lenght_m=3", "did you mean 'length_m'?"),
+    ("solver.kind=rk4 --set solver.dt_ss=1e-4", "did you mean 'dt_s'?"),  # a union's member
+    ("cage.zzzz=1", "check the spelling"),
+])
+def test_an_unknown_key_offers_the_nearest_known_one(capsys, tmp_path, no_taichi, item, hint):
+    """The spelling nearest an unknown key among the keys allowed where it was given."""
+    example = Path(__file__).resolve().parents[1] / "scenes" / "example_40m_three_lines.yaml"
+    sets = [a for part in item.split(" --set ") for a in ("--set", part)]
+    code, captured, out = run_cli(capsys, tmp_path, example, *sets)
+    assert_bad_input(code, captured, out, "unknown key", hint)
+
+
+@pytest.mark.parametrize("item,key", [
+    ("moorings.lines.1.line_type=nope", "moorings.lines.1.line_type (line 'north'):"),
+    ("moorings.lines.1.length_m=1", "moorings.lines.1.length_m (line 'north'):"),  # builder's
+])
+def test_a_mooring_error_names_the_line(capsys, tmp_path, no_taichi, item, key):
+    """A line is known by its name: the loader's and the builders' messages give it beside
+    the index."""
+    example = Path(__file__).resolve().parents[1] / "scenes" / "example_40m_three_lines.yaml"
+    code, captured, out = run_cli(capsys, tmp_path, example, "--set", item)
+    assert_bad_input(code, captured, out, key)
 
 
 def test_validate_reports_bad_key(capsys, tmp_path, no_taichi):

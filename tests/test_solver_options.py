@@ -96,7 +96,7 @@ def test_a_key_of_another_kind_is_refused_with_one_line(capsys, tmp_path, text, 
 
 def test_a_misspelt_solver_key_and_an_unknown_kind_keep_their_lines(capsys, tmp_path):
     assert _refused(capsys, tmp_path, "solver: {kind: rk4, dt: 1.0e-4}\n").endswith(
-        "solver.dt: unknown key (check the spelling; every key: docs/scene_reference.md)")
+        "solver.dt: unknown key (did you mean 'dt_s'? every key: docs/scene_reference.md)")
     line = _refused(capsys, tmp_path, "solver: {kind: euler}\n")
     assert line.endswith("solver.kind: Input should be 'steady', 'relaxation', 'rk4', "
                          "'symplectic_euler' or 'implicit' (got 'euler')"), line

@@ -2,6 +2,7 @@
 
 from ..model import Model
 from ..scene import Scene
+from ..scene.errors import SceneError, name_the_line
 from .cage import build_cage
 from .egg_net import build_egg_net
 from .model import ModelBuilder
@@ -16,7 +17,10 @@ def build_structure(scene: Scene) -> Model:
     if scene.egg_net.enabled:
         build_egg_net(scene, b)
     if scene.moorings.lines or scene.moorings.body is not None:
-        build_moorings(scene, b)
+        try:
+            build_moorings(scene, b)
+        except SceneError as exc:
+            raise SceneError(name_the_line(str(exc), scene.moorings.lines)) from None
     return b.finish()
 
 

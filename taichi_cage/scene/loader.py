@@ -7,13 +7,15 @@ before anything is built or compiled.
 from __future__ import annotations
 
 import copy
+import difflib
+import typing
 from pathlib import Path
 from typing import Any
 
 import yaml
-from pydantic import ValidationError
+from pydantic import BaseModel, ValidationError
 
-from .errors import SceneError
+from .errors import SceneError, name_the_line
 from .run_schema import TransientOptions, retarget_solver, solver_error, untagged
 from .schema import Scene
 from .yaml_input import YamlRefused, load_file, parse_text
@@ -27,7 +29,9 @@ def _describe(err: dict) -> str:
     msg = err["msg"]
     ctx = err.get("ctx") or {}
     if err["type"] == "extra_forbidden":
-        return f"{loc}: unknown key (check the spelling; every key: docs/scene_reference.md)"
+        near = difflib.get_close_matches(str(err["loc"][-1]), _keys_beside(err["loc"]), n=1)
+        hint = f"did you mean {near[0]!r}? " if near else "check the spelling; "
+        return f"{loc}: unknown key ({hint}every key: docs/scene_reference.md)"
     if "input" in err and err["type"] not in ("missing",):
         got = err["input"]
         if isinstance(got, (dict, list)):
@@ -36,6 +40,29 @@ def _describe(err: dict) -> str:
     if ctx.get("error"):
         msg = str(ctx["error"]) + (f" (got {err.get('input')!r})" if "input" in err else "")
     return f"{loc}: {msg}"
+
+
+def _models(annotation) -> list[type[BaseModel]]:
+    """The schema models an annotation can hold (through Optional, unions, lists, dicts)."""
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return [annotation]
+    return [m for arg in typing.get_args(annotation) for m in _models(arg)]
+
+
+def _keys_beside(loc: tuple) -> list[str]:
+    """The keys the schema allows where an unknown key ``loc`` was given (for "did you
+    mean"): the fields of the model(s) at its parent, a union's tag stepping into its member."""
+    models: list[type[BaseModel]] = [Scene]
+    for part in loc[:-1]:
+        if isinstance(part, int) or not models:
+            continue  # a list item or a dict value: the same models
+        inner = [m for m in models if part in m.model_fields]
+        if inner:
+            models = [t for m in inner for t in _models(m.model_fields[part].annotation)]
+        else:  # a tagged union's member, named by its tag
+            models = [m for m in models
+                      if getattr(m.model_fields.get("kind"), "default", None) == part]
+    return sorted({k for m in models for k in m.model_fields})
 
 
 def scene_from_dict(data: Any, source: str = "scene") -> Scene:
@@ -61,7 +88,10 @@ def _cross_check(scene: Scene) -> str | None:
     """Rules that join several keys (one line, naming the keys), or None."""
     from ..build.limits import size_problem  # numpy only: estimates before any allocation
 
-    return (size_problem(scene) or _check_moorings(scene) or _cage_check(scene)
+    moorings = _check_moorings(scene)
+    if moorings:
+        moorings = name_the_line(moorings, scene.moorings.lines)
+    return (size_problem(scene) or moorings or _cage_check(scene)
             or _collar_check(scene) or _wave_check(scene) or _profile_check(scene)
             or _fouling_check(scene))
 
