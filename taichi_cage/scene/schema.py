@@ -255,8 +255,8 @@ class EdgeSinkers(Sinkers):
     """Sinkers on the net's lower edge: none unless a scene asks (own class so that setting
     one key does not bring in the bottom sinkers' defaults)."""
 
-    count: int = Field(0, ge=0, le=10000)
-    weight_in_water_N: float = Field(0.0, ge=0, lt=1e7)
+    count: int = Field(0, ge=0, le=10000)  # shared equally by the lower edge's knots
+    weight_in_water_N: float = Field(0.0, ge=0, lt=1e7)  # of each sinker
 
 
 class Cage(Strict):
