@@ -36,8 +36,7 @@ def segment_fraction(h, r):
 def free_scene(**cage):
     return scene_from_dict({"cage": {**COARSE_FREE, **cage},
                             "hydrodynamics": {"shielding": "none"},
-                            "solver": {"kind": "steady", "residual_tol_N": 0.1,
-                                       "check_interval": 500},
+                            "solver": {"kind": "steady", "residual_tol_N": 0.1},
                             "output": {"snapshots": 0}})
 
 

@@ -187,7 +187,8 @@ class UpperRim(Strict):
     (001 eqs. 17-26), the tubes joined by brackets, the net's top ring laced to the inner tube.
     """
 
-    fixed: Literal[True] = True  # the 002 rim; ``free: true`` replaces it with a collar
+    #: the 002 rim, fixed unless ``free: true``; accepted, but not written in a resolved scene
+    fixed: Literal[True] = Field(True, exclude=True)
     free: bool = False
     tubes: list[RimTube] = Field(
         default_factory=lambda: [  # 002 Table 1: three HDPE tubes
