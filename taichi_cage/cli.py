@@ -403,9 +403,12 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--out", default=None,
                    help="folder for the images (default RUN/renders; with several runs, "
                         "one subfolder each)")
-    d.add_argument("--frame", default="deformed", choices=["deformed", "initial"],
-                   help="camera: hold the deformed shape (default) or the undeformed "
-                        "structure's box only (runs of one scene line up)")
+    d.add_argument("--frame", default=None,
+                   choices=["moorings", "cage", "deformed", "initial"],
+                   help="camera: every anchor and the seabed (moorings, the default with "
+                        "mooring lines), the deformed cage without its lines (cage = "
+                        "deformed, the default otherwise) or the undeformed structure's box "
+                        "only (initial: runs of one scene line up)")
     d.add_argument("--overlay", action="store_true", help="superimpose the runs' final shapes")
     d.add_argument("--timelapse", action="store_true", help="animated GIF of the snapshots")
     d.add_argument("--grid", action="store_true",
