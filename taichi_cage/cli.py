@@ -37,7 +37,7 @@ def _check_scene(scene):
     own (in the loader), the geometry of its lines (in the builders) and the explicit time
     step limit. Returns (model, warnings)."""
     from .build import build_structure
-    from .build.limits import time_step_problem
+    from .checks.limits import time_step_problem
     from .scene import SceneError
 
     model = build_structure(scene)
@@ -66,7 +66,7 @@ def _cmd_validate(args) -> int:
 
     entry = solver_kind(scene.solver.kind)
     if entry.transient:
-        from .build.limits import max_dt, stable_dt
+        from .checks.limits import max_dt, stable_dt
 
         # the explicit bound for every transient (the implicit scheme's for comparison)
         limit = max_dt(model, scene) if entry.step_limited else stable_dt(model, scene)

@@ -191,7 +191,7 @@ def simulate(scene: Scene, out_dir: str | Path | None = None, *, quiet: bool = F
     :class:`Outcome` whether the run finished or failed (``outcome.failure``); raises
     :class:`~taichi_cage.scene.SceneError` before anything is compiled for a time step above
     the explicit solvers' stability limit."""
-    from .build.limits import time_step_problem
+    from .checks.limits import time_step_problem
     from .physics import runtime
     from .physics.forces.springs import spring_tensions
     from .scene import SceneError

@@ -195,7 +195,7 @@ def _inside(root: Path, path: Path) -> bool:
 
 
 def _steps(scene) -> int:
-    from .build.limits import estimated_steps
+    from .checks.limits import estimated_steps
 
     return math.ceil(estimated_steps(scene))
 

@@ -30,7 +30,7 @@ import numpy as np
 from ..components import Component
 from ..model import Model
 from ..scene.schema import Scene, Twine
-from .limits import bracket_count, side_rope_count
+from .counts import bracket_count, side_rope_count
 from .model import ModelBuilder
 
 #: 000 §2.1: effective area and effective modulus of netting and rope are each 60 % of nominal
@@ -196,7 +196,7 @@ def build_cage(scene: Scene, b: ModelBuilder | None = None) -> Model | ModelBuil
 
     # -------------------------------------------------------- side ropes
     station_cols = np.zeros(0, dtype=np.int64)
-    n_ropes = side_rope_count(scene)  # at most na: refused above it (limits.py)
+    n_ropes = side_rope_count(scene)  # at most na: refused above it (checks/limits.py)
     if n_ropes > 0:
         station_cols = np.unique(np.round(np.arange(n_ropes) * na
                                           / n_ropes).astype(np.int64) % na)
@@ -480,7 +480,7 @@ def _add_brackets(b: ModelBuilder, scene: Scene, tubes: list[dict]) -> np.ndarra
     """Brackets between consecutive collar tubes (:func:`_build_collar`) at the inner tube's
     stations every ``bracket_spacing_m`` (every station by default); returns those stations."""
     na = len(tubes[0]["centre"])
-    n_br = bracket_count(scene)  # refused above na by the scene's checks (limits.py)
+    n_br = bracket_count(scene)  # refused above na by the scene's checks (checks/limits.py)
     if n_br is None:
         stations = np.arange(na)
     else:

@@ -86,7 +86,7 @@ def scene_from_dict(data: Any, source: str = "scene") -> Scene:
 
 def _cross_check(scene: Scene) -> str | None:
     """Rules that join several keys (one line, naming the keys), or None."""
-    from ..build.limits import size_problem  # numpy only: estimates before any allocation
+    from ..checks.limits import size_problem  # numpy only: estimates before any allocation
 
     moorings = _check_moorings(scene)
     if moorings:

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 
+from ..build.counts import bracket_count
 from ..solvers.registry import solver_kind
 
 #: host memory per node of the model arrays and the system's fields (positions, velocities,
@@ -141,17 +142,6 @@ def size_problem(scene) -> str | None:
     return None
 
 
-def bracket_count(scene) -> int | None:
-    """Brackets ``cage.upper_rim.bracket_spacing_m`` asks for on the inner tube (None: one at
-    every station, or no free collar): the count the collar builder would ``arange``."""
-    c = scene.cage
-    rim = c.upper_rim
-    if not (c.enabled and rim.free and rim.tubes) or rim.bracket_spacing_m is None:
-        return None
-    inner = min(t.circle_diameter_m for t in rim.tubes)
-    return max(3, round(math.pi * inner / rim.bracket_spacing_m))
-
-
 def count_problem(scene) -> str | None:
     """Counts derived from a key that the model cannot hold, checked before anything is
     allocated: brackets and side ropes are placed on the cage's columns, so more of them
@@ -175,16 +165,6 @@ def count_problem(scene) -> str | None:
                 f"one a column at most; allowed 0 to {na} (or leave it out: 24, or one on "
                 "every column of a coarser cage)")
     return None
-
-
-def side_rope_count(scene) -> int:
-    """Side ropes the builder places: ``cage.side_ropes.count``, or (left out) 002's 24 on a
-    cage of that many columns or more, one on every column of a coarser one."""
-    from ..scene.schema import SIDE_ROPES_002
-
-    c = scene.cage
-    n = c.side_ropes.count
-    return min(SIDE_ROPES_002, c.meshes_around) if n is None else n
 
 
 def extent_problem(scene) -> str | None:
