@@ -511,7 +511,11 @@ def test_lower_rim_is_drawn_as_its_tube(render, tmp_path):
     truss = render.render_image(rim, "side", bounds=box, width=W, height=H)
     tube = render.render_image(rim, "side", bounds=box, width=W, height=H,
                                tubes={int(Component.LOWER_RIM): 0.05})
-    band = lambda im: np.nonzero(dark_mask(im).sum(axis=1) > 20)[0]  # noqa: E731
+    def rim(im):  # the lower rim's purple
+        r, g, b = _rgb(im)
+        return (r - g > 50) & (b - g > 50) & (np.abs(r - b) < 60)
+
+    band = lambda im: np.nonzero(rim(im).sum(axis=1) > 20)[0]  # noqa: E731
     frame = render.camera.Frame(box[0], box[1], "side", (1, 0, 0), W, H)
     assert len(band(truss)) * frame.m_per_px > 1.2
     assert len(band(tube)) <= 4 and len(band(tube)) >= 1

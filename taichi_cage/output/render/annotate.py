@@ -43,10 +43,51 @@ def _font(size: int):
         return ImageFont.load_default()
 
 
+def _wrap(d, text: str, font, width: float) -> list[str]:
+    """``text`` broken at its commas into lines no wider than ``width`` (where it can be)."""
+    lines: list[str] = []
+    for part in text.split(", "):
+        if lines and d.textlength(lines[-1] + ", " + part, font=font) <= width:
+            lines[-1] += ", " + part
+        else:
+            if lines:
+                lines[-1] += ","
+            lines.append(part)
+    return lines
+
+
+def _depth_axis(d, frame: Frame, z_top: float, z_bottom: float, fs: int, font) -> None:
+    """A vertical axis on the left of the image from ``z_top`` down to ``z_bottom`` with
+    ticks labelled by depth below the still water (m) every round number of metres. A
+    vertical line stays vertical in every view but ``top`` (the camera's right is level)."""
+    x_img = 0.03 * frame.width
+    base = frame.centre + frame.right * ((x_img - 0.5 * frame.width) * frame.m_per_px)
+    pts = np.array([[base[0], base[1], z] for z in (z_top, z_bottom)])
+    (x, y0), (_, y1) = frame.project(pts)
+    if y1 - y0 < 3 * fs:
+        return
+    d.line([x, y0, x, y1], fill=(0, 0, 0), width=2)
+    depth = z_top - z_bottom
+    # ticks a round number of metres apart, at least two text lines apart on the image
+    px_per_m = (y1 - y0) / depth
+    step = nice_length(depth / 4.0)
+    while step * px_per_m < 1.6 * fs:
+        step = nice_length(2.5 * step)
+    for k in range(int(depth / step + 1e-9) + 1):
+        z = z_top - k * step
+        (_, y), = frame.project([[base[0], base[1], z]])
+        d.line([x, y, x + fs // 2, y], fill=(0, 0, 0), width=2)
+        d.text((x + fs // 2 + 3, y), f"{abs(z):g} m", fill=(0, 0, 0), font=font, anchor="lm")
+    d.text((x, y0 - 3), "depth", fill=(0, 0, 0), font=font, anchor="lb")
+
+
 def annotate(img: np.ndarray, frame: Frame, title: str | None,
-             legend: list[tuple[str, tuple[float, float, float]]]) -> np.ndarray:
-    """``img`` with ``title`` at the top, a scale bar (a round number of metres, about a
-    fifth of the width) at the bottom left and ``legend`` (name, colour) at the top right."""
+             legend: list[tuple[str, tuple[float, float, float]]],
+             depth_axis: tuple[float, float] | None = None) -> np.ndarray:
+    """``img`` with ``title`` at the top (broken into lines to fit), a scale bar (a round
+    number of metres, about a fifth of the width) at the bottom left, ``legend`` (name,
+    colour) at the top right and, with ``depth_axis`` (top and bottom heights z, m), a depth
+    axis on the left."""
     from PIL import Image, ImageDraw
 
     h, w = img.shape[:2]
@@ -55,7 +96,11 @@ def annotate(img: np.ndarray, frame: Frame, title: str | None,
     fs = max(11, h // 40)
     font = _font(fs)
     if title:
-        d.text((w // 2, fs // 2 + 2), title, fill=(0, 0, 0), font=font, anchor="mt")
+        for k, line in enumerate(_wrap(d, title, font, 0.9 * w)):
+            d.text((w // 2, fs // 2 + 2 + k * (fs + 2)), line, fill=(0, 0, 0), font=font,
+                   anchor="mt")
+    if depth_axis is not None:
+        _depth_axis(d, frame, depth_axis[0], depth_axis[1], fs, font)
     # scale bar
     length = nice_length(0.2 * w * frame.m_per_px)
     px = length / frame.m_per_px

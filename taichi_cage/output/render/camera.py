@@ -97,8 +97,9 @@ def scene_bounds(snapshot: Snapshot, include_mooring: bool = False) -> np.ndarra
 class Frame:
     """Fixed camera and decorations derived from the bounds, view, current and image size."""
 
-    def __init__(self, lo, hi, view, current_dir, width, height):
+    def __init__(self, lo, hi, view, current_dir, width, height, *, trail: bool = True):
         self.lo, self.hi = np.asarray(lo, float), np.asarray(hi, float)
+        self.width, self.height = int(width), int(height)
         self.d, self.has_current = _current_axes(current_dir)
         self.forward, up = _view_basis(view, self.d)
         self.view = view
@@ -109,9 +110,13 @@ class Frame:
         # Current arrow, upstream of the box, in the water near the surface.
         centre = 0.5 * (self.lo + self.hi)
         half_along = 0.5 * (abs(self.d[0]) * ext[0] + abs(self.d[1]) * ext[1])
-        self.arrow_len = 0.3 * horiz
+        # a shorter arrow, closer, in a box as wide as the moorings (hundreds of metres)
+        self.arrow_len = (0.3 if trail else 0.1) * horiz
         z_arrow = self.hi[2] - 0.25 * ext[2] if ext[2] > 0 else centre[2]
-        self.arrow_tail = centre - self.d * (half_along + 0.2 * horiz + self.arrow_len)
+        if not trail:
+            z_arrow = min(self.hi[2], 0.0) - 0.05 * ext[2]
+        self.arrow_tail = centre - self.d * (half_along + (0.2 if trail else 0.04) * horiz
+                                             + self.arrow_len)
         self.arrow_tail[2] = z_arrow
 
         # Extent to fit: the box, the box moved downstream by half its horizontal size (a net
@@ -122,7 +127,8 @@ class Frame:
             for y in (self.lo[1], self.hi[1])
             for z in (self.lo[2], self.hi[2])
         ]
-        pts = corners + [c + self.d * (0.5 * horiz) for c in corners]
+        # (``trail`` False: a box that already holds the lines' anchors needs no such room)
+        pts = corners + ([c + self.d * (0.5 * horiz) for c in corners] if trail else [])
         if self.has_current:
             r_arrow = 0.05 * self.arrow_len
             for end in (self.arrow_tail, self.arrow_tail + self.d * self.arrow_len):
@@ -150,6 +156,14 @@ class Frame:
         self.eye = self.centre - self.forward * self.distance
         # metres per output pixel, for sizes of decorations
         self.m_per_px = 2.0 * half_w / width
+
+    def project(self, points) -> np.ndarray:
+        """Pixel coordinates (n, 2), x right and y down from the top-left corner, of world
+        points (n, 3) in an image of this frame's size."""
+        rel = np.atleast_2d(np.asarray(points, float)) - self.centre
+        px = 0.5 * self.width + (rel @ self.right) / self.m_per_px
+        py = 0.5 * self.height - (rel @ self.up) / self.m_per_px
+        return np.stack([px, py], axis=1)
 
     def line_width(self, px: float) -> float:
         """Material line width that draws ``px`` pixels wide with this camera.

@@ -2,10 +2,12 @@
 
 What is drawn
     * springs as lines, coloured by component after the usual figures of cage papers:
-      cage net and bottom net blue, egg collection net red, rims and ropes black (drawn
-      thicker), mooring lines dark grey; sinker nodes as small dark spheres;
-    * the still-water surface z = 0 as a faint translucent plane (in the ``side`` view, where
-      the plane is seen edge-on, as a light-blue waterline instead);
+      cage net and bottom net blue, egg collection net red, collar black, lower rim purple,
+      ropes teal (rims and ropes drawn thicker), mooring lines grey; sinker nodes as small
+      dark grey spheres;
+    * the still-water surface z = 0 (or the wave surface) as a faint translucent sea behind
+      the structure, which keeps its colours (in the ``side`` view, where the plane is seen
+      edge-on, as a light-blue waterline instead); the seabed as a brown line (side) or grid;
     * the current direction as a green arrow on the upstream side, pointing along the current
       (omitted for a zero current). Triangle cells of a snapshot are not drawn.
     The camera (views, fixed framing) is in :mod:`.camera`.
@@ -46,8 +48,11 @@ from taichi_cage.components import Component
 from taichi_cage.output.files import write_with
 from taichi_cage.output.snapshots import Snapshot
 
+from . import sea
 from .backend import get_renderer, import_open3d
 from .camera import VIEWS, Frame, as_bounds, default_bounds, unit
+from .geometry import line_set, mesh, spheres
+from .sea import SEABED_COLOR
 
 RGB = tuple[float, float, float]
 
@@ -58,11 +63,12 @@ PALETTES: tuple[dict[Component, RGB], ...] = (
         Component.CAGE_NET: (0.10, 0.30, 0.85),
         Component.BOTTOM_NET: (0.10, 0.30, 0.85),
         Component.EGG_NET: (0.85, 0.10, 0.10),
-        Component.ROPE: _BLACK,
-        Component.LOWER_RIM: _BLACK,
+        # one colour per part, so that each has its own legend swatch
+        Component.ROPE: (0.00, 0.55, 0.55),
+        Component.LOWER_RIM: (0.60, 0.10, 0.60),
         Component.UPPER_RIM: _BLACK,
-        Component.SINKER: (0.15, 0.15, 0.15),
-        Component.MOORING: (0.35, 0.35, 0.35),
+        Component.SINKER: (0.25, 0.25, 0.25),
+        Component.MOORING: (0.55, 0.55, 0.55),
     },
     {
         Component.CAGE_NET: (0.95, 0.55, 0.05),
@@ -132,41 +138,6 @@ def _material(shader: str, rgb: RGB, alpha: float = 1.0, line_width: float | Non
     return m
 
 
-# Geometry is handed to Open3D as tensor geometry (open3d.t.geometry). With the legacy
-# geometry classes, a frame on the lavapipe Vulkan backend sometimes ran for seconds to
-# minutes of CPU in a shader (Open3D 0.20, Mesa 22.3); the tensor path has not shown that.
-
-
-def _line_set(points: np.ndarray, lines: np.ndarray):
-    o3d = import_open3d()
-    ls = o3d.t.geometry.LineSet()
-    ls.point.positions = o3d.core.Tensor(np.ascontiguousarray(points, dtype=np.float32))
-    ls.line.indices = o3d.core.Tensor(np.ascontiguousarray(lines, dtype=np.int32))
-    return ls
-
-
-def _mesh(vertices: np.ndarray, triangles: np.ndarray):
-    """Triangle mesh with vertex normals; its colour comes from the material."""
-    o3d = import_open3d()
-    m = o3d.t.geometry.TriangleMesh()
-    m.vertex.positions = o3d.core.Tensor(np.ascontiguousarray(vertices, dtype=np.float32))
-    m.triangle.indices = o3d.core.Tensor(np.ascontiguousarray(triangles, dtype=np.int32))
-    m.compute_vertex_normals()
-    # white vertex colours: without them the unlit material comes out at half brightness
-    m.vertex.colors = o3d.core.Tensor(np.ones((len(vertices), 3), dtype=np.float32))
-    return m
-
-
-def _spheres(centres: np.ndarray, radius: float):
-    tmpl = import_open3d().geometry.TriangleMesh.create_sphere(radius=radius, resolution=8)
-    v = np.asarray(tmpl.vertices)
-    t = np.asarray(tmpl.triangles)
-    k = len(centres)
-    verts = (centres[:, None, :] + v[None, :, :]).reshape(-1, 3)
-    tris = (t[None, :, :] + (np.arange(k) * len(v))[:, None, None]).reshape(-1, 3)
-    return _mesh(verts, tris)
-
-
 def _rotation_z_to(d: np.ndarray) -> np.ndarray:
     z = np.array([0.0, 0.0, 1.0])
     d = unit(d)
@@ -188,67 +159,7 @@ def _arrow(frame: Frame):
         resolution=24,
     )
     v = np.asarray(arrow.vertices) @ _rotation_z_to(frame.d).T + frame.arrow_tail
-    return _mesh(v, np.asarray(arrow.triangles))
-
-
-def _water(frame: Frame):
-    c = 0.5 * (frame.lo + frame.hi)
-    r = 8.0 * frame.size
-    verts = np.array([[c[0] - r, c[1] - r, 0], [c[0] + r, c[1] - r, 0],
-                      [c[0] + r, c[1] + r, 0], [c[0] - r, c[1] + r, 0]], dtype=np.float64)
-    # counter-clockwise seen from above: faces +z (the views with a plane look from above)
-    tris = np.array([[0, 1, 2], [0, 2, 3]])
-    return _mesh(verts, tris)
-
-
-def _waterline(frame: Frame):
-    """Line along z = 0 across the whole frame, behind the structure (side view)."""
-    c = frame.centre.copy()
-    c[2] = 0.0
-    back = c + frame.forward * (0.6 * frame.size)
-    r = frame.right * (frame.half_w * 1.5)
-    return _line_set(np.array([back - r, back + r]), np.array([[0, 1]]))
-
-
-SEABED_COLOR: RGB = (0.55, 0.40, 0.20)
-_SURFACE_RGBA = (0.30, 0.55, 0.95, 0.30)
-
-
-def _seabed(frame: Frame, z: float):
-    """The seabed: a line across the frame (side view) or a plane at z."""
-    if frame.view == "side":
-        c = frame.centre.copy()
-        c[2] = z
-        back = c + frame.forward * (0.6 * frame.size)
-        r = frame.right * (frame.half_w * 1.5)
-        return _line_set(np.array([back - r, back + r]), np.array([[0, 1]]))
-    c = 0.5 * (frame.lo + frame.hi)
-    r = 8.0 * frame.size
-    verts = np.array([[c[0] - r, c[1] - r, z], [c[0] + r, c[1] - r, z],
-                      [c[0] + r, c[1] + r, z], [c[0] - r, c[1] + r, z]], dtype=np.float64)
-    return _mesh(verts, np.array([[0, 1, 2], [0, 2, 3]]))
-
-
-def _wave_surface(frame: Frame, eta, n: int = 240):
-    """The water surface z = η(x, y): a polyline across the frame through its centre (side
-    view) or a grid of ``n``/4 × ``n``/4 cells over the frame (iso, top)."""
-    c = 0.5 * (frame.lo + frame.hi)
-    if frame.view == "side":
-        back = frame.centre + frame.forward * (0.6 * frame.size)
-        s = np.linspace(-1.5 * frame.half_w, 1.5 * frame.half_w, n)
-        pts = back[None, :] + s[:, None] * frame.right[None, :]
-        pts[:, 2] = eta(pts[:, 0], pts[:, 1])
-        return _line_set(pts, np.stack([np.arange(n - 1), np.arange(1, n)], axis=1)), True
-    m = n // 4
-    r = 1.2 * frame.size
-    xs = np.linspace(c[0] - r, c[0] + r, m + 1)
-    ys = np.linspace(c[1] - r, c[1] + r, m + 1)
-    gx, gy = np.meshgrid(xs, ys)
-    verts = np.stack([gx, gy, eta(gx, gy)], axis=-1).reshape(-1, 3)
-    k = np.arange(m * (m + 1)).reshape(m, m + 1)[:, :-1].ravel()
-    tris = np.concatenate([np.stack([k, k + 1, k + m + 2], 1), np.stack([k, k + m + 2, k + m + 1],
-                                                                          1)])
-    return _mesh(verts, tris), False
+    return mesh(v, np.asarray(arrow.triangles))
 
 
 def _tube(centres: np.ndarray, radius: float, sides: int = 12):
@@ -274,7 +185,7 @@ def _tube(centres: np.ndarray, radius: float, sides: int = 12):
     v11 = ((i + 1) % n) * sides + (j + 1) % sides
     tris = np.concatenate([np.stack([v00, v10, v11], -1).reshape(-1, 3),
                            np.stack([v00, v11, v01], -1).reshape(-1, 3)])
-    return _mesh(verts, tris)
+    return mesh(verts, tris)
 
 
 def lattice_centre_line(snap: Snapshot, component: Component = Component.LOWER_RIM):
@@ -330,14 +241,14 @@ def _add_snapshot(scene, snap: Snapshot, k: int, palette, frame: Frame, base_px:
             factor = 1.0
         scene.add_geometry(
             f"s{k}_c{comp}",
-            _line_set(snap.points, lines),
+            line_set(snap.points, lines),
             _material("unlitLine", rgb, line_width=frame.line_width(max(1.0, base_px * factor))),
         )
     sinkers = snap.points[snap.node_component == int(Component.SINKER)]
     if len(sinkers):
         rgb = palette.get(int(Component.SINKER), (0.15, 0.15, 0.15))
         scene.add_geometry(
-            f"s{k}_sinkers", _spheres(sinkers, sinker_r), _material("defaultUnlit", rgb)
+            f"s{k}_sinkers", spheres(sinkers, sinker_r), _material("defaultUnlit", rgb)
         )
 
 
@@ -357,13 +268,15 @@ def render_image(
     tubes: Mapping | None = None,
     seabed_z: float | None = None,
     surface=None,
+    trail: bool = True,
 ) -> np.ndarray:
     """Render snapshots superimposed; returns the image as a (height, width, 3) uint8 array.
 
     Arguments as for :func:`render_snapshots`; also ``tubes`` (component → tube diameter in
     m: a lattice rim drawn as a tube of that diameter instead of its truss), ``seabed_z``
-    (draw the seabed at that height) and ``surface`` (a function η(x, y) of the water
-    surface, drawn instead of the still-water level).
+    (draw the seabed at that height), ``surface`` (a function η(x, y) of the water
+    surface, drawn instead of the still-water level) and ``trail`` (False: the frame keeps
+    no room downstream of ``bounds``, see :class:`.camera.Frame`).
     """
     if isinstance(snapshots, Snapshot):
         snapshots = [snapshots]
@@ -384,7 +297,7 @@ def render_image(
     scene.scene.enable_sun_light(False)
     scene.scene.set_indirect_light_intensity(_WATER_LIGHT_INTENSITY)
 
-    frame = Frame(lo, hi, view, current_dir, width, height)
+    frame = Frame(lo, hi, view, current_dir, width, height, trail=trail)
     frame.apply(renderer)
 
     # widths in pixels of the supersampled image
@@ -397,41 +310,41 @@ def render_image(
     if show_current and frame.has_current:
         scene.add_geometry("current_arrow", _arrow(frame), _material("defaultUnlit", ARROW_COLOR))
     if seabed_z is not None:
-        if view == "side":
-            scene.add_geometry("seabed", _seabed(frame, seabed_z),
-                               _material("unlitLine", SEABED_COLOR,
-                                         line_width=frame.line_width(2 * base_px)))
-        else:
-            scene.add_geometry("seabed", _seabed(frame, seabed_z),
-                               _material("defaultLitTransparency", SEABED_COLOR, alpha=0.25))
+        scene.add_geometry("seabed", sea.seabed(frame, seabed_z), _material(
+            "unlitLine", SEABED_COLOR,
+            line_width=frame.line_width((2.0 if view == "side" else 1.0) * base_px)))
+    backdrop = None  # the translucent sea seen from above, drawn behind the structure
     if show_water and surface is not None:
-        geom, is_line = _wave_surface(frame, surface)
+        geom, is_line = sea.wave_surface(frame, surface)
         if is_line:
             scene.add_geometry("surface", geom, _material(
                 "unlitLine", WATERLINE_COLOR, line_width=frame.line_width(1.5 * base_px)))
         else:
-            rgba = _SURFACE_RGBA
-            scene.add_geometry("surface", geom, _material("defaultLitTransparency", rgba[:3],
-                                                          alpha=rgba[3]))
+            backdrop = geom, sea.SURFACE_RGBA
     elif show_water:
         if view == "side":
             scene.add_geometry(
                 "waterline",
-                _waterline(frame),
+                sea.waterline(frame),
                 _material("unlitLine", WATERLINE_COLOR, line_width=frame.line_width(base_px)),
             )
         else:
-            rgba = _WATER_RGBA
-            scene.add_geometry(
-                "water",
-                _water(frame),
-                _material("defaultLitTransparency", rgba[:3], alpha=rgba[3]),
-            )
+            backdrop = sea.water_plane(frame), _WATER_RGBA
 
-    img = np.array(renderer.render_to_image(), dtype=np.uint8, copy=True)
+    img = _render_rgb(renderer)
     scene.clear_geometry()
-    if img.ndim == 3 and img.shape[2] == 4:
-        img = img[:, :, :3]
+    if backdrop is not None:
+        # The lit translucent sea (under the strong ambient light its transparent material
+        # needs) blended over the lines bleaches them, the more so for the waves' denser
+        # surface: a net 4 m down lost its red. So the sea is rendered alone and shows only
+        # where the structure left the background.
+        geom, rgba = backdrop
+        scene.add_geometry("water", geom, _material("defaultLitTransparency", rgba[:3],
+                                                    alpha=rgba[3]))
+        water = _render_rgb(renderer)
+        scene.clear_geometry()
+        empty = np.all(img == np.round(255 * np.asarray(_BACKGROUND)).astype(np.uint8), axis=2)
+        img = np.where(empty[..., None], water, img)
     if ss > 1:
         from PIL import Image
 
@@ -439,6 +352,11 @@ def render_image(
             Image.fromarray(img).resize((width, height), Image.Resampling.BOX), dtype=np.uint8
         )
     return img
+
+
+def _render_rgb(renderer) -> np.ndarray:
+    img = np.array(renderer.render_to_image(), dtype=np.uint8, copy=True)
+    return img[:, :, :3] if img.ndim == 3 and img.shape[2] == 4 else img
 
 
 def save_png(img: np.ndarray, out_png: str | os.PathLike) -> Path:

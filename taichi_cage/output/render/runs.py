@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from taichi_cage.components import Component
 from taichi_cage.output.files import below, check_dirs, write_with, writes_below
 from taichi_cage.output.run_folder import read_summary
 from taichi_cage.output.snapshots import (
@@ -25,7 +26,7 @@ from taichi_cage.output.snapshots import (
     read_snapshot,
 )
 
-from .camera import scene_bounds
+from .camera import Frame, scene_bounds
 from .draw import render_image, render_snapshots, save_png
 
 log = logging.getLogger(__name__)
@@ -82,8 +83,44 @@ def _summary(run_dir: Path) -> dict:
     return read_summary(run_dir, required=False)
 
 
+def _sinker_parts(draw: dict) -> list[str]:
+    """Every weight hung on the structure, as the title names it."""
+    parts = []
+    if draw.get("bottom_sinkers"):
+        n, w = draw["bottom_sinkers"]
+        parts.append(f"bottom sinkers {n} x {w:g} N")
+    if draw.get("lower_edge_sinkers"):
+        n, w = draw["lower_edge_sinkers"]
+        parts.append(f"lower-edge sinkers {n} x {w:g} N")
+    if draw.get("lower_rim_weight_N"):
+        parts.append(f"lower rim {draw['lower_rim_weight_N'] / 1e3:g} kN")
+    if "egg_net_sinker_weight_N" in draw:
+        parts.append(f"egg-net sinkers {draw['egg_net_sinker_weight_N']:g} N")
+    return parts
+
+
+def _sea_part(draw: dict) -> str | None:
+    sea = draw.get("sea_state")
+    if not sea:
+        return None
+    if sea.get("kind") == "regular":
+        return f"regular waves H {sea['height_m']:g} m, T {sea['period_s']:g} s"
+    return (f"{sea.get('kind', 'irregular')} waves Hs {sea['significant_height_m']:g} m, "
+            f"Tp {sea['peak_period_s']:g} s")
+
+
+def _fouling_part(draw: dict) -> str | None:
+    f = draw.get("fouling")
+    if not f:
+        return None
+    if f.get("solidity_increase"):
+        return f"fouling +{f['solidity_increase']:g} solidity"
+    return f"fouling +{1e3 * f.get('added_diameter_m', 0.0):g} mm twine"
+
+
 def run_title(summary: dict, snap: Snapshot, which: str) -> str:
-    """``scene, current 0.5 m/s (power law profile), sinkers 2 x 245.3 N, steady, final``, or the
+    """``scene, current 0.5 m/s (power law profile), regular waves H 2.5 m, T 6 s, fouling
+    +0.15 solidity, bottom sinkers 2 x 245.3 N, lower rim 30 kN, steady, final``, or the
     snapshot's time for a transient."""
     draw = summary.get("drawing") or {}
     parts = [str(summary.get("scene") or "run")]
@@ -92,11 +129,8 @@ def run_title(summary: dict, snap: Snapshot, which: str) -> str:
         prof = draw.get("current_profile")
         parts.append(f"current {speed:g} m/s" + (
             f" ({prof.replace('_', ' ')} profile)" if prof and prof != "uniform" else ""))
-    if "egg_net_sinker_weight_N" in draw:
-        parts.append(f"egg-net sinkers {draw['egg_net_sinker_weight_N']:g} N")
-    elif draw.get("bottom_sinkers"):
-        n, w = draw["bottom_sinkers"]
-        parts.append(f"sinkers {n} x {w:g} N")
+    parts += [p for p in (_sea_part(draw), _fouling_part(draw)) if p]
+    parts += _sinker_parts(draw)
     from ...solvers.registry import REGISTRY
 
     solver = summary.get("solver")
@@ -124,17 +158,33 @@ def _surface(draw: dict, time_s: float):
     return eta
 
 
+#: ``--frame`` choices: ``moorings`` (every anchor and the seabed), ``cage`` / ``deformed``
+#: (the structure without its lines, grown to hold the drawn shapes), ``initial``
+FRAMES = ("moorings", "cage", "deformed", "initial")
+
+
+def has_moorings(snaps: Sequence[Snapshot]) -> bool:
+    return any(np.any(np.asarray(s.node_component) == int(Component.MOORING)) for s in snaps)
+
+
+def run_frame(run_dir: Path, view: str, bounds, frame: str, width: int,
+              height: int) -> Frame:
+    """The camera a run's image of ``view`` is drawn with (as :func:`decorated_image` sets it
+    up), ``bounds`` from :func:`frame_bounds`."""
+    lo, hi = np.asarray(bounds)[0], np.asarray(bounds)[1]
+    return Frame(lo, hi, view, _run_current_dir(run_dir), width, height,
+                 trail=frame != "moorings")
+
+
 def decorated_image(snaps: list[Snapshot], run_dir: Path, view: str, bounds, which: str,
                     width: int, height: int, supersample: int, *, title: bool = True,
-                    summary: dict | None = None) -> np.ndarray:
+                    summary: dict | None = None, frame_kind: str = "deformed") -> np.ndarray:
     """A run's image for a report: the snapshots, rims as tubes of their diameter, the
-    water surface at the first snapshot's time, the seabed, and a title, scale bar and
-    legend."""
-    from taichi_cage.components import Component
-
+    water surface at the first snapshot's time, the seabed, and a title, scale bar, depth
+    axis and legend."""
     from .annotate import annotate, legend_for
-    from .camera import Frame
-    from .draw import ARROW_COLOR, PALETTES, SEABED_COLOR, WATERLINE_COLOR
+    from .draw import ARROW_COLOR, PALETTES, WATERLINE_COLOR
+    from .sea import SEABED_COLOR
 
     summary = _summary(run_dir) if summary is None else summary
     draw = summary.get("drawing") or {}
@@ -144,14 +194,17 @@ def decorated_image(snaps: list[Snapshot], run_dir: Path, view: str, bounds, whi
     depth = draw.get("water_depth_m")
     current = _run_current_dir(run_dir)
     surface = _surface(draw, snaps[0].time_s)
-    lo, hi = np.asarray(bounds)[0], np.asarray(bounds)[1]
-    frame = Frame(lo, hi, view, current, width, height)
-    # the seabed as a line in the side view, where it falls inside the image
-    seabed = -float(depth) if depth and view == "side" and \
-        frame.centre[2] - frame.half_h < -float(depth) else None
+    frame = run_frame(run_dir, view, bounds, frame_kind, width, height)
+    # the seabed where it falls inside the image: a line (side), a grid (iso; top with
+    # the moorings frame, where it is the ground the anchors stand on)
+    seabed = None
+    if depth:
+        py = frame.project([[*frame.centre[:2], -float(depth)]])[0, 1]
+        if (view == "top" and frame_kind == "moorings") or (view != "top" and py < height):
+            seabed = -float(depth)
     img = render_image(snaps, view=view, bounds=bounds, current_dir=current, width=width,
                        height=height, supersample=supersample, tubes=tubes, seabed_z=seabed,
-                       surface=surface)
+                       surface=surface, trail=frame_kind != "moorings")
     extra = []
     if frame.has_current:
         extra.append(("current", ARROW_COLOR))
@@ -159,19 +212,35 @@ def decorated_image(snaps: list[Snapshot], run_dir: Path, view: str, bounds, whi
     if seabed is not None:
         extra.append(("seabed", SEABED_COLOR))
     legend = legend_for(snaps, PALETTES, extra)
+    axis = None if view == "top" else (0.0, seabed if seabed is not None else
+                                       float(np.asarray(bounds)[0, 2]))
     return annotate(img, frame, run_title(summary, snaps[0], which) if title else None,
-                    legend)
+                    legend, depth_axis=axis)
 
 
-def _frame_bounds(run_dir: Path, snaps: list[Snapshot], frame: str) -> np.ndarray:
-    """``initial``: the undeformed structure's box (renders of runs line up); ``deformed``:
-    that box grown to hold the drawn shapes too (a moored cage that surges stays in view)."""
+def frame_bounds(run_dir: Path, snaps: list[Snapshot], frame: str,
+                 depth_m: float | None = None) -> np.ndarray:
+    """``initial``: the undeformed structure's box (renders of runs line up); ``deformed`` or
+    ``cage``: that box grown to hold the drawn shapes too (a moored cage that surges stays in
+    view); ``moorings``: every node drawn, mooring lines and their anchors included, down to
+    the seabed at ``depth_m`` and up to the surface."""
     bounds = _run_bounds(run_dir, snaps[0])
     if frame == "initial":
         return bounds
-    if frame != "deformed":
-        raise ValueError(f"frame must be 'deformed' or 'initial', not {frame!r}")
-    return _union_bounds([bounds] + [scene_bounds(s) for s in snaps])
+    if frame not in FRAMES:
+        raise ValueError(f"frame must be one of {', '.join(FRAMES)}, not {frame!r}")
+    box = _union_bounds([bounds] + [scene_bounds(s) for s in snaps])
+    if frame != "moorings":
+        return box
+    initial = Path(run_dir) / SNAPSHOT_DIR / "initial.vtu"
+    full = [scene_bounds(s, include_mooring=True) for s in snaps]
+    if initial.is_file():
+        full.append(scene_bounds(read_snapshot(initial), include_mooring=True))
+    box = _union_bounds([box] + full)
+    box[1, 2] = max(box[1, 2], 0.0)
+    if depth_m:
+        box[0, 2] = min(box[0, 2], -float(depth_m))
+    return box
 
 
 @writes_below(lambda a: below(a["out_dir"], a["run_dir"]))  # no link below the run followed
@@ -184,18 +253,21 @@ def render_run(
     *,
     supersample: int = 2,
     out_dir: str | os.PathLike | None = None,
-    frame: str = "deformed",
+    frame: str | None = None,
 ) -> list[Path]:
     """Render a run directory to ``<out_dir>/<which>_<view>.png`` (``out_dir`` default
     ``run_dir/renders``); returns the paths.
 
     ``which``: ``final`` | ``initial`` | a snapshot stem such as ``step_000100`` |
     ``compare`` (final in the paper colours over initial in overlay palette 1: orange nets,
-    grey rims). ``frame``: ``deformed`` (default: the camera holds the undeformed and the
-    drawn shapes) or ``initial`` (the undeformed box only, so that renders of runs of one
-    scene line up). Each image has a title (scene, current, sinkers, solver, time), a scale
-    bar in metres and a legend; rims are tubes of their real diameter, the water surface is
-    drawn at the snapshot's time (waves), the seabed (side view) where it falls inside the image.
+    grey rims). ``frame``: ``moorings`` (the default when the run has mooring lines: every
+    anchor and the seabed in view), ``deformed`` or ``cage`` (the default otherwise: the
+    camera holds the undeformed and the drawn shapes, lines left out) or ``initial`` (the
+    undeformed box only, so that renders of runs of one scene line up). Each image has a
+    title (scene, current, waves, fouling, every sinker group, solver, time), a scale bar
+    in metres, a depth axis (side, iso) and a legend; rims are tubes of their real diameter,
+    the water surface is drawn at the snapshot's time (waves), the seabed where it falls
+    inside the image.
     """
     run_dir = Path(run_dir)
     if which == "compare":
@@ -203,12 +275,17 @@ def render_run(
                  read_snapshot(_snapshot_file(run_dir, "initial"))]
     else:
         snaps = [read_snapshot(_snapshot_file(run_dir, which))]
-    bounds = _frame_bounds(run_dir, snaps, frame)
+    if frame is None:
+        frame = "moorings" if has_moorings(snaps) else "deformed"
+    summary = _summary(run_dir)
+    bounds = frame_bounds(run_dir, snaps, frame,
+                          (summary.get("drawing") or {}).get("water_depth_m"))
     target = Path(out_dir) if out_dir is not None else run_dir / "renders"
     check_dirs(target)  # a link on the way refused before any image is drawn
     out = []
     for view in views:
-        img = decorated_image(snaps, run_dir, view, bounds, which, width, height, supersample)
+        img = decorated_image(snaps, run_dir, view, bounds, which, width, height, supersample,
+                              summary=summary, frame_kind=frame)
         out.append(save_png(img, target / f"{which}_{view}.png"))
     return out
 
