@@ -4,6 +4,7 @@
 import csv
 import json
 
+import numpy as np
 import pytest
 
 from taichi_cage.output import plots
@@ -172,3 +173,59 @@ def test_cli_plots_a_run_folder_and_refuses_sweep_flags(tmp_path, capsys):
     assert (run / "plots" / "history.png").stat().st_size > 1000
     assert main(["plot", str(run), "--x", "a", "--y", "b"]) == 2
     assert "a single run; --x, --y and --hue are for a sweep" in capsys.readouterr().err
+
+
+def _moored_transient(tmp_path, ramp_s=2.0):
+    run = tmp_path / "moored"
+    run.mkdir(parents=True)
+    strength = {n: {"max_tension_N": 60e3, "mbl_N": 1318961.152} for n in ("up", "down")}
+    (run / "summary.json").write_text(json.dumps({
+        "scene": "moored", "solver": "rk4", "current_speed_m_s": 0.5,
+        "volume_initial_m3": 100.0, "moorings": {"strength": strength},
+        "drawing": {"mooring_safety_factor": 1.67, "ramp_s": ramp_s}}))
+    _table(run / "timeseries.csv", [
+        {"step": k, "time_s": 0.5 * k, "volume_m3": 100.0, "drag_x_N": 1e3 * k,
+         "max_tension_N": 5e4 + k, **{f"{end}_tension_{n}_N": 4e4 + 1e3 * k
+                                      for end in ("fairlead", "anchor") for n in ("up", "down")}}
+        for k in range(10)])
+    return run
+
+
+def test_line_tensions_in_kN_with_mbl_and_allowable(tmp_path, figures):
+    """Line tensions in kN with the MBL (1319 kN) and the allowable MBL / 1.67 (790 kN) as
+    horizontal lines; the ramp (2 s) shaded on every time history."""
+    plot_run(_moored_transient(tmp_path))
+    for ax in figures["line_tensions"].axes:
+        assert ax.get_ylabel().endswith("(kN)")
+        assert max(max(line.get_ydata()) for line in ax.lines[:2]) < 100  # kN, not N
+        levels = sorted(line.get_ydata()[0] for line in ax.lines
+                        if len(set(line.get_ydata())) == 1 and len(line.get_ydata()) == 2)
+        assert levels == pytest.approx([1318.961152 / 1.67, 1318.961152])
+    for name in ("history", "line_tensions"):
+        for ax in figures[name].axes:
+            spans = [p.get_x() + p.get_width() if hasattr(p, "get_width") else
+                     max(np.asarray(p.get_xy())[:, 0]) for p in ax.patches]
+            assert pytest.approx(2.0) in spans, name
+
+
+def test_no_ramp_shade_for_a_steady_run_or_without_ramp(tmp_path, figures):
+    plot_run(_moored_transient(tmp_path, ramp_s=0.0))
+    assert figures and all(not ax.patches for f in figures.values() for ax in f.axes)
+    figures.clear()
+    run = _moored_transient(tmp_path / "steady")
+    summary = json.loads((run / "summary.json").read_text())
+    (run / "summary.json").write_text(json.dumps({**summary, "solver": "steady"}))
+    _table(run / "timeseries.csv", [{"iteration": k, "volume_m3": 90.0, "drag_x_N": 1.0,
+                                     "residual_N": 10.0 ** -k, "max_tension_N": 2.0}
+                                    for k in range(4)])
+    plot_run(run)
+    assert figures and all(not ax.patches for f in figures.values() for ax in f.axes)
+
+
+def test_sweep_forces_in_kN(tmp_path, figures):
+    """A sweep's drag and largest tension are drawn in kN, as in the run plots."""
+    plot_results(rim_sweep(tmp_path), tmp_path / "plots", x="current.speed_m_s",
+                 y="max_tension_N")
+    ax = figures["max_tension_N_vs_speed_m_s"].axes[0]
+    assert ax.get_ylabel() == "largest tension (kN)"
+    assert max(max(line.get_ydata()) for line in ax.lines) == pytest.approx(4.0)

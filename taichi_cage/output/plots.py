@@ -3,7 +3,9 @@
 A single run (:func:`plot_run`, its ``summary.json`` and ``timeseries.csv``): ``history``
 (volume ratio, drag, largest tension over time, or over a steady solve's iterations with its
 residual), ``line_tensions`` (every mooring line's fairlead and anchor tension) and
-``collar`` (a free collar's heave, surge and pitch).
+``collar`` (a free collar's heave, surge and pitch). Forces and tensions are in kN in every
+figure; line-tension plots carry the MBL and the allowable tension, time histories shade the
+load ramp.
 
 Any sweep (:func:`plot_results`): ``Y_vs_X`` for a chosen pair of columns (``--x``, ``--y``,
 ``--hue``), and by default the volume ratio, drag and largest tension against each varied
@@ -38,9 +40,15 @@ SCENES_002 = ("tuna_cage_002", "tuna_cage_egg_net_002")
 #: columns drawn against each varied key by default
 DEFAULT_Y = ("volume_ratio", "drag_x_N", "max_tension_N")
 #: axis labels of the common columns
-LABELS = {"volume_ratio": "volume ratio", "drag_x_N": "drag along x (N)",
-          "max_tension_N": "largest tension (N)", SPEED: "current speed (m/s)",
+LABELS = {"volume_ratio": "volume ratio", "drag_x_N": "drag along x (kN)",
+          "max_tension_N": "largest tension (kN)", SPEED: "current speed (m/s)",
           SINKER: "egg-net sinker weight (N)"}
+
+
+def _kn(key: str) -> bool:
+    """A result column of forces in N (drag, tensions), drawn in kN like the run plots; a
+    scene key (a sinker's weight) keeps its own unit."""
+    return key.endswith("_N") and "." not in key
 
 #: 002 eq. 21: volume ratio (%) vs speed x (m/s), fitted to 002's simulations
 EQ21 = (-147.921407, 38.843447, 88.269740)
@@ -165,10 +173,11 @@ def plot_xy(rows: list[dict], out: Path, x: str, y: str, hue: str | None = None,
     if not series:
         raise PlotInputError(f"no rows with numbers in both {x!r} and {y!r} to plot")
     fig, ax = plt.subplots(figsize=(6, 4))
+    fx, fy = (1e-3 if _kn(k) else 1.0 for k in (x, y))
     for label, pts in series.items():
-        ax.plot([p[0] for p in pts], [p[1] for p in pts], "o-", label=label or None)
-    ax.set_xlabel(LABELS.get(x, x))
-    ax.set_ylabel(LABELS.get(y, y))
+        ax.plot([fx * p[0] for p in pts], [fy * p[1] for p in pts], "o-", label=label or None)
+    ax.set_xlabel(LABELS.get(x, f"{x} (kN)" if _kn(x) else x))
+    ax.set_ylabel(LABELS.get(y, f"{y} (kN)" if _kn(y) else y))
     ax.grid(alpha=0.3)
     if any(series):
         ax.legend(fontsize=8)
@@ -300,13 +309,36 @@ def _title(summary: dict) -> str:
     return ", ".join(p for p in parts if p)
 
 
+def _shade_ramp(ax, ramp_s) -> None:
+    """The load ramp (the current and waves rising from 0 over ``solver.ramp_s``) shaded:
+    values inside it are not the sea state's."""
+    if ramp_s:
+        ax.axvspan(0.0, float(ramp_s), color="0.9", zorder=0, label="ramp")
+
+
+def _strength_lines(ax, summary: dict, lines: list[str]) -> None:
+    """Each distinct MBL of the plotted lines, and the allowable tension MBL / the required
+    safety factor (``moorings.safety_factor``), as horizontal lines (kN)."""
+    strength = (summary.get("moorings") or {}).get("strength") or {}
+    sf = (summary.get("drawing") or {}).get("mooring_safety_factor")
+    mbls = sorted({float(strength[n]["mbl_N"]) for n in lines
+                   if isinstance((strength.get(n) or {}).get("mbl_N"), int | float)})
+    for mbl in mbls:
+        ax.axhline(mbl / 1e3, color="k", ls="--", lw=1, label=f"MBL {mbl / 1e3:.0f} kN")
+        if sf:
+            ax.axhline(mbl / 1e3 / sf, color="tab:red", ls=":", lw=1.2,
+                       label=f"allowable MBL / {sf:g} = {mbl / 1e3 / sf:.0f} kN")
+
+
 @writes_below(lambda a: below(a["out_dir"] or Path(a["run_dir"]) / "plots", a["run_dir"]))
 def plot_run(run_dir: str | Path, out_dir: str | Path | None = None) -> list[Path]:
     """The figures of one run folder (``summary.json`` and ``timeseries.csv``): ``history``
     — a transient's volume ratio, drag (x, z) and largest tension against time, a steady
     solve's residual (log scale), volume ratio and drag against its iterations;
-    ``line_tensions`` with moorings — each line's fairlead and anchor tension; ``collar``
-    with a free collar — heave, surge and pitch. Returns the files written."""
+    ``line_tensions`` with moorings — each line's fairlead and anchor tension in kN, with
+    the lines' MBL and allowable tension (MBL / ``moorings.safety_factor``) where the
+    summary has them; ``collar`` with a free collar — heave, surge and pitch. A transient's
+    load ramp (``solver.ramp_s``) is shaded. Returns the files written."""
     from .run_folder import RunFileError, read_summary
 
     run = Path(run_dir)
@@ -340,7 +372,9 @@ def plot_run(run_dir: str | Path, out_dir: str | Path | None = None) -> list[Pat
                                                                ts["max_tension_N"]])], False))
     fig, axes = plt.subplots(len(panels), 1, figsize=(7, 2.2 * len(panels)), sharex=True,
                              squeeze=False)
+    ramp = None if steady else (summary.get("drawing") or {}).get("ramp_s")
     for ax, (label, lines, log) in zip(axes[:, 0], panels, strict=True):
+        _shade_ramp(ax, ramp)
         for name, values in lines:
             ax.plot(t, values, label=name)
         if log:
@@ -358,10 +392,12 @@ def plot_run(run_dir: str | Path, out_dir: str | Path | None = None) -> list[Pat
     if lines:
         fig, axes = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
         for ax, end in zip(axes, ("fairlead", "anchor"), strict=True):
+            _shade_ramp(ax, ramp)
             for name in lines:
                 key = f"{end}_tension_{name}_N"
                 if key in ts:
                     ax.plot(t, [v / 1e3 for v in ts[key]], label=name)
+            _strength_lines(ax, summary, lines)
             ax.set_ylabel(f"{end} tension (kN)")
             ax.grid(alpha=0.3)
             ax.legend(fontsize=8, ncol=min(len(lines), 4))
@@ -376,6 +412,7 @@ def plot_run(run_dir: str | Path, out_dir: str | Path | None = None) -> list[Pat
         fig, axes = plt.subplots(len(motions), 1, figsize=(7, 2.2 * len(motions)),
                                  sharex=True, squeeze=False)
         for ax, (k, lab) in zip(axes[:, 0], motions, strict=True):
+            _shade_ramp(ax, ramp)
             ax.plot(t, ts[k])
             ax.set_ylabel(lab)
             ax.grid(alpha=0.3)
