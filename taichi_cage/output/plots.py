@@ -400,7 +400,7 @@ def plot_run(run_dir: str | Path, out_dir: str | Path | None = None) -> list[Pat
             _strength_lines(ax, summary, lines)
             ax.set_ylabel(f"{end} tension (kN)")
             ax.grid(alpha=0.3)
-            ax.legend(fontsize=8, ncol=min(len(lines), 4))
+            ax.legend(fontsize=7, ncol=min(len(lines), 4), loc="best")
         axes[-1].set_xlabel(t_label)
         axes[0].set_title(title, fontsize=10)
         written += _save(fig, out, "line_tensions")
