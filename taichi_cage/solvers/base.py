@@ -1,8 +1,8 @@
 """What every solver shares: one call signature and one result type.
 
-``solver.run(sim, scene, monitor) -> SolveResult`` for every scheme, so a test can put the
-same scene through each and compare. Each solver drives an integrator that owns its kernels
-and scratch and advances the simulation's state with
+``make_solver(scene.solver).run(sim, monitor) -> SolveResult`` for every scheme, so a test
+can put the same scene through each and compare. Each solver drives an integrator that owns
+its kernels and scratch and advances the simulation's state with
 ``integrator.advance(n_steps, dt=…, t0=…, ramp_s=…, serial=…)``.
 """
 

@@ -6,23 +6,18 @@ thread the launches cost more than the arithmetic of a cage-size step) and by th
 path (one launch per step or stage). Both refuse a time step above the stability estimate of
 the stiffest spring (Gershgorin bound, :meth:`Simulation.stable_dt`; RK4's stability interval
 on the imaginary axis is 2.83/2 × larger than symplectic Euler's). Loads ramp up over
-``solver.ramp_s`` (:func:`~taichi_cage.physics.forces.flow.ramp_factor`).
+``solver.ramp_s`` (:func:`~taichi_cage.physics.forces.flow.ramp_factor`). The run around
+the steps (steady start, shielding, sampling) is the transient driver's (:mod:`.transient`).
 """
 
-
-import math
 
 import taichi as ti
 
 from ..physics import runtime
 from ..physics.forces.flow import ramp_factor, ramp_factor_ti
-from ..physics.shielding import update_shielding
 from ..physics.state import State
-from ..scene.run_schema import SteadyOptions
-from .base import SolveResult
-from .monitor import Monitor
-from .newton import NewtonSolver
 from .registry import solver_kind
+from .transient import TransientSolver
 
 #: RK4's stages: (time of the stage as a fraction of dt, fraction of dt to the next stage's
 #: state, weight of the stage's slope, first stage, last stage)
@@ -204,71 +199,38 @@ class RK4Integrator(_KineticEnergy):
                 self.stage(k, t0 + j * dt, dt, ramp_s)
 
 
-class _Transient:
+class _Transient(TransientSolver):
+    """An explicit scheme's step for the transient driver (:mod:`.transient`): its
+    integrator's kernels, in batches between the contact rebuilds."""
+
     name = "explicit"
     integrator = SymplecticEulerIntegrator
-
-    def __init__(self, options):
-        self.cfg = options  # the scene's solver section (scene.run_schema.ExplicitOptions)
 
     def max_dt(self, sim) -> float:
         return solver_kind(self.name).max_dt(sim.stable_dt())
 
-    def run(self, sim, monitor: Monitor) -> SolveResult:
-        cfg = self.cfg
-        dt = cfg.dt_s
-        limit = self.max_dt(sim)
-        if dt > limit:
+    def check(self, sim, dt: float) -> None:
+        self.limit = self.max_dt(sim)
+        if dt > self.limit:
             raise UnstableTimeStep(
-                f"solver.dt_s = {dt:g} s is above the stability limit {limit:.3g} s of the "
-                f"stiffest spring for {self.name}; use solver.dt_s <= {limit:.3g}")
-        pre = None
-        if cfg.start_from == "steady":
-            pre = steady_start(sim, monitor)
-        integ = self.integrator(sim)
-        sim.set_current(sim.options.current_m_s)
-        sim.flow.waves_on[None] = 1
-        update_shielding(sim)
-        n_steps = int(math.ceil(cfg.t_end_s / dt - 1e-9))
-        sample_every = max(1, cfg.check_interval)
-        t = 0.0
-        step = 0
-        row = monitor.sample(0, 0.0, math.nan, 0.0)
-        serial = runtime.current().get("threads") == 1
-        while step < n_steps:
-            todo = min(sample_every - step % sample_every, n_steps - step,
-                       cfg.shielding_interval - step % cfg.shielding_interval)
-            for chunk in sim.rebuild_chunks(todo):
-                integ.advance(chunk, dt=dt, t0=t, ramp_s=cfg.ramp_s, serial=serial)
-                step += chunk
-                t = step * dt
-            if step % cfg.shielding_interval == 0:
-                update_shielding(sim)
-            if step % sample_every and step < n_steps:
-                continue
-            monitor.check(step, t)
-            ke = float(integ.sum_kinetic_energy())
-            row = monitor.sample(step, t, math.nan, ke)
-            monitor.progress(row, self.name)
-        monitor.progress(row, self.name, force=True)
-        return SolveResult(self.name, True, step, t,
-                           f"reached t = {t:.6g} s in {step} steps of {dt:g} s",
-                           kinetic_energy_J=row["kinetic_energy_J"],
-                           extra={"dt_s": dt, "stable_dt_s": limit,
-                                  **({"steady_start": pre} if pre else {})})
+                f"solver.dt_s = {dt:g} s is above the stability limit {self.limit:.3g} s of "
+                f"the stiffest spring for {self.name}; use solver.dt_s <= {self.limit:.3g}")
 
+    def prepare(self, sim) -> None:
+        self.integ = self.integrator(sim)
+        self.serial = runtime.current().get("threads") == 1
 
-def steady_start(sim, monitor: Monitor) -> dict:
-    """Solve the current's steady state (the steady solver with its default keys, its own
-    quiet monitor with an iteration clock), then hold the current at full strength so only
-    the waves ramp up."""
-    pre = NewtonSolver(SteadyOptions()).run(sim, Monitor(sim, monitor.scene, quiet=True,
-                                                         transient=False))
-    if not monitor.quiet:
-        print(f"steady start: {pre.message}", flush=True)
-    sim.state.v.fill(0)
-    sim.flow.hold_current[None] = 1.0
-    return {"converged": pre.converged, "iterations": pre.steps, "message": pre.message}
+    def advance(self, sim, n_steps: int, step: int, dt: float) -> None:
+        for chunk in sim.rebuild_chunks(n_steps):
+            self.integ.advance(chunk, dt=dt, t0=step * dt, ramp_s=self.cfg.ramp_s,
+                               serial=self.serial)
+            step += chunk
+
+    def kinetic_energy(self) -> float:
+        return float(self.integ.sum_kinetic_energy())
+
+    def report(self, steps: int, dt: float) -> tuple[str, dict]:
+        return "", {"stable_dt_s": self.limit}
 
 
 class SymplecticEuler(_Transient):

@@ -64,12 +64,10 @@ import scipy.sparse.linalg as spla
 from ..physics.forces.drag import drag_velocity_sensitivity
 from ..physics.forces.flow import ramp_factor
 from ..physics.forces.springs import spring_geometry
-from ..physics.shielding import update_shielding
 from ..physics.tangent import Tangent
-from .base import Diverged, SolveResult
-from .explicit import steady_start
+from .base import Diverged
 from .linear import FD_STEP, factorise, gmres, low_rank_corrected
-from .monitor import Monitor
+from .transient import TransientSolver
 
 #: an iteration that shrinks the largest relative residual by less than this factor asks for
 #: a fresh factorisation at the present iterate
@@ -137,16 +135,13 @@ class SingularStep(Exception):
     """The step matrix could not be factorised at an iterate (the step is retried cut)."""
 
 
-class ImplicitSolver:
+class ImplicitSolver(TransientSolver):
+    """Generalized-α's step for the transient driver (:mod:`.transient`)."""
+
     name = "implicit"
 
-    def __init__(self, options):
-        self.cfg = options  # the scene's solver section (scene.run_schema.ImplicitOptions)
-
-    def run(self, sim, monitor: Monitor) -> SolveResult:
+    def prepare(self, sim) -> None:
         cfg = self.cfg
-        dt = cfg.dt_s
-        pre = steady_start(sim, monitor) if cfg.start_from == "steady" else None
         self.sim, self.ramp_s, self.rtol = sim, cfg.ramp_s, cfg.step_rtol
         self.am, self.af, self.gamma, self.beta = alpha_parameters(cfg.spectral_radius)
         self.tangent = Tangent(sim)
@@ -161,9 +156,6 @@ class ImplicitSolver:
         self.damp_unit = drag_velocity_sensitivity(model, o.water_density, 1.0)
         self.springs = model.springs
         self.has_contact = sim.contact is not None
-        sim.set_current(o.current_m_s)
-        sim.flow.waves_on[None] = 1
-        update_shielding(sim)
         self.lu, self.lu_dt = None, None
         self._last = None
         self.iterations = self.factorisations = self.cuts = self.products = 0
@@ -175,52 +167,43 @@ class ImplicitSolver:
         self.max_iters = 0
         self.worst_rel = 0.0
 
-        x = sim.positions()
-        v = sim.velocities()
-        v[~free] = 0.0
-        a = self._acceleration(x, v, 0.0)
-        n_steps = int(math.ceil(cfg.t_end_s / dt - 1e-9))
-        sample_every = max(1, cfg.check_interval)
-        t, step = 0.0, 0
-        row = monitor.sample(0, 0.0, math.nan, 0.0)
-        while step < n_steps:
-            if self.has_contact and step % sim.rebuild_interval == 0:
+    def start(self, sim) -> None:
+        self.x = sim.positions()
+        self.v = sim.velocities()
+        self.v[~self.free] = 0.0
+        self.a = self._acceleration(self.x, self.v, 0.0)
+
+    def advance(self, sim, n_steps: int, step: int, dt: float) -> None:
+        x, v, a = self.x, self.v, self.a
+        for k in range(step, step + n_steps):
+            if self.has_contact and k % sim.rebuild_interval == 0:
                 sim.contact.build(sim.state.x)
-            x, v, a = self._advance(x, v, a, t, dt, 0)
-            step += 1
-            t = step * dt
-            if step % cfg.shielding_interval == 0:
-                sim.set_state(x, v)
-                update_shielding(sim)
-            if step % sample_every and step < n_steps:
-                continue
-            sim.set_state(x, v)
-            monitor.check(step, t)
-            ke = float(0.5 * (self.inertia[:, None] * v * v).sum())
-            row = monitor.sample(step, t, math.nan, ke)
-            monitor.progress(row, self.name)
-        sim.set_state(x, v)
-        monitor.progress(row, self.name, force=True)
-        mean_iters = self.iterations / max(step, 1)
-        return SolveResult(
-            self.name, True, step, t,
-            f"reached t = {t:.6g} s in {step} steps of {dt:g} s ({mean_iters:.2f} Newton "
-            f"iterations a step, {self.factorisations} factorisations)",
-            kinetic_energy_J=row["kinetic_energy_J"],
-            extra={"dt_s": dt, "stable_dt_s": sim.stable_dt(),
-                   "spectral_radius": cfg.spectral_radius,
-                   "alpha_m": self.am, "alpha_f": self.af, "gamma": self.gamma,
-                   "beta": self.beta, "step_rtol": self.rtol,
-                   "newton_iterations": self.iterations,
-                   "krylov_products": self.products,
-                   "branch_corrections": self.branch_corrections,
-                   "line_search_backtracks": self.backtracks,
-                   "taut_retries": self.retries,
-                   "singular_matrices": self.singular,
-                   "mean_newton_iterations": mean_iters,
-                   "max_newton_iterations": self.max_iters,
-                   "factorisations": self.factorisations, "step_cuts": self.cuts,
-                   **({"steady_start": pre} if pre else {})})
+            x, v, a = self._advance(x, v, a, k * dt, dt, 0)
+        self.x, self.v, self.a = x, v, a
+
+    def sync(self, sim) -> None:
+        sim.set_state(self.x, self.v)
+
+    def kinetic_energy(self) -> float:
+        return float(0.5 * (self.inertia[:, None] * self.v * self.v).sum())
+
+    def report(self, steps: int, dt: float) -> tuple[str, dict]:
+        mean_iters = self.iterations / max(steps, 1)
+        return (f" ({mean_iters:.2f} Newton iterations a step, {self.factorisations} "
+                "factorisations)",
+                {"stable_dt_s": self.sim.stable_dt(),
+                 "spectral_radius": self.cfg.spectral_radius,
+                 "alpha_m": self.am, "alpha_f": self.af, "gamma": self.gamma,
+                 "beta": self.beta, "step_rtol": self.rtol,
+                 "newton_iterations": self.iterations,
+                 "krylov_products": self.products,
+                 "branch_corrections": self.branch_corrections,
+                 "line_search_backtracks": self.backtracks,
+                 "taut_retries": self.retries,
+                 "singular_matrices": self.singular,
+                 "mean_newton_iterations": mean_iters,
+                 "max_newton_iterations": self.max_iters,
+                 "factorisations": self.factorisations, "step_cuts": self.cuts})
 
     # ------------------------------------------------------------------ one step
     def _advance(self, x, v, a, t, dt, depth):

@@ -52,7 +52,7 @@ from .base import SolveResult
 from .contact_control import ContactStepControl
 from .linear import FD_STEP, factorise, gmres, low_rank_corrected
 from .monitor import Monitor
-from .registry import NEWTON_SAMPLE_EVERY
+from .registry import NEWTON_SAMPLE_EVERY, solver_kind
 
 #: a pseudo step that raises ‖F‖ more than this factor is cut back along its direction by
 #: these fractions, then, if it still does, undone and Δτ halved
@@ -76,6 +76,7 @@ STRAIN_STEP = 0.03
 LOW_RANK_SPRINGS = 40
 #: steps between time-series samples (the registry's: it spaces the snapshots too)
 SAMPLE_EVERY = NEWTON_SAMPLE_EVERY
+LABEL = solver_kind("steady").label  # of the progress lines
 #: a pseudo-time path whose largest residual has not halved in this many steps starts again
 #: from where it is (v = 0, Δτ back to its first value), checked at the sampled steps. On the
 #: egg-net cage with the recovering wake at 0.5 m/s / 19.6 N the path cycled at 6 N from step
@@ -140,7 +141,7 @@ class NewtonSolver:
         f, hydro = self._forces()
         monitor.check(self.step, float(self.step))
         row = monitor.sample(self.step, float(self.step), _max_residual(f), 0.0)
-        monitor.progress(row, "newton", force=True)
+        monitor.progress(row, LABEL, force=True)
         if converged and shielded:
             message += (f"; shielding refreshed {stages - 1} times from balanced shapes"
                         + (f" (last change {change:.2g})" if change is not None else ""))
@@ -238,7 +239,7 @@ class NewtonSolver:
             if self.step % SAMPLE_EVERY == 0:
                 monitor.check(self.step, float(self.step))
                 row = monitor.sample(self.step, float(self.step), resid, 0.0)
-                monitor.progress(row, "newton")
+                monitor.progress(row, LABEL)
                 if resid < 0.5 * mark_resid:
                     mark_step, mark_resid = self.step, resid
                 elif self.step - mark_step >= STALL_STEPS:

@@ -34,6 +34,7 @@ from ..physics.forces.drag import drag_velocity_sensitivity
 from ..physics.shielding import update_shielding
 from .base import SolveResult
 from .monitor import Monitor
+from .registry import solver_kind
 
 # FIRE parameters (Bitzek et al. 2006; Guénolé et al. 2020 defaults). Steps are in units of the
 # Gershgorin-stable step of the fictitious masses (stability limit √2).
@@ -50,6 +51,7 @@ SHIELD_MOVE_FRACTION = 0.02
 SHIELD_REFRESH_RESIDUAL = 100.0
 #: refreshes allowed once balanced; then the factors are frozen (reported in the summary)
 FINAL_REFRESHES = 3
+LABEL = solver_kind("relaxation").label  # of the progress lines
 
 
 @ti.func
@@ -260,7 +262,7 @@ class RelaxationSolver:
             vol = row["volume_m3"]
             dv = abs(vol - v_prev) / abs(v_prev) if math.isfinite(v_prev) and v_prev else 0.0
             v_prev = vol
-            monitor.progress(row, "relaxation")
+            monitor.progress(row, LABEL)
             balanced = resid < cfg.residual_tol_N and dv < cfg.volume_tol
             if balanced and (fresh or frozen or not shielded):
                 converged = True
@@ -284,7 +286,7 @@ class RelaxationSolver:
                 if balanced:
                     final_refreshes += 1
                     frozen = final_refreshes >= FINAL_REFRESHES
-        monitor.progress(row, "relaxation", force=True)
+        monitor.progress(row, LABEL, force=True)
         sim.state.v.fill(0)
         if not converged:  # whole intervals: the last may run past max_iterations
             message = f"not converged after {it} iterations"
