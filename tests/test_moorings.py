@@ -26,14 +26,13 @@ CHAIN = {"preset": "studless_chain", "diameter_m": 0.05, "mass_kg_m": 20.0,
 
 def single_line(**solver) -> dict:
     """An 80 m chain from an anchor on a 20 m deep seabed to a fixed fairlead 70 m away at
-    2 m depth, 80 segments."""
+    2 m depth, 80 segments; solved steady unless ``solver`` gives the solver section."""
     return {
         "name": "single_line",
         "cage": {"enabled": False},
         "water": {"depth_m": 20.0},
         "hydrodynamics": {"shielding": "none"},
-        "solver": {"kind": "steady", "residual_tol_N": 1e-3, "max_iterations": 400_000,
-                   "check_interval": 500, **solver},
+        "solver": solver or {"kind": "steady", "residual_tol_N": 1e-3},
         "output": {"snapshots": 0},
         "moorings": {
             "line_types": {"chain": CHAIN},
@@ -75,7 +74,7 @@ def test_model_line_001_law_at_a_known_strain():
     data = {
         "cage": {"enabled": False},
         "hydrodynamics": {"shielding": "none"},
-        "solver": {"kind": "steady", "residual_tol_N": 1e-7, "check_interval": 200},
+        "solver": {"kind": "steady", "residual_tol_N": 1e-7},
         "moorings": {
             "line_types": {"m001": {"preset": "model_line_001"}},
             "lines": [{"line_type": "m001", "length_m": 3.152, "segments": 4,
@@ -97,8 +96,7 @@ def spread(fixed_body: bool) -> dict:
         "cage": {"enabled": False},
         "water": {"depth_m": 50.0},
         "hydrodynamics": {"shielding": "none"},
-        "solver": {"kind": "steady", "residual_tol_N": 1e-3, "max_iterations": 400_000,
-                   "check_interval": 500},
+        "solver": {"kind": "steady", "residual_tol_N": 1e-3},
         "moorings": {
             "line_types": {"chain": CHAIN},
             "body": {"position_m": [0.0, 0.0, -10.0], "mass_kg": 1000.0, "volume_m3": 10.0,
@@ -233,7 +231,7 @@ def test_floating_body_heave_stiffness_is_the_waterplane_area():
     data = {
         "cage": {"enabled": False},
         "hydrodynamics": {"shielding": "none"},
-        "solver": {"kind": "steady", "residual_tol_N": 1e-2, "check_interval": 500},
+        "solver": {"kind": "steady", "residual_tol_N": 1e-2},
         "moorings": {"body": {"position_m": [0.0, 0.0, -10.0], "mass_kg": RHO * vol,
                               "volume_m3": vol, "waterplane_area_m2": a_wp,
                               "steady_load_N": [0.0, 0.0, -load]}},
