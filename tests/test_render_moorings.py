@@ -185,3 +185,23 @@ def test_iso_under_waves_keeps_the_colours(render):
     # the sea still tints the background
     r, g, b = rough[:10, :10].reshape(-1, 3).astype(int).mean(axis=0)
     assert b > r + 8
+
+
+def test_legend_leaves_a_drawn_corner_for_an_empty_one():
+    """A line in the top-right corner (an anchor's, say): the legend goes to the bottom
+    right instead; on a blank image it stays at the top right."""
+    from taichi_cage.output.render.annotate import annotate
+    from taichi_cage.output.render.camera import Frame
+
+    frame = Frame(np.array([-12.5, -12.5, -15.0]), np.array([12.5, 12.5, 0.0]), "side",
+                  (1, 0, 0), W, H)
+    legend = [("net", (0.10, 0.30, 0.85))] * 3
+    img = np.full((H, W, 3), 255, np.uint8)
+    img[20:60, W - 60:W - 8] = (140, 140, 140)
+    out = annotate(img, frame, None, legend)
+    r, g, b = _rgb(out)
+    blue = (b - r > 70) & (b - g > 40)
+    assert blue[H // 2:, 2 * W // 3:].sum() > 10 and blue[: H // 2].sum() == 0
+    out = annotate(np.full((H, W, 3), 255, np.uint8), frame, None, legend)
+    r, g, b = _rgb(out)
+    assert ((b - r > 70) & (b - g > 40))[: H // 3, 2 * W // 3:].sum() > 10

@@ -81,6 +81,17 @@ def _depth_axis(d, frame: Frame, z_top: float, z_bottom: float, fs: int, font) -
     d.text((x, y0 - 3), "depth", fill=(0, 0, 0), font=font, anchor="lb")
 
 
+def _legend_row(img: np.ndarray, x0: int, x1: int, height: int, *rows: int) -> int:
+    """Of the candidate top rows, the one where a legend box hides the fewest drawn pixels
+    (those unlike the background, the image border's median colour): in a moorings frame
+    an anchor or a line may sit in the top-right corner. The first wins a tie."""
+    border = np.concatenate([img[0], img[-1], img[:, 0], img[:, -1]]).astype(int)
+    bg = np.median(border, axis=0)
+    ink = np.abs(img.astype(int) - bg).sum(axis=2) > 60
+    counts = [ink[max(r, 0): r + height, max(x0, 0): x1].sum() for r in rows]
+    return rows[int(np.argmin(counts))]
+
+
 def annotate(img: np.ndarray, frame: Frame, title: str | None,
              legend: list[tuple[str, tuple[float, float, float]]],
              depth_axis: tuple[float, float] | None = None) -> np.ndarray:
@@ -95,10 +106,10 @@ def annotate(img: np.ndarray, frame: Frame, title: str | None,
     d = ImageDraw.Draw(im)
     fs = max(11, h // 40)
     font = _font(fs)
-    if title:
-        for k, line in enumerate(_wrap(d, title, font, 0.9 * w)):
-            d.text((w // 2, fs // 2 + 2 + k * (fs + 2)), line, fill=(0, 0, 0), font=font,
-                   anchor="mt")
+    title_lines = _wrap(d, title, font, 0.9 * w) if title else []
+    for k, line in enumerate(title_lines):
+        d.text((w // 2, fs // 2 + 2 + k * (fs + 2)), line, fill=(0, 0, 0), font=font,
+               anchor="mt")
     if depth_axis is not None:
         _depth_axis(d, frame, depth_axis[0], depth_axis[1], fs, font)
     # scale bar
@@ -116,9 +127,10 @@ def annotate(img: np.ndarray, frame: Frame, title: str | None,
         width = max(d.textlength(name, font=font) for name, _ in legend) + sw + 3 * pad
         x1 = w - pad
         xl = x1 - width
-        yl = int(2.0 * fs)
-        d.rectangle([xl, yl, x1, yl + len(legend) * (fs + pad) + pad], fill=(255, 255, 255),
-                    outline=(160, 160, 160))
+        bh = len(legend) * (fs + pad) + pad
+        top = max(int(2.0 * fs), fs // 2 + 2 + len(title_lines) * (fs + 2) + pad)
+        yl = _legend_row(img, int(xl), int(x1), bh, top, h - pad - bh)
+        d.rectangle([xl, yl, x1, yl + bh], fill=(255, 255, 255), outline=(160, 160, 160))
         for k, (name, rgb) in enumerate(legend):
             y = yl + pad + k * (fs + pad)
             col = tuple(int(round(255 * c)) for c in rgb)
