@@ -191,20 +191,21 @@ def test_run_writes_line_tensions_and_transient_statistics(tmp_path):
 
 @pytest.mark.parametrize("patch, needle", [
     ({"segments": 0}, "moorings.lines.0.segments"),
-    ({"line_type": "wire"}, "moorings.lines.0.line_type: 'wire' is not a key of "
+    ({"line_type": "wire"}, "moorings.lines.0.line_type (line 'L0'): 'wire' is not a key of "
                             "moorings.line_types (have: chain)"),
     ({"bridle": {"leg_length_m": 5.0, "legs": [{"body": True}, {"body": True}]}},
-     "moorings.lines.0: give exactly one of fairlead, bridle"),
+     "moorings.lines.0 (line 'L0'): give exactly one of fairlead, bridle"),
     ({"anchor": {"position_m": [0.0, 0.0], "radius_m": 5.0}},
-     "moorings.lines.0.anchor: give exactly one of position_m, radius_m"),
+     "moorings.lines.0.anchor (line 'L0'): give exactly one of position_m, radius_m"),
     ({"anchor": {"position_m": [0.0, 0.0, -25.0]}},
-     "moorings.lines.0.anchor.position_m: z = -25 is below the seabed"),
-    ({"fairlead": {"body": True}}, "moorings.lines.0.fairlead.body: there is no moorings.body"),
+     "moorings.lines.0.anchor.position_m (line 'L0'): z = -25 is below the seabed"),
+    ({"fairlead": {"body": True}},
+     "moorings.lines.0.fairlead.body (line 'L0'): there is no moorings.body"),
     ({"points": [{"kind": "buoy", "distance_m": 10.0, "net_force_N": 10.0}]},
-     "moorings.lines.0.points.0.density_kg_m3: a buoy needs its density"),
+     "moorings.lines.0.points.0.density_kg_m3 (line 'L0'): a buoy needs its density"),
     ({"points": [{"kind": "clump", "distance_m": 90.0, "net_force_N": 10.0}]},
-     "moorings.lines.0.points.0.distance_m: must be within the line, 0 to 80 m"),
-    ({"length_m": -3.0}, "moorings.lines.0.length_m: Input should be greater than 0"),
+     "moorings.lines.0.points.0.distance_m (line 'L0'): must be within the line, 0 to 80 m"),
+    ({"length_m": -3.0}, "moorings.lines.0.length_m (line 'L0'): Input should be greater than 0"),
 ])
 def test_bad_mooring_keys_fail_with_one_line_naming_the_key(patch, needle):
     data = single_line()
@@ -218,8 +219,8 @@ def test_bad_mooring_keys_fail_with_one_line_naming_the_key(patch, needle):
 def test_unknown_node_set_fails_at_build_naming_the_key():
     data = single_line()
     data["moorings"]["lines"][0]["fairlead"] = {"node_set": "collar.outer", "angle_deg": 0}
-    with pytest.raises(SceneError, match=r"moorings\.lines\.0\.fairlead\.node_set: no node "
-                                         r"set 'collar\.outer'"):
+    with pytest.raises(SceneError, match=r"moorings\.lines\.0\.fairlead\.node_set \(line .L0.\): "
+                                         r"no node set 'collar\.outer'"):
         build_structure(scene_from_dict(data))
 
 

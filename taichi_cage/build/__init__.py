@@ -20,7 +20,8 @@ def build_structure(scene: Scene) -> Model:
         try:
             build_moorings(scene, b)
         except SceneError as exc:
-            raise SceneError(name_the_line(str(exc), scene.moorings.lines)) from None
+            names = [line.name for line in scene.moorings.lines]
+            raise SceneError(name_the_line(str(exc), names)) from None
     return b.finish()
 
 

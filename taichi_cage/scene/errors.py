@@ -11,13 +11,22 @@ class SceneError(ValueError):
     """Bad scene input; ``str(err)`` is a one-line message naming the key."""
 
 
-def name_the_line(message: str, lines) -> str:
+def name_the_line(message: str, names) -> str:
     """``message`` with the name of the mooring line its key points at after that key
     (``moorings.lines.1.length_m (line 'm90'): ...``): a line is known by its name, not its
-    index. ``lines``: the scene's ``moorings.lines``."""
+    index. ``names``: each line's ``name`` in order (None where it has none)."""
     hit = _LINE_KEY.match(message)
-    if not hit or int(hit.group(2)) >= len(lines):
+    if not hit or int(hit.group(2)) >= len(names):
         return message
     k = int(hit.group(2))
-    name = lines[k].name or f"line{k}"
+    name = names[k] if isinstance(names[k], str) else f"line{k}"
     return f"{hit.group(1)} (line {name!r}){message[hit.end():]}"
+
+
+def line_names(data) -> list:
+    """The ``name`` of each mooring line of a scene mapping (validated or not)."""
+    moorings = data.get("moorings") if isinstance(data, dict) else None
+    lines = moorings.get("lines") if isinstance(moorings, dict) else None
+    if not isinstance(lines, list):
+        return []
+    return [line.get("name") if isinstance(line, dict) else None for line in lines]

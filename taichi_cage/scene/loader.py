@@ -15,7 +15,7 @@ from typing import Any
 import yaml
 from pydantic import BaseModel, ValidationError
 
-from .errors import SceneError, name_the_line
+from .errors import SceneError, line_names, name_the_line
 from .run_schema import TransientOptions, retarget_solver, solver_error, untagged
 from .schema import Scene
 from .yaml_input import YamlRefused, load_file, parse_text
@@ -77,7 +77,8 @@ def scene_from_dict(data: Any, source: str = "scene") -> Scene:
         first = exc.errors()[0]
         more = len(exc.errors()) - 1
         tail = f" (+{more} more error{'s' if more > 1 else ''})" if more else ""
-        raise SceneError(f"{source}: {_describe(first)}{tail}") from None
+        line = name_the_line(_describe(first), line_names(data))
+        raise SceneError(f"{source}: {line}{tail}") from None
     problem = _cross_check(scene)
     if problem:
         raise SceneError(f"{source}: {problem}")
@@ -90,7 +91,7 @@ def _cross_check(scene: Scene) -> str | None:
 
     moorings = _check_moorings(scene)
     if moorings:
-        moorings = name_the_line(moorings, scene.moorings.lines)
+        moorings = name_the_line(moorings, [line.name for line in scene.moorings.lines])
     return (size_problem(scene) or moorings or _cage_check(scene)
             or _collar_check(scene) or _wave_check(scene) or _profile_check(scene)
             or _fouling_check(scene))
