@@ -24,8 +24,7 @@ LINE = {
     "cage": {"enabled": False},
     "water": {"depth_m": 20.0},
     "hydrodynamics": {"shielding": "none"},
-    "solver": {"kind": "steady", "residual_tol_N": 1.0, "max_iterations": 100000,
-               "check_interval": 500},
+    "solver": {"kind": "steady", "residual_tol_N": 1.0},
     "output": {"snapshots": 0},
     "moorings": {
         "line_types": {"chain": {"preset": "studless_chain", "diameter_m": 0.05}},
