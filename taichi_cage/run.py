@@ -209,7 +209,6 @@ def simulate(scene: Scene, out_dir: str | Path | None = None, *, quiet: bool = F
     runtime.init(arch=arch, threads=n_threads)
 
     from .physics.system import make_simulation
-    from .solvers import Diverged, UnstableTimeStep
 
     system = make_simulation(model, options)
     volume_initial = system.volume_m3()
@@ -250,19 +249,7 @@ def simulate(scene: Scene, out_dir: str | Path | None = None, *, quiet: bool = F
               f"solver {solver.name}, current {scene.current.speed_m_s:g} m/s, "
               f"{n_threads} thread(s); stable explicit dt {system.stable_dt():.3g} s",
               flush=True)
-    failure = None
-    interrupted = False
-    try:
-        result = solver.run(system, monitor)
-    except (Diverged, UnstableTimeStep) as exc:
-        failure = str(exc)
-        result = None
-    except KeyboardInterrupt:  # Ctrl-C or SIGTERM (cli): keep what was computed
-        interrupted = True
-        last = monitor.rows[-1] if monitor.rows else {"step": 0, "time_s": 0.0}
-        failure = (f"interrupted after step {last['step']} (t = {last['time_s']:g} s); the "
-                   "time series and the state at the interrupt are kept")
-        result = None
+    result, failure, interrupted = _solve(solver, system, monitor)
     x = system.positions()
     v = system.velocities()
     wall = time.perf_counter() - t_wall
@@ -281,15 +268,35 @@ def simulate(scene: Scene, out_dir: str | Path | None = None, *, quiet: bool = F
                   summary["sim_time_s"])
         write_json(out / "summary.json", summary)
     if not quiet and not failure:
-        state = ("completed" if summary.get("completed") else "NOT completed") if not steady \
-            else ("converged" if summary.get("converged") else "NOT converged")
-        volume = (f"volume ratio {summary['volume_ratio']:.4f}, "
-                  if summary.get("volume_ratio") is not None else "")
-        where = f" -> {out}" if out is not None else ""
-        print(f"{state}: {volume}drag {summary['drag_N'][0]:.1f} N, "
-              f"max tension {summary['max_tension_N']:.1f} N, wall {wall:.1f} s{where}",
-              flush=True)
+        _report(summary, steady, out, wall)
     return outcome
+
+
+def _solve(solver, system, monitor):
+    """(result, failure, interrupted) of ``solver.run``: a diverged or unstable run and an
+    interrupt are a failure that keeps the state reached, not an exception."""
+    from .solvers import Diverged, UnstableTimeStep
+
+    try:
+        return solver.run(system, monitor), None, False
+    except (Diverged, UnstableTimeStep) as exc:
+        return None, str(exc), False
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM (cli): keep what was computed
+        last = monitor.rows[-1] if monitor.rows else {"step": 0, "time_s": 0.0}
+        return None, (f"interrupted after step {last['step']} (t = {last['time_s']:g} s); "
+                      "the time series and the state at the interrupt are kept"), True
+
+
+def _report(summary: dict, steady: bool, out, wall: float) -> None:
+    """The run's closing line: converged or completed, volume ratio, drag, tension, wall."""
+    state = ("completed" if summary.get("completed") else "NOT completed") if not steady \
+        else ("converged" if summary.get("converged") else "NOT converged")
+    volume = (f"volume ratio {summary['volume_ratio']:.4f}, "
+              if summary.get("volume_ratio") is not None else "")
+    where = f" -> {out}" if out is not None else ""
+    print(f"{state}: {volume}drag {summary['drag_N'][0]:.1f} N, "
+          f"max tension {summary['max_tension_N']:.1f} N, wall {wall:.1f} s{where}",
+          flush=True)
 
 
 def timeseries_rows(rows: list[dict], steady: bool, has_volume: bool = True) -> list[dict]:

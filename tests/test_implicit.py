@@ -447,7 +447,8 @@ def test_the_step_matrix_is_corrected_for_springs_that_changed_branch():
     solver.am, solver.af, solver.gamma, solver.beta = alpha_parameters(0.5)
     solver.branch_corrections = 0
     sim.set_state(x)
-    solver._slack_stiffness(x, np.zeros_like(x), 0.01)  # S's branches at x
+    _, solver.lu_slack, solver.soft = implicit.held_taut_stiffness(  # S's branches at x
+        sim, x, np.zeros_like(x), 0.01, False)
     base = solver.tangent.step_matrix(np.full(solver.tangent.n_dof, 1e3))
     solver.lu = factorise(base)
     r = np.random.default_rng(6).normal(size=solver.tangent.n_dof)

@@ -98,7 +98,7 @@ def test_taut_start_is_a_warning_not_an_error(capsys, tmp_path, no_taichi):
     data["moorings"]["line_types"]["chain"]["axial_stiffness_N"] = 5e7
     code, err, _ = cli(capsys, tmp_path, data, "validate")
     assert code == 0, err
-    assert "warning: moorings.lines.0.length_m: taut from the start" in err
+    assert "warning: moorings.lines.0.length_m (line 'L0'): taut from the start" in err
     assert "strain 2.96 %" in err
     code, err, _ = cli(capsys, tmp_path, line_scene(), "validate")
     assert code == 0 and "warning" not in err, err

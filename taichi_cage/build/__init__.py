@@ -17,11 +17,13 @@ def build_structure(scene: Scene) -> Model:
     if scene.egg_net.enabled:
         build_egg_net(scene, b)
     if scene.moorings.lines or scene.moorings.body is not None:
+        names = [line.name for line in scene.moorings.lines]
         try:
             build_moorings(scene, b)
         except SceneError as exc:
-            names = [line.name for line in scene.moorings.lines]
             raise SceneError(name_the_line(str(exc), names)) from None
+        warnings = b.info.get("warnings", [])
+        warnings[:] = [name_the_line(w, names) for w in warnings]
     return b.finish()
 
 

@@ -26,10 +26,10 @@ scheme whatever the Jacobian; only the rate of convergence depends on it):
 
 K = −∂F/∂x the static tangent (:class:`~taichi_cage.physics.tangent.Tangent`) at the iterate
 — after a step that failed on it, for ``HOLD_STEPS`` steps, with the slack tension-only
-springs that may turn taut within the step held taut (:meth:`ImplicitSolver.
-_slack_stiffness`) — plus the seabed's stiffness where a node lands; C the drag linearised
-in velocity (diagonal: :func:`~taichi_cage.physics.forces.drag.drag_velocity_sensitivity`
-at each node's own relative speed) and the seabed's damping. S is factorised (sparse LU;
+springs that may turn taut within the step held taut (:func:`held_taut_stiffness`) —
+plus the seabed's stiffness where a node lands; C the drag linearised in velocity
+(diagonal: :func:`~taichi_cage.physics.forces.drag.drag_velocity_sensitivity` at each node's
+own relative speed) and the seabed's damping. S is factorised (sparse LU;
 with partial pivoting where the symmetric mode meets a zero pivot, and the step cut where S
 is singular) and the factors reused over iterations and steps; an iteration that shrinks the
 largest relative residual by less than ``REFACTOR_RATE`` factorises again at the present
@@ -268,7 +268,8 @@ class ImplicitSolver(TransientSolver):
         def evaluate(a1):
             x1, v1, va, m, rf, aam, hydro = residual(a1)
             self.inertia = m
-            return (x1, v1, va, m, rf) + self._relative(rf, aam[free], m[free], hydro[free])
+            return (x1, v1, va, m, rf) + relative_residuals(
+                self.sim, self.own, free, rf, aam[free], m[free], hydro[free])
 
         if self.lu_dt != dt:
             self.lu = None
@@ -384,31 +385,16 @@ class ImplicitSolver(TransientSolver):
         solve = low_rank_corrected(self.lu, self.tangent.spring_columns(which, e), k)
         return self.lu.solve if solve is None else solve
 
-    def _relative(self, rf, aam, m, hydro) -> tuple[float, float]:
-        """(largest, root-sum-square) of the free nodes' residuals over their load scales:
-        own static load + fluid load + inertia force + the tensions of its springs (floored
-        at 1e-9 of the largest). The first is the stop, the second the line search's
-        merit."""
-        s = self.sim
-        tension = np.linalg.norm(s.springs.tension.to_numpy(), axis=1)
-        ends = self.springs
-        n = s.n
-        spring = (np.bincount(ends[:, 0], tension, n) + np.bincount(ends[:, 1], tension, n))
-        scale = (self.own + spring[self.free]
-                 + np.linalg.norm(hydro, axis=1)
-                 + m * np.linalg.norm(aam, axis=1))
-        scale = np.maximum(scale, 1e-9 * max(float(scale.max(initial=0.0)), 1e-12))
-        rel = np.linalg.norm(rf, axis=1) / scale
-        return float(rel.max(initial=0.0)), float(np.linalg.norm(rel))
-
     def _factorise(self, dt, m, va, ramp) -> None:
         """Factorise the step matrix at the present iterate (the simulation's state is x_α,
         v_α and the flow is evaluated there): S / ((1 − α_f) β Δt²) acting on δx_{n+1}."""
         am, af, gamma, beta = self.am, self.af, self.gamma, self.beta
         free = self.free
         x = self.sim.positions()
-        k = -self.tangent.matrix(ramp, self._slack_stiffness(x, va, dt))
-        rel_speed = np.linalg.norm(self._flow_velocity(ramp) - va, axis=1)
+        held, self.lu_slack, self.soft = held_taut_stiffness(self.sim, x, va, dt,
+                                                             self.hold_taut)
+        k = -self.tangent.matrix(ramp, held)
+        rel_speed = np.linalg.norm(flow_velocity(self.sim.flow, ramp) - va, axis=1)
         if self.sim.seabed is None:
             bed_c, bed_k = np.zeros((self.sim.n, 3)), np.zeros(self.sim.n)
         else:
@@ -434,43 +420,6 @@ class ImplicitSolver(TransientSolver):
         self.lu_dt = dt
         self.factorisations += 1
 
-    def _slack_stiffness(self, x, v, dt) -> np.ndarray | None:
-        """In the steps held taut (:meth:`_advance`), the axial stiffness added to the
-        Jacobian of the slack tension-only springs that may turn taut within a step: their
-        taut stiffness (EA/l0) e eᵀ; None otherwise (the matrix is the tangent at the
-        iterate, slack springs slack). Netting and lines sit barely taut (strains of 1e-5),
-        so a step's iterates switch many of them between slack and taut; a matrix that holds
-        such a spring slack lets an iterate stretch it without resistance, one that holds it
-        taut is at least as stiff as the true one in its direction, so the iteration
-        contracts — but more slowly where many twines switch. A spring shortened by more
-        than twice its end's relative motion in a step stays slack in the matrix (held
-        taut, folded netting would converge slowly); :meth:`_step` factorises again if one
-        of those turns taut (docs/physics.md §13.8)."""
-        md = self.sim.model
-        self.soft = None
-        strain, e = spring_geometry(md, x)
-        self.lu_slack = (md.tension_only != 0) & (strain < 0.0)  # S's slack springs
-        if not md.tension_only.any() or not self.hold_taut:
-            return None
-        i, j = md.springs[:, 0], md.springs[:, 1]
-        rate = np.linalg.norm(v[j] - v[i], axis=1) * dt / md.rest_length_m
-        slack = self.lu_slack  # the slack springs at x, before the held-taut rule below
-        near = slack & (strain > -(2.0 * rate + 1e-6))
-        self.soft = slack & ~near
-        self.lu_slack = self.soft
-        c = np.where(near, (1.0 - self.sim.slack) * md.axial_stiffness_N / md.rest_length_m,
-                     0.0)
-        return c[:, None, None] * e[:, :, None] * e[:, None, :]
-
-    def _flow_velocity(self, ramp) -> np.ndarray:
-        """Water velocity at the nodes at the last evaluation."""
-        flow = self.sim.flow
-        if flow.has_waves:
-            return flow.flow_u.to_numpy()
-        hold = float(flow.hold_current[None])
-        u = flow.current[None].to_numpy() * max(ramp, hold)
-        return flow.shield.to_numpy()[:, None] * u[None, :]
-
     def _acceleration(self, x, v, t) -> np.ndarray:
         """a = F / M at (x, v, t) (zero on fixed nodes): the scheme's starting acceleration."""
         force, _, m = self.sim.forces_at(x, v, ramp=ramp_factor(t, self.ramp_s), use_vel=1,
@@ -479,3 +428,56 @@ class ImplicitSolver(TransientSolver):
         a = force / np.maximum(m, 1e-300)[:, None]
         a[~self.free] = 0.0
         return a
+
+
+def relative_residuals(sim, own, free, rf, aam, m, hydro) -> tuple[float, float]:
+    """(largest, root-sum-square) of the free nodes' residuals over their load scales:
+    ``own`` static load + fluid load + inertia force + the tensions of its springs (floored
+    at 1e-9 of the largest). The first is the step's stop, the second the line search's
+    merit."""
+    tension = np.linalg.norm(sim.springs.tension.to_numpy(), axis=1)
+    ends = sim.model.springs
+    n = sim.n
+    spring = (np.bincount(ends[:, 0], tension, n) + np.bincount(ends[:, 1], tension, n))
+    scale = (own + spring[free]
+             + np.linalg.norm(hydro, axis=1)
+             + m * np.linalg.norm(aam, axis=1))
+    scale = np.maximum(scale, 1e-9 * max(float(scale.max(initial=0.0)), 1e-12))
+    rel = np.linalg.norm(rf, axis=1) / scale
+    return float(rel.max(initial=0.0)), float(np.linalg.norm(rel))
+
+
+def held_taut_stiffness(sim, x, v, dt, hold_taut: bool):
+    """(added stiffness, the step matrix's slack springs, the springs kept slack in it).
+
+    In the steps held taut (:meth:`ImplicitSolver._advance`), the axial stiffness added to
+    the Jacobian of the slack tension-only springs that may turn taut within a step: their
+    taut stiffness (EA/l0) e eᵀ; None otherwise (the matrix is the tangent at the iterate,
+    slack springs slack). Netting and lines sit barely taut (strains of 1e-5), so a step's
+    iterates switch many of them between slack and taut; a matrix that holds such a spring
+    slack lets an iterate stretch it without resistance, one that holds it taut is at least
+    as stiff as the true one in its direction, so the iteration contracts — but more slowly
+    where many twines switch. A spring shortened by more than twice its end's relative
+    motion in a step stays slack in the matrix (held taut, folded netting would converge
+    slowly); :meth:`ImplicitSolver._step` factorises again if one of those turns taut
+    (docs/physics.md §13.8)."""
+    md = sim.model
+    strain, e = spring_geometry(md, x)
+    slack = (md.tension_only != 0) & (strain < 0.0)  # the slack springs at x
+    if not md.tension_only.any() or not hold_taut:
+        return None, slack, None
+    i, j = md.springs[:, 0], md.springs[:, 1]
+    rate = np.linalg.norm(v[j] - v[i], axis=1) * dt / md.rest_length_m
+    near = slack & (strain > -(2.0 * rate + 1e-6))
+    soft = slack & ~near
+    c = np.where(near, (1.0 - sim.slack) * md.axial_stiffness_N / md.rest_length_m, 0.0)
+    return c[:, None, None] * e[:, :, None] * e[:, None, :], soft, soft
+
+
+def flow_velocity(flow, ramp) -> np.ndarray:
+    """Water velocity at the nodes at the flow's last evaluation."""
+    if flow.has_waves:
+        return flow.flow_u.to_numpy()
+    hold = float(flow.hold_current[None])
+    u = flow.current[None].to_numpy() * max(ramp, hold)
+    return flow.shield.to_numpy()[:, None] * u[None, :]
