@@ -89,7 +89,7 @@ def _dist_version(name: str) -> str:
 def panel_model(side: int):
     """Square net panel of side × side nodes (the cage's default netting, mesh grouping), edges
     held, hung normal to x in deep water; C_n from Choo & Casarella as in the cage baseline."""
-    from taichi_cage.build.primitives import net_panel
+    from taichi_cage.builders.primitives import net_panel
     from taichi_cage.scene.schema import Twine
     n = side - 1
     w = 0.5 * n
@@ -99,7 +99,7 @@ def panel_model(side: int):
 
 def chain_model(n_nodes: int):
     """Hanging chain between two held ends (n_nodes - 1 equal segments), constant C_n."""
-    from taichi_cage.build.primitives import chain
+    from taichi_cage.builders.primitives import chain
     c = CHAIN
     area = math.pi * c["diameter_m"] ** 2 / 4
     half = 0.5 * c["span_m"]

@@ -36,7 +36,7 @@ BRUTE_LIMIT = 3_000  # egg-net nodes above which the all-pairs search is not tim
 
 
 def two_nets(n_per_net: int, seed: int = 0):
-    from taichi_cage.build import build_structure
+    from taichi_cage.builders import build_structure
     from taichi_cage.scene import scene_from_dict
 
     # columns and rows of virtual meshes with about n_per_net nodes in the egg net (4 rows per

@@ -108,7 +108,7 @@ def _pardiso(a, b, repeat: int) -> dict:
 
 
 def measure(size: tuple[int, int, int], repeat: int) -> dict:
-    from taichi_cage.build import build_structure
+    from taichi_cage.builders import build_structure
     from taichi_cage.physics import runtime
     from taichi_cage.physics.forces.drag import drag_velocity_sensitivity
     from taichi_cage.physics.system import make_simulation

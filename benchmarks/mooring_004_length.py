@@ -42,7 +42,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from taichi_cage.build import build_structure  # noqa: E402
+from taichi_cage.builders import build_structure  # noqa: E402
 from taichi_cage.physics.catenary import line_with_touchdown  # noqa: E402
 from taichi_cage.run import run_scene  # noqa: E402
 from taichi_cage.scene import load_scene  # noqa: E402

@@ -21,7 +21,7 @@
 #   just taut at rest, as a flume mooring is laid out. Two transducers for four lines: the
 #   measured lines are the two upstream ones (x < 0, 135 and 225 deg), which carry the load.
 # * Mooring line: Table 1, Ø 1.2 mm, 3.152 m; 001 eq. 27 law T = 343.83 ε² + 79.14 ε N (the
-#   `model_line_001` preset; see taichi_cage/build/mooring.py for its nylon density).
+#   `model_line_001` preset; see taichi_cage/builders/mooring.py for its nylon density).
 # * Net (001 §3.1): PE 953 kg/m³, knotless, mesh 20 mm (stretched mesh = 2 bars: 10 mm bars),
 #   twine 1.18 mm, 207 meshes around x 27 deep on a cylinder Ø 0.796 m x 0.43 m. Hung so, one
 #   diamond is 2.50 m / 207 = 12.08 mm wide and 0.43 / 27 = 15.93 mm high (bar

@@ -36,7 +36,7 @@ def _check_scene(scene):
     """Build ``scene``'s model and run every check ``run`` makes before compiling: the scene's
     own (in the loader), the geometry of its lines (in the builders) and the explicit time
     step limit. Returns (model, warnings)."""
-    from .build import build_structure
+    from .builders import build_structure
     from .checks.limits import time_step_problem
     from .scene import SceneError
 

@@ -1,7 +1,7 @@
 """The flat, numpy-only description of a structure: what the builders fill and the physics
 reads.
 
-:class:`~taichi_cage.build.model.ModelBuilder` assembles one from a scene's components and
+:class:`~taichi_cage.builders.model.ModelBuilder` assembles one from a scene's components and
 freezes it; :mod:`taichi_cage.physics` uploads it to fields. It sits below both, so neither
 imports the other for it, and nothing here imports Taichi.
 

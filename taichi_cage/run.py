@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .build import build_structure
+from .builders import build_structure
 from .components import Component
 from .output.files import check_dirs, make_dirs, remove_file, write_text, writes_below
 from .output.metrics import (

@@ -297,7 +297,7 @@ _MAX_BUILDS = 50
 
 
 def size_estimate(work: list[tuple[str, int]], structures: dict) -> dict:
-    from .build import build_structure
+    from .builders import build_structure
 
     nodes: dict[str, int] = {}
     for key, scene in list(structures.items())[:_MAX_BUILDS]:

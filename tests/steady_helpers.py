@@ -3,7 +3,7 @@ mooring, 001 and 000 scene tests share."""
 
 from __future__ import annotations
 
-from taichi_cage.build import build_structure
+from taichi_cage.builders import build_structure
 from taichi_cage.physics.system import make_simulation
 from taichi_cage.scene.options import physics_options
 from taichi_cage.solvers import Monitor, make_solver

@@ -9,9 +9,9 @@ The layers, from the bottom (docs/architecture.md):
     components, model   the component ids and the flat Model (numpy)
     scene               YAML in, a typed Scene out; no Taichi
     physics             Model → fields, forces, kernels
-    build               Scene → Model (numpy)
+    builders            Scene → Model (numpy)
     solvers             run a physics simulation
-    checks              sizes and time step before a run (asks build's counts, the solvers' kinds)
+    checks              sizes and time step before a run (the builders' counts, solvers' kinds)
     output              files, metrics, plots, renders
     run, cli, batch …   the top-level modules: the pipeline, the verbs, many runs
 """
@@ -26,9 +26,9 @@ PACKAGE = "taichi_cage"
 
 #: the layers from the bottom; a first-level name not listed is a top-level module (run, cli,
 #: batch, sweep …), above them all
-ORDER = ["base", "scene", "physics", "build", "solvers", "checks", "output", "top"]
+ORDER = ["base", "scene", "physics", "builders", "solvers", "checks", "output", "top"]
 LAYER_OF = {"components": "base", "model": "base", "scene": "scene", "physics": "physics",
-            "build": "build", "solvers": "solvers", "checks": "checks", "output": "output"}
+            "builders": "builders", "solvers": "solvers", "checks": "checks", "output": "output"}
 #: the single imports of a layer above it, each with its reason; every one must still be
 #: made (a stale entry fails too)
 EXCEPTIONS = {
@@ -131,7 +131,7 @@ def test_physics_never_imports_the_builders():
     _, edges, _, _ = _imports()
     wrong = [f"{src}:{line} imports {target}" for src, targets in edges.items()
              if src.startswith("physics") for target, _, line in targets
-             if target.startswith("build")]
+             if target.startswith("builders")]
     assert not wrong, "\n".join(wrong)
 
 
@@ -216,7 +216,7 @@ def test_no_import_cycle_between_modules():
 
 
 def test_no_import_cycle_between_packages():
-    """Between the first-level packages and modules (scene, build, physics, run …), the
+    """Between the first-level packages and modules (scene, builders, physics, run …), the
     listed exceptions aside (each a single import up, named with its reason)."""
     _, edges, _, _ = _imports()
     graph: dict[str, set[str]] = {}

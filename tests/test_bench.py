@@ -204,7 +204,7 @@ def test_numpy_step_matches_taichi_step(bench, structure):
     Choo & Casarella C_n and the slack-spring regularisation all active on the panel."""
     import taichi as ti
 
-    from taichi_cage.build.primitives import net_panel
+    from taichi_cage.builders.primitives import net_panel
     from taichi_cage.physics.options import PhysicsOptions
     from taichi_cage.physics.system import make_simulation
     from taichi_cage.scene.schema import Twine

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from taichi_cage.build import build_structure
+from taichi_cage.builders import build_structure
 from taichi_cage.cli import main as cli
 from taichi_cage.physics.shielding import crossed_layers, kim2009_factor
 from taichi_cage.run import RunFailed, run_scene

@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from taichi_cage.build import build_structure
+from taichi_cage.builders import build_structure
 from taichi_cage.components import Component
 from taichi_cage.output.metrics import collar_motions
 from taichi_cage.output.snapshots import read_snapshot

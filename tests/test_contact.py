@@ -10,8 +10,8 @@ import pytest
 from contact_oracles import brute_force_pairs, hashed_pairs
 from sim_helpers import simulation
 
-from taichi_cage.build import build_structure
-from taichi_cage.build.model import ModelBuilder
+from taichi_cage.builders import build_structure
+from taichi_cage.builders.model import ModelBuilder
 from taichi_cage.components import Component
 from taichi_cage.physics.forces.contact import (
     BLEND_ROUNDING,

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from taichi_cage.build.primitives import net_panel
+from taichi_cage.builders.primitives import net_panel
 from taichi_cage.physics.options import CurrentProfile, PhysicsOptions
 from taichi_cage.physics.system import make_simulation
 from taichi_cage.scene import SceneError

@@ -125,7 +125,7 @@ def test_kernel_flow_for_oblique_and_jonswap_seas(make_scene, waves, direction):
     velocity lies along the waves' direction, and the Doppler current is U cos(θ)."""
     from sim_helpers import simulation
 
-    from taichi_cage.build.primitives import point_body
+    from taichi_cage.builders.primitives import point_body
     from taichi_cage.scene.options import physics_options, sea_for
 
     u = 0.3

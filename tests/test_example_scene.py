@@ -21,7 +21,7 @@ def test_example_scene_validates_as_described(no_taichi, capsys):
     assert {scene.moorings.line_types[ln.line_type].preset for ln in scene.moorings.lines} \
         == {"studless_chain"}
     assert scene.current.profile.kind == "power_law" and scene.water.depth_m == 60.0
-    from taichi_cage.build import build_structure
+    from taichi_cage.builders import build_structure
 
     model = build_structure(scene)
     assert not model.info.get("warnings")

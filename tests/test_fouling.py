@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from taichi_cage.build.primitives import net_panel
+from taichi_cage.builders.primitives import net_panel
 from taichi_cage.physics.options import PhysicsOptions
 from taichi_cage.physics.shielding import kim2009_factor
 from taichi_cage.physics.system import make_simulation
@@ -72,7 +72,7 @@ def test_growth_mass_and_weight_per_square_metre(no_taichi):
 def test_fouled_cage_in_a_scene(no_taichi, make_scene):
     """The scene keys reach the cage's and the egg net's netting: projected twine area
     scales with the fouled diameter, the egg net's too."""
-    from taichi_cage.build import build_structure
+    from taichi_cage.builders import build_structure
     from taichi_cage.components import Component
 
     coarse = ["cage.meshes_around=12", "cage.meshes_deep=3", "cage.bottom_meshes_radial=3",

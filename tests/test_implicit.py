@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from sim_helpers import G, simulation
 
-from taichi_cage.build.model import ModelBuilder
+from taichi_cage.builders.model import ModelBuilder
 from taichi_cage.components import Component
 from taichi_cage.scene import SceneError, scene_from_dict
 from taichi_cage.scene.run_schema import ImplicitOptions

@@ -34,7 +34,7 @@ def refused(capsys, tmp_path, *sets, path=MODEL):
 # ------------------------------------------------------------- counts derived from a key
 def test_bracket_spacing_of_a_nanometre_refused_in_under_a_second(capsys, tmp_path, no_taichi,
                                                                   monkeypatch):
-    import taichi_cage.build as build_pkg
+    import taichi_cage.builders as build_pkg
 
     def no_build(*a, **k):
         raise AssertionError("built before the bracket count was checked")
@@ -63,7 +63,7 @@ def test_side_ropes_above_the_columns_refused(capsys, tmp_path, no_taichi):
 def test_side_ropes_left_out_follow_the_columns(capsys, tmp_path, no_taichi):
     """Left out: 002's 24 on a fine cage, one on every column of a coarse one (not refused);
     a count up to the columns is placed as given."""
-    from taichi_cage.build import build_structure
+    from taichi_cage.builders import build_structure
     from taichi_cage.scene import load_scene
 
     def ropes(*sets):

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 import yaml
 
-from taichi_cage.build import build_structure
-from taichi_cage.build.mooring import CHAIN_GRADE_FACTOR_KN, chain_mbl_N, line_properties
+from taichi_cage.builders import build_structure
+from taichi_cage.builders.mooring import CHAIN_GRADE_FACTOR_KN, chain_mbl_N, line_properties
 from taichi_cage.cli import main
 from taichi_cage.output.mooring_results import anchor_uplifts, line_strength, strength_warnings
 from taichi_cage.scene import SceneError, scene_from_dict

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from steady_helpers import relax_scene
 
-from taichi_cage.build import build_structure
+from taichi_cage.builders import build_structure
 from taichi_cage.output.mooring_results import end_tensions
 from taichi_cage.physics.catenary import line_with_touchdown
 from taichi_cage.run import run_scene

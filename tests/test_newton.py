@@ -13,8 +13,8 @@ import pytest
 from sim_helpers import simulation
 from test_contact import _two_panels
 
-from taichi_cage.build import build_structure
-from taichi_cage.build.primitives import chain, net_panel
+from taichi_cage.builders import build_structure
+from taichi_cage.builders.primitives import chain, net_panel
 from taichi_cage.physics.forces.springs import spring_geometry, spring_tensions
 from taichi_cage.physics.system import make_simulation
 from taichi_cage.physics.tangent import Tangent

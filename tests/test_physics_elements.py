@@ -1,6 +1,6 @@
 """Element-level physics checks of the Taichi kernels against closed-form results.
 
-Each test builds a small structure with :mod:`taichi_cage.build.primitives` (or rings by
+Each test builds a small structure with :mod:`taichi_cage.builders.primitives` (or rings by
 hand), runs a kernel or a solver on it and compares with an analytic value at a stated
 tolerance. Kernels compile per system (about 0.3 s a kernel), so each test builds as few
 systems as it can and reuses them with ``set_state``.
@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 from sim_helpers import NU, RHO, G, simulation
 
-from taichi_cage.build import build_structure
-from taichi_cage.build.model import ModelBuilder
-from taichi_cage.build.primitives import chain, net_panel, panel_basis, point_body
+from taichi_cage.builders import build_structure
+from taichi_cage.builders.model import ModelBuilder
+from taichi_cage.builders.primitives import chain, net_panel, panel_basis, point_body
 from taichi_cage.components import Component
 from taichi_cage.physics.system import Simulation
 from taichi_cage.scene import scene_from_dict
@@ -559,7 +559,7 @@ def test_floating_tube_rests_at_its_hydrostatic_draft(make_scene):
     carries its weight (001 eqs. 19-26), draft within 1 % of the analytic one."""
     import math as m
 
-    from taichi_cage.build.model import ModelBuilder
+    from taichi_cage.builders.model import ModelBuilder
     from taichi_cage.components import Component
 
     d, wall, rho_pipe, radius, n = 0.315, 0.0286, 950.0, 5.0, 24

@@ -13,7 +13,7 @@ ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = """
 import sys
 import numpy as np
-from taichi_cage.build.primitives import net_panel
+from taichi_cage.builders.primitives import net_panel
 from taichi_cage.scene.schema import Twine
 from taichi_cage.physics import runtime
 precision, out = sys.argv[1], sys.argv[2]

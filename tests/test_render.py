@@ -437,7 +437,7 @@ def test_sweep_grid_rows_and_columns_share_one_camera(render, tmp_path):
 
 
 def lattice_rim(radius=12.5, z=-16.0, a=1.6, n=48) -> Snapshot:
-    """A lower rim as build.cage._lattice_ring makes it: four corners per station, added
+    """A lower rim as builders.cage._lattice_ring makes it: four corners per station, added
     corner by corner, with edge springs, the square a = 1.6 m on a side."""
     theta = np.linspace(0.0, 2 * np.pi, n, endpoint=False)
     pts = []

@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from taichi_cage.build import build_structure
+from taichi_cage.builders import build_structure
 from taichi_cage.cli import main
 from taichi_cage.run import result_columns, run_scene, strict_json, write_json
 from taichi_cage.scene import scene_from_dict

@@ -264,7 +264,7 @@ def test_impossible_or_absurd_scene_is_refused(capsys, tmp_path, no_taichi, monk
                                                command, text, key, why):
     """Refused with one line and exit 2 by run and validate alike; a size limit before the
     model is built (building is made an error for those)."""
-    import taichi_cage.build as build_pkg
+    import taichi_cage.builders as build_pkg
 
     if "limits." in key:
         def no_build(*a, **k):

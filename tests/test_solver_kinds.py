@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from taichi_cage.build.primitives import chain
+from taichi_cage.builders.primitives import chain
 from taichi_cage.physics.options import PhysicsOptions
 from taichi_cage.physics.system import make_simulation
 from taichi_cage.scene import scene_from_dict

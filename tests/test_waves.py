@@ -123,7 +123,7 @@ def test_neutral_particle_follows_the_wave_orbit(make_scene):
     period. The kernel's flow equals the numpy kinematics."""
     from sim_helpers import simulation
 
-    from taichi_cage.build.primitives import point_body
+    from taichi_cage.builders.primitives import point_body
 
     sea = regular_wave(0.1, 2.0, 50.0)
     k, a, z0, period = sea.k[0], 0.05, -1.0, 2.0
@@ -163,7 +163,7 @@ def test_no_water_load_above_the_instantaneous_surface():
     beyond the 5 cm wetting band: weight only."""
     from sim_helpers import simulation
 
-    from taichi_cage.build.primitives import point_body
+    from taichi_cage.builders.primitives import point_body
 
     sea = regular_wave(0.2, 2.0, 50.0, phase_rad=math.pi)  # trough at x = 0, t = 0
     model = point_body([0.0, 0.0, -0.03], mass_kg=1.0, volume_m3=1e-3, cda_m2=0.01)
@@ -192,7 +192,7 @@ def test_wheeler_stretching_puts_the_mean_level_velocity_at_the_crest():
 
     from sim_helpers import simulation
 
-    from taichi_cage.build.model import ModelBuilder
+    from taichi_cage.builders.model import ModelBuilder
     from taichi_cage.components import Component
 
     plain = regular_wave(0.35, 1.6, 1.0, current_m_s=0.08)
@@ -225,7 +225,7 @@ def test_symplectic_euler_energy_does_not_grow(make_scene):
     over 20,000 steps, with no drift between the first and the last thousand."""
     from sim_helpers import simulation
 
-    from taichi_cage.build.primitives import chain
+    from taichi_cage.builders.primitives import chain
 
     n, length, ea, mu = 20, 10.0, 2e3, 1.0
     model = chain([0.0, 0.0, 50.0], [9.0, 0.0, 52.0], n, length, ea, mu, 0.0,

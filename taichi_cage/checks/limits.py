@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 
-from ..build.counts import bracket_count
+from ..builders.counts import bracket_count
 from ..solvers.registry import solver_kind
 
 #: host memory per node of the model arrays and the system's fields (positions, velocities,

@@ -1,6 +1,6 @@
 """What a state says of the mooring lines (``moorings:``): fairlead, anchor and bridle-leg
 tensions, anchor uplift, each line's strength against its MBL and the body's position, from
-the lines' record that :func:`taichi_cage.build.mooring.build_moorings` leaves in
+the lines' record that :func:`taichi_cage.builders.mooring.build_moorings` leaves in
 ``Model.info["moorings"]``. Tensions are the kernels' own law
 (:func:`taichi_cage.physics.forces.springs.axial_tension`)."""
 

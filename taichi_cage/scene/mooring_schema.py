@@ -25,7 +25,7 @@ class LineType(Strict):
       (001 eq. 27); 001 gives no material: nylon, 1140 kg/m³ (Morton & Hearle), rope drag.
 
     Strength: ``minimum_breaking_load_N`` (MBL) if given; else a studless chain's MBL from
-    its ``grade`` by the DNV-OS-E302 / ISO 1704 formula (see ``build.mooring.chain_mbl_N``);
+    its ``grade`` by the DNV-OS-E302 / ISO 1704 formula (see ``builders.mooring.chain_mbl_N``);
     a rope or 001's model line has none unless the scene gives it (its utilisation is then
     not reported, and the summary warns).
     """
@@ -124,7 +124,7 @@ class FloatingBody(Strict):
     flow: 0.5). With ``waterplane_area_m2`` the body gets the heave stiffness ρ g A_wp of a
     surface-piercing hull: its buoyancy sits on a float node at the still-water surface above
     the body, joined to it by a rigid link. ``steady_load_N``: a mean environmental load (wind
-    thrust, mean drift) held constant on the body (see ``build.mooring``)."""
+    thrust, mean drift) held constant on the body (see ``builders.mooring``)."""
 
     position_m: list[float] = Field(min_length=3, max_length=3)
     mass_kg: float = Field(gt=0, lt=1e12)
@@ -137,7 +137,7 @@ class FloatingBody(Strict):
 
 
 class Moorings(Strict):
-    """Mooring lines of lumped masses (see ``build.mooring``)."""
+    """Mooring lines of lumped masses (see ``builders.mooring``)."""
 
     #: centre for anchors given by radius and angle (default: the body, else the origin)
     centre_m: list[float] | None = Field(None, min_length=2, max_length=2)

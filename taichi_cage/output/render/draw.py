@@ -190,7 +190,7 @@ def _tube(centres: np.ndarray, radius: float, sides: int = 12):
 
 def lattice_centre_line(snap: Snapshot, component: Component = Component.LOWER_RIM):
     """Centre line (stations × 3) of a rim built as a cuboid lattice: its nodes are four
-    corners per station, added corner by corner (``build.cage._lattice_ring``), so the
+    corners per station, added corner by corner (``builders.cage._lattice_ring``), so the
     station centres are the means of the four blocks. None if the component is not such a
     lattice."""
     nodes = np.flatnonzero(np.asarray(snap.node_component) == int(component))

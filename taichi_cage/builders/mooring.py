@@ -3,7 +3,7 @@
 builder. What a state says of the lines is :mod:`taichi_cage.output.mooring_results`.
 
 A line is ``segments`` equal massless springs between lumped masses (000 §2.1, as
-:func:`taichi_cage.build.primitives.chain`; the lumped-mass line model of MoorDyn, Hall &
+:func:`taichi_cage.builders.primitives.chain`; the lumped-mass line model of MoorDyn, Hall &
 Goupee 2015, and of AQWA's cable dynamics used by 004): mass, displaced volume and added mass
 ``C_a ρ V`` of each segment half to each end, cross-flow drag on the nominal diameter with
 ``C_n`` and ``C_t``, tension only, optionally the quadratic term of 001's line law
@@ -14,7 +14,7 @@ Start shape: a line whose anchor lies on the seabed below its top starts on the 
 catenary with touchdown (:func:`~taichi_cage.physics.catenary.line_with_touchdown`, buoys,
 clumps and the quadratic term ignored), so the steady solver starts close to balance; any
 other line (anchor above the seabed or above the top, a line too short to reach) starts on
-the sagging parabola or the straight chord of :func:`~taichi_cage.build.primitives.chain`.
+the sagging parabola or the straight chord of :func:`~taichi_cage.builders.primitives.chain`.
 
 Floating body (``moorings.body``): one node with the body's mass, displaced volume, sphere
 drag ``C_d A`` and added mass. With ``waterplane_area_m2`` the buoyancy moves to a float node at

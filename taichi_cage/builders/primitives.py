@@ -3,7 +3,7 @@
 Numpy only, built with :class:`ModelBuilder` like the cage, so they exercise the same lumping
 rules (000 §2.1: mass points at knots and junctions, massless springs between them; mass,
 displaced volume and added mass of a line element lumped half to each end) and the same
-mesh grouping (000 §2.1.1) as :func:`taichi_cage.build.cage.build_cage`.
+mesh grouping (000 §2.1.1) as :func:`taichi_cage.builders.cage.build_cage`.
 """
 
 from __future__ import annotations
@@ -126,7 +126,7 @@ def net_panel(width_m: float, height_m: float, n_u: int, n_v: int, twine: Twine,
     its row band (``Lv``, half at the top and bottom rows), and likewise a bar along ``v`` for
     the width of its column band (``Lu``, half at the side columns: the panel, unlike the closed
     cylinder, has side edges). Per-bar stiffness, mass, volume and projected width come from
-    the cage's :func:`~taichi_cage.build.cage.net_line_props`.
+    the cage's :func:`~taichi_cage.builders.cage.net_line_props`.
 
     Totals equal the real net's: the projected twine area ``Σ drag_width × length`` is
     ``2 (d / l) W H`` exactly (each real l × l mesh has two bars of projected area ``d l``;
