@@ -37,6 +37,7 @@ import numpy as np
 from ..components import Component
 from ..physics.catenary import catenary_profile, line_with_touchdown
 from ..scene.errors import SceneError
+from ..scene.mooring_schema import line_name
 from ..scene.schema import Attachment, LineType, Scene
 from .cage import twine_effective_ea
 from .model import ModelBuilder
@@ -325,7 +326,7 @@ def build_moorings(scene: Scene, b: ModelBuilder) -> None:
     warnings = b.info.setdefault("warnings", [])
     for k, line in enumerate(m.lines):
         key = f"moorings.lines.{k}"
-        name = line.name or f"line{k}"
+        name = line_name(k, line.name)
         lt = m.line_types[line.line_type]
         props = line_properties(lt, rho, g)
         props["mbl_N"] = minimum_breaking_load_N(lt, props)

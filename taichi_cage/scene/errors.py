@@ -3,6 +3,8 @@ loader)."""
 
 import re
 
+from .mooring_schema import line_name
+
 #: a message about one mooring line: its key, ``moorings.lines.K...``, up to the first ": "
 _LINE_KEY = re.compile(r"^(moorings\.lines\.(\d+)[^:\s]*)(?=:)")
 
@@ -19,7 +21,7 @@ def name_the_line(message: str, names) -> str:
     if not hit or int(hit.group(2)) >= len(names):
         return message
     k = int(hit.group(2))
-    name = names[k] if isinstance(names[k], str) else f"line{k}"
+    name = line_name(k, names[k] if isinstance(names[k], str) else None)
     return f"{hit.group(1)} (line {name!r}){message[hit.end():]}"
 
 

@@ -16,6 +16,7 @@ import yaml
 from pydantic import BaseModel, ValidationError
 
 from .errors import SceneError, line_names, name_the_line
+from .mooring_schema import line_name
 from .run_schema import TransientOptions, retarget_solver, solver_error, untagged
 from .schema import Scene
 from .yaml_input import YamlRefused, load_file, parse_text
@@ -301,7 +302,7 @@ def _check_moorings(scene: Scene) -> str | None:
     names = set()
     for k, line in enumerate(m.lines):
         where = f"moorings.lines.{k}"
-        name = line.name or f"line{k}"
+        name = line_name(k, line.name)
         if name in names:
             return f"{where}.name: {name!r} is used by another line"
         names.add(name)

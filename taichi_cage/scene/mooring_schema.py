@@ -106,7 +106,14 @@ class LinePoint(Strict):
     drag_coefficient: float = Field(0.5, ge=0, lt=5)
 
 
+def line_name(k: int, name: str | None) -> str:
+    """A mooring line's name: its own, or ``line<k>`` after its index in ``moorings.lines``
+    (the name its outputs' columns and its messages carry)."""
+    return name or f"line{k}"
+
+
 class MooringLine(Strict):
+    #: default ``line<index>``, its index in the list
     name: str | None = Field(None, pattern=r"^[A-Za-z0-9_]+$")
     #: a key of ``moorings.line_types``
     line_type: str
