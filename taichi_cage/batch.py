@@ -131,11 +131,9 @@ def reusable(job: Job, summary: dict | None) -> bool:
     the same code (version and source hash), finished cleanly."""
     if summary is None or not finished_cleanly(summary):
         return False
-    want = job_inputs(job)
+    want = job_inputs(job).get("sha256")  # of the scene, the version and the source together
     have = summary.get("inputs")
-    return (want.get("sha256") is not None and isinstance(have, dict)
-            and all(have.get(k) == want[k] for k in ("sha256", "scene_sha256",
-                                                     "package_version", "source_sha256")))
+    return want is not None and isinstance(have, dict) and have.get("sha256") == want
 
 
 KEEP_CHOICES = ("snapshots", "summaries")
