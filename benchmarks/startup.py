@@ -37,7 +37,7 @@ CHILD = r"""
 import os, sys, time, json
 from taichi_cage.solvers import newton
 first = newton.NewtonSolver._solve
-def stamped(self):
+def stamped(self, *args, **kwargs):
     original = self._forces
     calls = []
     def forces():
@@ -51,7 +51,7 @@ def stamped(self):
             os._exit(0)
         return out
     self._forces = forces
-    return first(self)
+    return first(self, *args, **kwargs)
 newton.NewtonSolver._solve = stamped
 from taichi_cage.cli import main
 sys.exit(main(sys.argv[1:]))

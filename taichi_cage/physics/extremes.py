@@ -84,10 +84,10 @@ class ExtremesTracker:
                 runtime.upload(self.centre, np.asarray(centreline, np.int32))
                 runtime.upload(self.tube, np.asarray(tube_nodes, np.int32))
                 runtime.upload(self.radius, np.asarray(tube_radius, float))
-            runtime.later(lambda: self.high.fill(_LOW))
-            runtime.later(lambda: self.low.fill(_HIGH))
-            runtime.later(lambda: self.t_high.fill(math.nan))
-            runtime.later(lambda: self.t_low.fill(math.nan))
+            runtime.fill(self.high, _LOW)
+            runtime.fill(self.low, _HIGH)
+            runtime.fill(self.t_high, math.nan)
+            runtime.fill(self.t_low, math.nan)
 
     # ------------------------------------------------------------- kernels
     @ti.func

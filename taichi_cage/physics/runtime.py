@@ -17,6 +17,8 @@ import time
 import numpy as np
 import taichi as ti
 
+from .uploads import packable, write_fields
+
 _state: dict = {"arch": None, "threads": None, "precision": None, "released": False}
 
 #: below this many nodes one thread beats two: waking the thread pool for each parallel loop
@@ -242,7 +244,9 @@ def allocation():
     (``from_numpy``, ``fill``, ``f[None] = v``) is a launch. Interleaving allocation and
     writes made one tree per component, and a process has room for only a few hundred trees
     (a test suite's hundreds of simulations ran out). Inside this context :func:`upload` and
-    :func:`later` queue the writes; they run, in order, when it closes."""
+    :func:`later` queue the writes; they run when it closes: the arrays of :func:`upload`
+    and :func:`fill` first, in one launch, then the :func:`later` ones in order (a field is
+    written by one or the other, never both)."""
     global _queued
     if _queued is not None:  # nested: the outermost context runs the queue
         yield
@@ -253,8 +257,11 @@ def allocation():
         ops = _queued
     finally:
         _queued = None
+    # the arrays in one launch (physics/uploads.py), then the other writes (0-D fields')
+    write_fields([(op.field, op.data) for op in ops if isinstance(op, _Upload)])
     for op in ops:
-        op()
+        if not isinstance(op, _Upload):
+            op()
 
 
 def later(op) -> None:
@@ -270,5 +277,27 @@ def upload(field, values) -> None:
     otherwise compile a converting kernel with a precision warning per upload)."""
     from taichi.lang.util import to_numpy_type
 
+    if _queued is not None and packable(field):  # one kernel for all (physics/uploads.py)
+        _queued.append(_Upload(field, np.array(values, np.float64)))
+        return
     data = np.ascontiguousarray(values, dtype=to_numpy_type(field.dtype))
     later(lambda: field.from_numpy(data))
+
+
+def fill(field, value: float) -> None:
+    """``field.fill(value)``, queued with the uploads inside :func:`allocation`."""
+    if _queued is not None and packable(field):
+        comps = field.n if getattr(field, "ndim", 0) == 1 else 0
+        shape = tuple(field.shape) + ((comps,) if comps else ())
+        _queued.append(_Upload(field, np.full(shape, float(value))))
+        return
+    later(lambda: field.fill(value))
+
+
+class _Upload:
+    """A queued :func:`upload` that :func:`allocation` packs with its neighbours."""
+
+    __slots__ = ("field", "data")
+
+    def __init__(self, field, data: np.ndarray):
+        self.field, self.data = field, data

@@ -25,7 +25,7 @@ class State:
     def set(self, x: np.ndarray, v: np.ndarray | None = None) -> None:
         runtime.upload(self.x, np.asarray(x, np.float64))
         if v is None:
-            runtime.later(lambda: self.v.fill(0))
+            runtime.fill(self.v, 0.0)
         else:
             runtime.upload(self.v, np.asarray(v, np.float64))
 

@@ -58,7 +58,7 @@ class Flow:
             runtime.upload(self.t_speed, np.asarray(profile.table_speed_m_s, float))
             runtime.upload(self.t_angle, np.asarray(profile.table_angle_rad, float))
         self.shield = ti.field(real, n_nodes)
-        runtime.later(lambda: self.shield.fill(1.0))
+        runtime.fill(self.shield, 1.0)
         self.hold_current = ti.field(real, ())  # 1: the current is on in full
         self.flow_time = ti.field(real, ())  # time of the state being evaluated [s]
         self.waves_on = ti.field(i32, ())  # 0 in steady solves (current only)

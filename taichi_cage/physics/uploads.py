@@ -1,0 +1,74 @@
+"""Host arrays written into many fields by one kernel.
+
+``field.from_numpy`` instantiates Taichi's copy kernel for each field it writes (the field is
+a template argument), so building a simulation of a few dozen fields ran the kernel front end
+and loaded a compiled kernel a few dozen times before the first step: most of the
+simulation's construction time (docs/architecture.md, Runtime). :func:`write_fields` packs
+the arrays into one f64 buffer and copies it out with one kernel, unrolled over the fields
+at compile time. f64 holds every value the fields take exactly (integers below 2⁵³; an f32
+field gets the nearest f32, the rounding ``astype`` makes), so the fields hold the same bits
+as with ``from_numpy``.
+"""
+
+import numpy as np
+import taichi as ti
+
+#: fields per copy kernel: Taichi warns of long compiles above 32 unrolled iterations
+FIELDS_PER_KERNEL = 32
+#: field element types the packed buffer holds exactly
+PACKED_DTYPES = (ti.f64, ti.f32, ti.i32)
+
+
+def packable(field) -> bool:
+    """Whether :func:`write_fields` can write ``field`` (a scalar or vector field of a packed
+    type; anything else goes through ``from_numpy``)."""
+    if field.dtype not in PACKED_DTYPES or len(field.shape) == 0:
+        return False
+    return getattr(field, "ndim", 0) in (0, 1)  # a scalar field or a vector field
+
+
+def _components(field) -> int:
+    return field.n if getattr(field, "ndim", 0) == 1 else 0
+
+
+def write_fields(pairs: list[tuple]) -> None:
+    """Write each ``(field, values)`` of ``pairs`` (values of the field's shape, a vector
+    field's with a last axis of its length) with one kernel launch per
+    ``FIELDS_PER_KERNEL`` fields."""
+    if not pairs:
+        return
+    targets, chunks, offset = [], [], 0
+    for field, values in pairs:
+        comps = _components(field)
+        shape = tuple(field.shape) + ((comps,) if comps else ())
+        data = np.asarray(values, np.float64)
+        if data.shape != shape:
+            raise ValueError(f"an array of shape {data.shape} for a field of shape {shape}")
+        chunks.append(data.ravel())
+        targets.append((field, offset, tuple(field.shape), comps))
+        offset += data.size
+    buffer = np.concatenate(chunks)
+    for first in range(0, len(targets), FIELDS_PER_KERNEL):
+        _kernel(targets[first:first + FIELDS_PER_KERNEL])(buffer)
+
+
+def _kernel(targets: list[tuple]):
+    """The copy kernel of ``targets`` ((field, offset, shape, components) each): element I
+    of a field is read at offset + its row-major index (times the components)."""
+
+    @ti.kernel
+    def copy_out(buffer: ti.types.ndarray(dtype=ti.f64, ndim=1)):
+        for t in ti.static(range(len(targets))):
+            field, offset, shape, comps = ti.static(*targets[t])
+            for index in ti.grouped(field):
+                flat = 0
+                for d in ti.static(range(len(shape))):
+                    flat = flat * shape[d] + index[d]
+                if ti.static(comps == 0):
+                    field[index] = ti.cast(buffer[offset + flat], field.dtype)
+                else:
+                    for c in ti.static(range(comps)):
+                        field[index][c] = ti.cast(buffer[offset + flat * comps + c],
+                                                  field.dtype)
+
+    return copy_out
