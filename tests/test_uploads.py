@@ -70,3 +70,22 @@ def test_a_wrong_shape_is_refused():
         assert "shape" in str(exc)
     else:
         raise AssertionError("a 4-array written into a 3-field")
+
+
+def test_readers_and_writers_move_the_same_bits_as_to_and_from_numpy():
+    rng = np.random.default_rng(11)
+    for field, values, reference in _fields(7, rng):
+        uploads.field_writer(field)(values)
+        reference.from_numpy(np.ascontiguousarray(values, reference.to_numpy().dtype))
+        got, want = uploads.field_reader(field)(), reference.to_numpy()
+        assert got.dtype == want.dtype and got.shape == want.shape
+        assert np.array_equal(got.view(np.uint8), want.view(np.uint8))
+
+
+def test_a_writer_zeroes_its_companion_fields():
+    x, v = ti.Vector.field(3, ti.f64, 5), ti.Vector.field(3, ti.f64, 5)
+    v.from_numpy(np.ones((5, 3)))
+    values = np.arange(15.0).reshape(5, 3)
+    uploads.field_writer(x, (v,))(values)
+    assert np.array_equal(x.to_numpy(), values)
+    assert np.array_equal(v.to_numpy(), np.zeros((5, 3)))

@@ -264,6 +264,11 @@ def allocation():
             op()
 
 
+def allocating() -> bool:
+    """Whether an :func:`allocation` context is open (its writes are queued)."""
+    return _queued is not None
+
+
 def later(op) -> None:
     """Run ``op()`` (a host write to a field) now, or at the end of :func:`allocation`."""
     if _queued is not None:

@@ -19,7 +19,7 @@ import numpy as np
 import taichi as ti
 
 from ..model import Model
-from . import runtime
+from . import runtime, uploads
 from .fields import ModelFields
 from .forces.contact import ContactSet
 from .forces.external import ExternalLoads
@@ -235,9 +235,17 @@ class Simulation:
             self.contact.build(st.x)
         self.compute_forces(st.x, st.v, ramp, use_vel)
 
+    def loads(self) -> tuple[np.ndarray, np.ndarray]:
+        """(total force, its fluid part) per node [N] at the last evaluation, as arrays."""
+        kernels = self.__dict__.setdefault("_readers", {})
+        if not kernels:
+            kernels["force"] = uploads.field_reader(self.force)
+            kernels["hydro"] = uploads.field_reader(self.hydro)
+        return kernels["force"](), kernels["hydro"]()
+
     def residual_N(self) -> float:
         """Largest force on a free node in ``force`` (the last evaluation)."""
-        f = self.force.to_numpy()
+        f = self.loads()[0]
         free = ~self.model.fixed
         return float(np.linalg.norm(f[free], axis=1).max()) if np.any(free) else 0.0
 

@@ -72,3 +72,71 @@ def _kernel(targets: list[tuple]):
                                                   field.dtype)
 
     return copy_out
+
+
+def _primitive(dtype):
+    """Taichi's own object for a field's element type (kernel arguments are matched by
+    identity, and a field's ``dtype`` is an equal but other object)."""
+    for known in (ti.f64, ti.f32, ti.i32, ti.i64, ti.u8, ti.i8, ti.u32, ti.u64):
+        if dtype == known:
+            return known
+    raise TypeError(f"no transfer kernel for fields of {dtype}")
+
+
+def _host_shape(field) -> tuple:
+    comps = _components(field)
+    return tuple(field.shape) + ((comps,) if comps else ())
+
+
+def field_reader(field):
+    """A function returning ``field``'s values as a new array (``to_numpy``'s result):
+    one kernel of its own, which spares ``to_numpy``'s per-call argument handling, most of
+    a small field's download (docs/architecture.md, Runtime)."""
+    from taichi.lang.util import to_numpy_type
+
+    shape, dtype, comps = _host_shape(field), to_numpy_type(field.dtype), _components(field)
+
+    @ti.kernel
+    def read(out: ti.types.ndarray(dtype=_primitive(field.dtype), ndim=len(shape))):
+        for index in ti.grouped(field):
+            if ti.static(comps == 0):
+                out[index] = field[index]
+            else:
+                for c in ti.static(range(comps)):
+                    out[index, c] = field[index][c]
+
+    def values() -> np.ndarray:
+        out = np.empty(shape, dtype)
+        read(out)
+        ti.sync()
+        return out
+
+    return values
+
+
+def field_writer(field, zeroed=()):
+    """A function writing an array into ``field`` (``from_numpy``) and zeros into each field
+    of ``zeroed`` (of ``field``'s shape), in one launch."""
+    from taichi.lang.util import to_numpy_type
+
+    shape, dtype, comps = _host_shape(field), to_numpy_type(field.dtype), _components(field)
+    zeroed = tuple(zeroed)
+
+    @ti.kernel
+    def write(data: ti.types.ndarray(dtype=_primitive(field.dtype), ndim=len(shape))):
+        for index in ti.grouped(field):
+            if ti.static(comps == 0):
+                field[index] = data[index]
+            else:
+                for c in ti.static(range(comps)):
+                    field[index][c] = data[index, c]
+            for z in ti.static(zeroed):
+                z[index] = ti.zero(z[index])
+
+    def assign(values) -> None:
+        data = np.ascontiguousarray(values, dtype)
+        if data.shape != shape:
+            raise ValueError(f"an array of shape {data.shape} for a field of shape {shape}")
+        write(data)
+
+    return assign

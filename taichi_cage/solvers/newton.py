@@ -399,7 +399,8 @@ class NewtonSolver(SteadySolver):
     def _forces(self) -> tuple[np.ndarray, np.ndarray]:
         """(static force on the free DOFs, per-node fluid load) at the present positions."""
         self.sim.evaluate_forces(1.0, 0)
-        return self.tangent.free_vector(self.sim.force.to_numpy()), self.sim.hydro.to_numpy()
+        force, hydro = self.sim.loads()
+        return self.tangent.free_vector(force), hydro
 
 def strain_trust(model, x: np.ndarray, step: np.ndarray) -> float:
     """Fraction of ``step`` (per-node displacements) that raises no spring's tensile
