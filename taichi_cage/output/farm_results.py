@@ -2,8 +2,11 @@
 :func:`taichi_cage.builders.farm.build_farm` leaves in ``Model.info["farm"]``: per cage its
 volume ratio, drag, bottom depth and the flow at its centre (``summary.json`` ``cages``);
 per buoy its wetted fraction, per bridle and frame rope its largest tension and utilisation,
-per grid node its displacement (``farm``). The anchor lines are in the moorings' outputs
-(``moorings.lines``, :mod:`.mooring_results`). Numpy only."""
+per grid node its displacement (``farm``). The anchor lines' tensions are in the moorings'
+outputs (``moorings.lines``, :mod:`.mooring_results`). With them, the final state's plan
+geometry the farm's plan view draws (:mod:`.farm_plots`): each grid node's and bridle end's
+position, each frame rope's grid nodes, each anchor line's nodes from anchor to fairlead
+(``farm.anchor_lines``) and each cage's centre and radius in plan. Numpy only."""
 
 from __future__ import annotations
 
@@ -66,10 +69,14 @@ def centre_flow_factors(model, options, x: np.ndarray, cages: list[dict]) -> lis
     return out
 
 
+#: the node sets drawn as a cage's outline in plan, the first a cage has
+PLAN_OUTLINE = ("collar.outer", "cage_net.top_ring")
+
+
 def cage_results(scene, model, x: np.ndarray, hydro: np.ndarray, options) -> dict:
     """Per cage: initial and final volume and their ratio, its fluid load [N] (every node of
-    the cage, collar included), its bottom centre's depth, the flow factor at its centre and,
-    in a uniform current, the flow speed there."""
+    the cage, collar included), its bottom centre's depth, the flow factor at its centre, in
+    a uniform current the flow speed there, and its outline in plan (:func:`plan_outline`)."""
     cages = model.info["farm"]["cages"]
     factors = centre_flow_factors(model, options, x, cages)
     uniform = scene.current.profile.kind == "uniform"
@@ -89,6 +96,7 @@ def cage_results(scene, model, x: np.ndarray, hydro: np.ndarray, options) -> dic
             entry["collar_freeboard_min_m"] = board
         if uniform:
             entry["flow_speed_centre_m_s"] = factor * scene.current.speed_m_s
+        entry.update(plan_outline(model, x, cage))
         out[cage["name"]] = entry
     return out
 
@@ -118,7 +126,8 @@ def _strength(tensions: np.ndarray, springs: list[int], mbl) -> dict:
 
 
 def farm_results(model, x: np.ndarray, slack: float) -> tuple[dict, list[str]]:
-    """(the ``farm`` summary: buoys, bridles, frame ropes, grid nodes; warnings)."""
+    """(the ``farm`` summary: buoys, bridles, frame ropes, grid nodes, the anchor lines'
+    nodes; warnings)."""
     info = model.info["farm"]
     tensions = spring_tensions(model, x, slack=slack)
     buoys, warnings = {}, []
@@ -132,14 +141,44 @@ def farm_results(model, x: np.ndarray, slack: float) -> tuple[dict, list[str]]:
                             "or a lighter load")
     grid = np.asarray(info["grid_nodes"], np.int64)
     disp = x[grid] - model.position_m[grid]
-    nodes = {f"{i}_{j}": {"displacement_m": [float(c) for c in disp[i, j]]}
-             for (i, j), _ in np.ndenumerate(grid)}
-    out = {"wakes": info["wakes"], "buoys": buoys, "grid_nodes": nodes,
-           "bridles": {br["name"]: _strength(tensions, br["springs"], br["mbl_N"])
-                       for br in info["bridles"]},
-           "frame": {f["name"]: _strength(tensions, f["springs"], f["mbl_N"])
-                     for f in info["frame"]}}
+    nodes = {f"{i}_{j}": {"displacement_m": _xyz(disp[i, j]), "position_m": _xyz(x[node])}
+             for (i, j), node in np.ndenumerate(grid)}
+    bridles = {}
+    for br in info["bridles"]:  # each leg's springs run from its grid corner to the collar
+        ends = (model.springs[br["springs"][0], 0], model.springs[br["springs"][-1], 1])
+        bridles[br["name"]] = {**_strength(tensions, br["springs"], br["mbl_N"]),
+                               "ends_m": [_xyz(x[n]) for n in ends]}
+    out = {"wakes": info["wakes"], "buoys": buoys, "grid_nodes": nodes, "bridles": bridles,
+           "frame": {f["name"]: {**_strength(tensions, f["springs"], f["mbl_N"]),
+                                 "grid_nodes": _ends_in_grid(model, grid, f["springs"])}
+                     for f in info["frame"]},
+           "anchor_lines": {ln["name"]: {"grid_node": list(ln["grid_node"]), "path_m": [
+               _xyz(x[n]) for n in model.node_sets[f"farm.{ln['name']}.all"]]}
+               for ln in model.info.get("moorings", [])}}
     return out, warnings
+
+
+def _xyz(p) -> list[float]:
+    return [float(c) for c in p]
+
+
+def _ends_in_grid(model, grid: np.ndarray, springs: list[int]) -> list[list[int]]:
+    """``[[i, j], [k, l]]``: the grid nodes a frame rope's springs start and end on."""
+    where = {int(n): [i, j] for (i, j), n in np.ndenumerate(grid)}
+    return [where[int(model.springs[springs[0], 0])], where[int(model.springs[springs[-1], 1])]]
+
+
+def plan_outline(model, x: np.ndarray, cage: dict) -> dict:
+    """A cage in plan: the horizontal centroid of its outline's nodes and their largest
+    horizontal distance from it; the outline is its collar's outer pipe (``collar.outer``),
+    else its net's top ring, else every node of the cage."""
+    nodes = next((model.node_sets[f"farm.{cage['name']}.{key}"] for key in PLAN_OUTLINE
+                  if f"farm.{cage['name']}.{key}" in model.node_sets),
+                 np.arange(cage["first"], cage["last"]))
+    p = x[nodes, :2]
+    c = p.mean(axis=0)
+    return {"plan_centre_m": _xyz(c),
+            "plan_radius_m": float(np.linalg.norm(p - c, axis=1).max())}
 
 
 def farm_outputs(summary: dict, scene, model, system, x: np.ndarray) -> None:
@@ -158,4 +197,4 @@ def farm_outputs(summary: dict, scene, model, system, x: np.ndarray) -> None:
 
 
 __all__ = ["cage_results", "centre_flow_factors", "enclosed_volume", "farm_outputs",
-           "farm_results"]
+           "farm_results", "plan_outline"]
