@@ -146,6 +146,7 @@ def _cmd_run(args) -> int:
 
 def _cmd_sweep(args) -> int:
     from .sweep import SweepInterrupted, run_sweep
+    from .sweep_table import WORST_CASES, worst_case_line
 
     problem = flag_problem(args)  # before any run, worker or Ray starts
     if problem:
@@ -179,6 +180,9 @@ def _cmd_sweep(args) -> int:
            or r.get("error")]
     print(f"{len(rows)} runs, {len(rows) - len(bad)} converged or completed -> "
           f"{Path(args.out) / 'results.csv'}")
+    worst = worst_case_line(rows, Path(args.out) / WORST_CASES)
+    if worst:
+        print(worst)
     return 0 if not bad else 3
 
 

@@ -45,7 +45,9 @@ runs also the maxima and minima of the series in
 columns and cells are :mod:`taichi_cage.sweep_table`'s). It is rewritten atomically at most every
 ``TABLE_INTERVAL_S`` seconds while runs finish, and when the sweep ends or is stopped
 (then with a row for every combination). Text cells that a spreadsheet would read as a
-formula are prefixed with ``'``.
+formula are prefixed with ``'``. With it, for runs with mooring or anchor lines,
+``OUT/worst_cases.csv``: per line the run where its tension is largest
+(:func:`taichi_cage.sweep_table.worst_cases`).
 """
 
 from __future__ import annotations
@@ -71,7 +73,7 @@ from .sweep_table import STATUSES, ResultsTable, row_status, yaml_value
 #: or an absolute path), at most 64 characters
 GROUP_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")
 #: what the sweep (and plot, render --grid) write beside the group folders in ``OUT``
-SWEEP_FILES = ("results.csv", "plots", "renders")
+SWEEP_FILES = ("results.csv", "worst_cases.csv", "plots", "renders")
 #: ``set`` and ``vary`` keys: dotted names (list indices are digits)
 KEY = re.compile(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z0-9_]+)*")
 #: characters kept as they are in a run folder's tag; every other byte is ``%XX``

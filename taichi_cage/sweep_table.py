@@ -7,7 +7,9 @@ runs the extremes of :func:`statistic_columns`, and ``volume_ratio_loss_pp`` whe
 has a cage-only group. Cells are written by :func:`csv_cell` (floats to 8 significant
 digits; text a spreadsheet would read as a formula prefixed with ``'``), the file atomically
 (:func:`write_results`), and while runs finish at most every :data:`TABLE_INTERVAL_S`
-seconds (:class:`ResultsTable`).
+seconds (:class:`ResultsTable`). Beside it, for a sweep whose runs have mooring or anchor
+lines, ``OUT/worst_cases.csv``: per line the run where its tension is largest
+(:func:`worst_cases`).
 """
 
 from __future__ import annotations
@@ -20,11 +22,17 @@ from pathlib import Path
 
 from .batch import Job, finished_cleanly
 from .output.files import write_text
-from .output.result import result_columns
+from .output.result import line_names, result_columns
 from .scene.yaml_input import dump_flow
 
 #: seconds between rewrites of results.csv while runs finish
 TABLE_INTERVAL_S = 10.0
+#: the table of each line's worst run, beside results.csv
+WORST_CASES = "worst_cases.csv"
+#: two runs whose tensions of a line differ by less than this fraction of the larger are a tie
+#: (the steady solve stops at a residual of ``solver.residual_rtol`` = 1e-6 of each node's
+#: load by default: tensions are not known closer), won by the first in the table's order
+TIE_RTOL = 1e-6
 
 
 #: summary keys copied into results.csv (when present)
@@ -172,6 +180,62 @@ def write_results(path: Path, rows: list[dict]) -> None:
     write_text(path, buf.getvalue())
 
 
+def _finished(row: dict) -> bool:
+    """A run that ran (or was reused) and converged (steady) or completed (transient)."""
+    return row.get("status") in ("ran", "reused") and (
+        row.get("converged") is True or row.get("completed") is True)
+
+
+def worst_cases(rows: list[dict], runs: list[str] | None = None) -> list[dict]:
+    """Per line (:func:`line_names`), the row of ``rows`` (:func:`results_rows`) where its
+    largest tension ``max_tension_<line>_N`` is largest, over the runs that converged or
+    completed (failed, interrupted, not converged and not started runs are left out): the
+    line, that tension, its utilisation (where the line has an MBL), the run's group and
+    varied values (the columns before ``status``), its folder (``runs``, one per row) and
+    ``tied_with``: the folders (else the row numbers) of the other runs within
+    :data:`TIE_RTOL` of it. A tie goes to the first run in the table's order."""
+    if not rows:
+        return []
+    keys = list(rows[0])
+    params = keys[:keys.index("status")] if "status" in keys else []
+    where = runs if runs is not None else [f"row {k + 1}" for k in range(len(rows))]
+    out = []
+    for line in line_names(keys):
+        col = f"max_tension_{line}_N"
+        found = [(k, float(r[col])) for k, r in enumerate(rows) if _finished(r)
+                 and isinstance(r.get(col), int | float) and math.isfinite(r[col])]
+        if not found:
+            continue
+        top = max(t for _, t in found)
+        tied = [k for k, t in found if t >= top - TIE_RTOL * abs(top)]
+        k = tied[0]
+        row = rows[k]
+        entry = {"line": line, "max_tension_N": row[col],
+                 "utilisation": row.get(f"utilisation_{line}", "")}
+        entry.update({p: row[p] for p in params})
+        if runs is not None:
+            entry["run"] = runs[k]
+        entry["tied_with"] = " ".join(where[j] for j in tied[1:])
+        out.append(entry)
+    return out
+
+
+def worst_case_line(rows: list[dict], table: Path) -> str | None:
+    """One line on the sweep's largest line tension (the first line of the largest where
+    several tie), its run and where the per-line table is; None without lines."""
+    worst = worst_cases(rows)
+    if not worst:
+        return None
+    top = max(worst, key=lambda w: w["max_tension_N"])
+    keys = list(rows[0])
+    values = ", ".join(f"{p}={csv_cell(top[p])}" for p in keys[:keys.index("status")]
+                       if p != "group")
+    group = f"group {top['group']}" if top.get("group") not in (None, "") else ""
+    where = "; ".join(t for t in (group, values) if t)
+    return (f"largest line tension {top['max_tension_N'] / 1e3:.4g} kN: line {top['line']}"
+            f"{f' ({where})' if where else ''}; worst case per line -> {table}")
+
+
 class ResultsTable:
     """``results.csv`` of a running sweep: rewritten (atomically) when a result comes in and
     :data:`TABLE_INTERVAL_S` passed since the last write, and by :meth:`write` at the end."""
@@ -188,8 +252,19 @@ class ResultsTable:
             self.write()
 
     def write(self, every_job: bool = False) -> list[dict]:
+        """``results.csv`` and, with lines, ``worst_cases.csv`` (:func:`worst_cases`)."""
         rows = results_rows(self.jobs, self.summaries, every_job)
         write_results(self.path, rows)
+        jobs = [j for k, j in enumerate(self.jobs) if every_job or k in self.summaries]
+        worst = worst_cases(rows, [_folder(j) for j in jobs])
+        if worst:
+            write_results(self.path.with_name(WORST_CASES), worst)
         self.last = time.monotonic()
         self.writes += 1
         return rows
+
+
+def _folder(job: Job) -> str:
+    """The job's run folder relative to the sweep's ``OUT`` (``<group>/<tag>``)."""
+    out, root = Path(job.out_dir), Path(job.out_root) if job.out_root else None
+    return out.relative_to(root).as_posix() if root and out.is_relative_to(root) else str(out)

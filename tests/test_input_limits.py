@@ -226,12 +226,12 @@ def test_sweep_out_naming_a_file_refused(capsys, tmp_path, sweep_file, no_worker
     assert target.read_text() == "x"
 
 
-@pytest.mark.parametrize("name", ["results.csv", "plots", "renders"])
+@pytest.mark.parametrize("name", ["results.csv", "worst_cases.csv", "plots", "renders"])
 def test_group_named_like_the_sweeps_files_refused(capsys, tmp_path, scene, name):  # noqa: F811
     path = tmp_path / "sweep.yaml"
     path.write_text(SWEEP.format(name=name))
     bad(capsys, ["sweep", str(path), "--out", str(tmp_path / "o")], "groups.0.name",
-        repr(name), "results.csv, plots, renders")
+        repr(name), "results.csv, worst_cases.csv, plots, renders")
     assert not (tmp_path / "o").exists()
 
 

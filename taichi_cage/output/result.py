@@ -213,3 +213,11 @@ def result_columns(summary) -> dict:
         out["removed_lines"] = ",".join(removed)
     out["warnings"] = len(summary.get("warnings", []))
     return out
+
+
+def line_names(columns) -> list[str]:
+    """The lines of a table's ``max_tension_<line>_N`` columns (:func:`result_columns`: each
+    line's and bridle leg's largest tension, the one its utilisation is of)."""
+    head, tail = "max_tension_", "_N"
+    return [k[len(head):-len(tail)] for k in columns
+            if k.startswith(head) and k.endswith(tail) and len(k) > len(head + tail)]
