@@ -3,13 +3,16 @@
 A single run (:func:`plot_run`, its ``summary.json`` and ``timeseries.csv``): ``history``
 (volume ratio, drag, largest tension over time, or over a steady solve's iterations with its
 residual), ``line_tensions`` (every mooring line's fairlead and anchor tension) and
-``collar`` (a free collar's heave, surge and pitch). Forces and tensions are in kN in every
+``collar`` (a free collar's heave, surge and pitch), ``farm_plan`` for a farm (its plan with
+every anchor line's fairlead tension: :mod:`.farm_plots`). Forces and tensions are in kN in every
 figure; line-tension plots carry the MBL and the allowable tension, time histories shade the
 load ramp.
 
 Any sweep (:func:`plot_results`): ``Y_vs_X`` for a chosen pair of columns (``--x``, ``--y``,
 ``--hue``), and by default the volume ratio, drag and largest tension against each varied
-key. The 002 study's own figures, only for sweeps of the 002 scenes:
+key; a sweep over ``current.direction_deg`` with lines, ``line_tension_vs_direction`` (every
+line's largest tension against the direction: :mod:`.farm_plots`). The 002 study's own
+figures, only for sweeps of the 002 scenes:
 
 * ``volume_ratio``: cage volume ratio vs current speed per group / sinker weight, with 002
   eq. 21 drawn alongside (Fig. 11a);
@@ -34,6 +37,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 from .files import below, make_dirs, write_with, writes_below  # noqa: E402
 
 SPEED = "current.speed_m_s"
+DIRECTION = "current.direction_deg"
 SINKER = "egg_net.sinker_weight_N"
 #: scenes whose sweeps get 002's figures (the paper's curve and reported points)
 EGG_NET_STUDY_SCENES = ("tuna_cage_002", "tuna_cage_egg_net_002")
@@ -192,7 +196,8 @@ def plot_results(results_csv: str | Path, out_dir: str | Path | None = None, *,
     """Write the figures of a sweep's table; returns the files written. With ``x`` and
     ``y`` (column names: a varied key, a result column) only that figure, one line per value
     of ``hue``; without them ``volume_ratio``, ``drag_x_N`` and ``max_tension_N`` against
-    each numeric varied key (the next varied key as hue), plus 002's figures for a sweep of
+    each numeric varied key (the next varied key as hue), every line's tension against
+    ``current.direction_deg`` where the sweep varies it, plus 002's figures for a sweep of
     the 002 scenes."""
     results_csv = Path(results_csv)
     out = Path(out_dir) if out_dir else results_csv.parent / "plots"
@@ -216,6 +221,11 @@ def plot_results(results_csv: str | Path, out_dir: str | Path | None = None, *,
         for col in DEFAULT_Y:
             if col in have and any(isinstance(r.get(col), float) for r in rows):
                 written += plot_xy(rows, out, key, col, others[0] if others else None)
+    if DIRECTION in keys:  # each line's tension against the current's direction
+        from .farm_plots import line_tension_vs_direction_figure
+
+        fig = line_tension_vs_direction_figure(rows, DIRECTION)
+        written += _save(fig, out, "line_tension_vs_direction") if fig is not None else []
     if SPEED in keys and rows[0].get("scene") and \
             {r.get("scene") for r in rows} <= set(EGG_NET_STUDY_SCENES):
         written += _egg_net_study_plots(rows, out)
@@ -342,8 +352,9 @@ def plot_run(run_dir: str | Path, out_dir: str | Path | None = None) -> list[Pat
     solve's residual (log scale), volume ratio and drag against its iterations;
     ``line_tensions`` with moorings — each line's fairlead and anchor tension in kN, with
     the lines' MBL and allowable tension (MBL / ``moorings.safety_factor``) where the
-    summary has them; ``collar`` with a free collar — heave, surge and pitch. A transient's
-    load ramp (``solver.ramp_s``) is shaded. Returns the files written."""
+    summary has them; ``collar`` with a free collar — heave, surge and pitch; ``farm_plan``
+    with a farm (:func:`taichi_cage.output.farm_plots.farm_plan_figure`). A transient's load
+    ramp (``solver.ramp_s``) is shaded. Returns the files written."""
     from .run_folder import RunFileError, read_summary
 
     run = Path(run_dir)
@@ -424,4 +435,9 @@ def plot_run(run_dir: str | Path, out_dir: str | Path | None = None) -> list[Pat
         axes[-1, 0].set_xlabel(t_label)
         axes[0, 0].set_title(f"{title}: collar", fontsize=10)
         written += _save(fig, out, "collar")
+    if summary.get("cages"):  # a farm: its plan with the anchor lines' tensions
+        from .farm_plots import farm_plan_figure
+
+        fig = farm_plan_figure(summary, title)
+        written += _save(fig, out, "farm_plan") if fig is not None else []
     return written
