@@ -49,7 +49,7 @@ import scipy.sparse as sp
 
 from ..components import Component
 from ..physics.forces.drag import drag_velocity_sensitivity
-from ..physics.forces.springs import spring_geometry
+from ..physics.forces.springs import spring_geometry, spring_strain
 from ..physics.shielding import update_shielding
 from ..physics.tangent import Tangent
 from .base import SolveResult, SteadySolver, steady_flow
@@ -409,8 +409,7 @@ def strain_trust(model, x: np.ndarray, step: np.ndarray) -> float:
     m = model
     if not m.n_springs:
         return 1.0
-    old, _ = spring_geometry(m, x)
-    new, _ = spring_geometry(m, x + step)
+    old, new = spring_strain(m, x), spring_strain(m, x + step)
     rise = float((np.maximum(new, 0.0) - np.maximum(old, 0.0)).max(initial=0.0))
     return min(1.0, STRAIN_STEP / rise) if rise > STRAIN_STEP else 1.0
 
@@ -431,7 +430,7 @@ def taut_branch(sim, tangent: Tangent, x: np.ndarray, step: np.ndarray
     if not m.n_springs:
         return None
     strain, e = spring_geometry(m, x)
-    after, _ = spring_geometry(m, x + step)
+    after = spring_strain(m, x + step)
     which = np.flatnonzero((m.tension_only != 0) & (strain < 0.0) & (after > 0.0))
     if not len(which):
         return None

@@ -60,6 +60,13 @@ def spring_geometry(model, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return length / model.rest_length_m - 1.0, d / np.maximum(length, 1e-12)[:, None]
 
 
+def spring_strain(model, x: np.ndarray) -> np.ndarray:
+    """The strain of :func:`spring_geometry` alone (the same numbers, without the unit
+    vectors a step's control does not need)."""
+    d = x[model.springs[:, 1]] - x[model.springs[:, 0]]
+    return np.linalg.norm(d, axis=1) / model.rest_length_m - 1.0
+
+
 def spring_tensions(model, x: np.ndarray, v: np.ndarray | None = None,
                     slack: float = 0.0) -> np.ndarray:
     """Axial force of every spring at positions ``x`` (and velocities ``v`` for the damping
