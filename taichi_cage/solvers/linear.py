@@ -128,16 +128,21 @@ class SymmetricPartSolver:
         self._symbolic = None
         self.lu_fallbacks, self.iterations = 0, 0
 
-    def factorise(self, a: sp.csc_matrix) -> _Step:
-        """The step of ``a`` (CSC, sorted indices): ``.solve(b)``. Raises RuntimeError where
-        the LU finds ``a`` singular."""
-        a = sp.csc_matrix(a)
+    def factorise(self, a: sp.spmatrix) -> _Step:
+        """The step of ``a`` (CSR or CSC, sorted indices): ``.solve(b)``. Raises
+        RuntimeError where the LU finds ``a`` singular."""
+        if a.format == "csr":
+            # a CSR matrix's arrays are its transpose's in CSC, and Aᵀ has A's symmetric
+            # part (the same sums, a + b = b + a): no conversion; products use A's CSR
+            pattern = sp.csc_matrix((a.data, a.indices, a.indptr), shape=a.shape, copy=False)
+        else:
+            a = pattern = sp.csc_matrix(a)
         factor = None
-        if self._analyse(a):
+        if self._analyse(pattern):
             from cvxopt import cholmod, matrix
 
             lower, upper = self._halves
-            self._lower.V = matrix(0.5 * (a.data[lower] + a.data[upper]))
+            self._lower.V = matrix(0.5 * (pattern.data[lower] + pattern.data[upper]))
             try:
                 cholmod.numeric(self._lower, self._symbolic)
                 factor = self._symbolic
@@ -185,7 +190,7 @@ class _Step:
     """One factorised step matrix of :class:`SymmetricPartSolver`: ``solve(b)`` by GMRES
     on A preconditioned by the symmetric part's factors, or by A's LU."""
 
-    def __init__(self, owner: SymmetricPartSolver, a: sp.csc_matrix, factor, lu):
+    def __init__(self, owner: SymmetricPartSolver, a: sp.spmatrix, factor, lu):
         self._owner, self._a, self._factor, self._lu = owner, a, factor, lu
 
     @property
