@@ -44,7 +44,9 @@ class Tangent:
         s_i, b_i, a_i, c_i = np.nonzero(keep_sp)
         self._src_sp = 9 * s_i + 3 * a_i + c_i
         # blocks (i, j), (i, i), (j, j), (j, i): ka + kd, −(ka + kd), −(ka − kd), ka − kd
-        self._plus_sp = np.isin(b_i, (0, 1))
+        # +1 where a drag block adds to the axial one, −1 where it is taken away (a − d and
+        # a + (−1)·d are the same number)
+        self._drag_sign_sp = np.where(np.isin(b_i, (0, 1)), 1.0, -1.0)
         self._sign_sp = np.array([1.0, -1.0, -1.0, 1.0])[b_i]
         n_i, _, a_n, c_n = np.nonzero(keep_nd)
         self._src_nd = 9 * n_i + 3 * a_n + c_n
@@ -91,8 +93,7 @@ class Tangent:
         # force on i: +T e + F_bar; on j: −T e + F_bar (d = x_j − x_i)
         a = np.ravel(ka)[self._src_sp]
         if kd is not None:
-            d = np.ravel(kd)[self._src_sp]
-            a = np.where(self._plus_sp, a + d, a - d)
+            a = a + self._drag_sign_sp * np.ravel(kd)[self._src_sp]
         vals, slot = self._sign_sp * a, self._slot[:len(a)]  # the springs' entries come first
         if kn is not None:
             vals, slot = np.concatenate([vals, np.ravel(kn)[self._src_nd]]), self._slot
