@@ -16,6 +16,9 @@ class Component(IntEnum):
     SINKER = 5  # point weights
     EGG_NET = 6  # egg collection net (issue: egg net)
     MOORING = 7  # mooring lines
+    # Appended, not inserted: ids are stored in snapshots (``component`` point and cell data)
+    # and read back by value, so a file written before a new id existed keeps its meaning.
+    BUOY = 8  # surface buoys and floats (net buoyancy: a farm's grid buoys, a body's float)
 
 
 #: Components that are netting (have a solidity, shield the flow, take part in contact).

@@ -366,15 +366,16 @@ def _summary(scene, model, system, monitor, result, x, volume_initial, wall, thr
     summary["max_tension_N"] = largest_tension(summary)
     summary["warnings"] = warnings
     farm_outputs(summary, scene, model, system, x)
-    summary["drawing"] = drawing_info(scene)
+    summary["drawing"] = drawing_info(scene, model.info)
     return summary
 
 
-def drawing_info(scene: Scene) -> dict:
+def drawing_info(scene: Scene, model_info: dict | None = None) -> dict:
     """What a render needs beyond the snapshot (``summary.json`` ``drawing``): the rims' tube
-    diameters, the seabed's depth, the sinkers, fouling, sea state and current profile for
-    the title, the lines' required safety factor and the ramp for the plots, and the waves'
-    components (the surface at a snapshot's time)."""
+    diameters and the buoys' (a farm's buoys, else a floating body's float, from the built
+    model's ``model_info``), the seabed's depth, the sinkers, fouling, sea state and current
+    profile for the title, the lines' required safety factor and the ramp for the plots, and
+    the waves' components (the surface at a snapshot's time)."""
     from .scene.options import sea_for
 
     c = scene.cage
@@ -383,6 +384,10 @@ def drawing_info(scene: Scene) -> dict:
     if c.enabled and c.lower_rim.enabled:
         out["lower_rim_tube_diameter_m"] = c.lower_rim.tube_diameter_m
         out["lower_rim_weight_N"] = c.lower_rim.weight_in_water_N
+    if scene.farm is not None and scene.farm.buoys is not None:
+        out["buoy_diameter_m"] = scene.farm.buoys.diameter_m
+    elif (model_info or {}).get("float_radius_m"):
+        out["buoy_diameter_m"] = 2.0 * model_info["float_radius_m"]
     if c.enabled and c.bottom_sinkers.count:
         out["bottom_sinkers"] = [c.bottom_sinkers.count, c.bottom_sinkers.weight_in_water_N]
     if c.enabled and c.lower_edge_sinkers.count:

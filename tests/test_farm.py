@@ -295,3 +295,23 @@ def test_an_anchor_line_from_inside_the_grid_is_refused():
          "anchor": {"angle_deg": 0.0, "distance_m": 80.0}}]
     with pytest.raises(SceneError, match=r"farm.anchor_lines.12.node: \[1, 1\] is inside"):
         scene_from_dict(data)
+
+
+def test_buoys_are_built_as_buoys_not_sinkers():
+    """Numpy only: every grid buoy is a BUOY node and the only ones (a farm has no sinker
+    nodes: the cages' sinkers are loads on their net's nodes); the downlines are lines
+    (MOORING, with the frame ropes); the render gets the buoys' diameter."""
+    from taichi_cage.builders import build_structure
+    from taichi_cage.components import Component
+    from taichi_cage.run import drawing_info
+
+    scene = scene_from_dict(farm_1x1())
+    model = build_structure(scene)
+    buoys = model.info["farm"]["buoys"]
+    assert len(buoys) == 4
+    nodes = model.node_component
+    assert sorted(np.flatnonzero(nodes == int(Component.BUOY))) == sorted(b["node"] for b in buoys)
+    assert not np.any(nodes == int(Component.SINKER))
+    for b in buoys:
+        assert np.all(model.spring_component[b["downline"]] == int(Component.MOORING))
+    assert drawing_info(scene, model.info)["buoy_diameter_m"] == scene.farm.buoys.diameter_m

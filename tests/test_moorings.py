@@ -246,6 +246,31 @@ def test_floating_body_heave_stiffness_is_the_waterplane_area():
     assert body_heave - float_heave == pytest.approx(-0.01 * load / (RHO * G * vol), rel=1e-2)
 
 
+def test_a_floating_body_s_float_is_a_buoy():
+    """Numpy only: the float above a body with ``waterplane_area_m2`` is a BUOY node, and
+    its rigid link (the float's buoyancy on the body, no line) a BUOY spring, so the lines'
+    largest tension (MOORING) leaves it out; the render gets the float's diameter. The body
+    node itself stays a point body (SINKER)."""
+    from taichi_cage.components import Component
+    from taichi_cage.run import drawing_info
+
+    vol, a_wp = 1000.0, 100.0
+    data = {"cage": {"enabled": False},
+            "moorings": {"body": {"position_m": [0.0, 0.0, -10.0], "mass_kg": RHO * vol,
+                                  "volume_m3": vol, "waterplane_area_m2": a_wp}}}
+    scene = scene_from_dict(data)
+    model = build_structure(scene)
+    float_node = int(model.node_sets["moorings.float"][0])
+    body = int(model.node_sets["moorings.body"][0])
+    assert model.node_component[float_node] == Component.BUOY
+    assert model.node_component[body] == Component.SINKER
+    link = np.flatnonzero(np.all(np.sort(model.springs, axis=1) == sorted([body, float_node]),
+                                 axis=1))
+    assert len(link) == 1 and model.spring_component[link[0]] == Component.BUOY
+    assert drawing_info(scene, model.info)["buoy_diameter_m"] == pytest.approx(
+        8.0 * vol / (math.pi * a_wp), rel=1e-12)  # the float's wetting circle, 2 × 4V/(π A_wp)
+
+
 def test_chain_mooring_004_at_rest_matches_the_catenary():
     """The 004 scene (four 880 m chains, 40 segments) relaxed without load: every fairlead
     tension within 1 % of the elastic catenary over 829.6 m × 165 m, the body in place."""

@@ -205,3 +205,37 @@ def test_legend_leaves_a_drawn_corner_for_an_empty_one():
     out = annotate(np.full((H, W, 3), 255, np.uint8), frame, None, legend)
     r, g, b = _rgb(out)
     assert ((b - r > 70) & (b - g > 40))[: H // 3, 2 * W // 3:].sum() > 10
+
+
+def test_buoys_have_their_own_legend_entry_colour_and_spheres():
+    """No renderer needed: a snapshot with buoy nodes (a farm's, on MOORING downlines) and
+    one sinker lists "buoys" in the legend beside "sinkers", in a colour of their own; the
+    buoys are drawn as spheres of their diameter (a sinker's size where that is smaller, or
+    where the diameter is not known), the sinker at a sinker's size."""
+    from taichi_cage.output.render.annotate import legend_for
+    from taichi_cage.output.render.draw import PALETTES, sphere_parts
+
+    points = np.array([[0, 0, -5.0], [0, 0, 0.0], [10, 0, -5.0], [10, 0, 0.0], [5, 0, -8.0]])
+    snap = Snapshot(points=points, springs=np.array([[0, 1], [2, 3]]),
+                    spring_component=np.full(2, int(Component.MOORING)),
+                    node_component=np.array([int(Component.MOORING), int(Component.BUOY)] * 2
+                                            + [int(Component.SINKER)]))
+    legend = dict(legend_for([snap], PALETTES))
+    assert {"buoys", "sinkers", "mooring lines"} <= set(legend), legend
+    buoy = np.array(legend["buoys"])
+    assert np.allclose(buoy, PALETTES[0][Component.BUOY])
+    assert min(np.linalg.norm(buoy - np.array(c)) for n, c in legend.items() if n != "buoys") > 0.15
+    for k in range(len(PALETTES)):  # every overlay layer tells buoys from sinkers
+        assert np.linalg.norm(np.subtract(PALETTES[k][Component.BUOY],
+                                          PALETTES[k][Component.SINKER])) > 0.15
+    parts = {c: (centres, r) for c, centres, r in sphere_parts(snap, 0.3, 1.6)}
+    assert set(parts) == {Component.BUOY, Component.SINKER}
+    assert np.array_equal(parts[Component.BUOY][0], points[[1, 3]])
+    assert parts[Component.BUOY][1] == 0.8 and parts[Component.SINKER][1] == 0.3
+    assert {c: r for c, _, r in sphere_parts(snap, 1.0, 1.6)}[Component.BUOY] == 1.0
+    assert {c: r for c, _, r in sphere_parts(snap, 0.3)}[Component.BUOY] == 0.3
+    # without buoys nothing of them is drawn or listed
+    plain = Snapshot(points=points[:1], springs=np.zeros((0, 2), int),
+                     spring_component=np.zeros(0, int), node_component=np.array([5]))
+    assert "buoys" not in dict(legend_for([plain], PALETTES))
+    assert [c for c, _, _ in sphere_parts(plain, 0.3, 1.6)] == [Component.SINKER]

@@ -99,10 +99,14 @@ def _buoys(b: ModelBuilder, scene: Scene, grid: np.ndarray) -> list[dict]:
     out = []
     for (i, j), node in np.ndenumerate(grid):
         x, y, _ = b.positions()[node]
-        buoy = int(b.add_nodes([(x, y, 0.0)], Component.SINKER)[0])
+        buoy = int(b.add_nodes([(x, y, 0.0)], Component.BUOY)[0])
         b.add_point_mass(buoy, mass, volume, added_mass_coefficient=SPHERE_CA,
                          cda_m2=spec.drag_coefficient * math.pi * spec.diameter_m**2 / 4)
         b.set_wetting_radius([buoy], spec.diameter_m / 2)
+        # the downline is a rope of a line type (EA, MBL) like the frame ropes and anchor
+        # lines, so its springs are MOORING (``add_line``): they count in the lines' largest
+        # tension (``max_tension_by_component_N.mooring``); each downline's own pull is the
+        # farm's ``downline_tension_N``
         _, springs = _line(b, int(node), buoy, f.grid.frame_depth_m, spec.line_segments, props,
                            None)
         name = f"buoy_{i}_{j}"

@@ -294,7 +294,7 @@ def _add_body(b: ModelBuilder, scene: Scene) -> int | None:
                          added_mass_coefficient=body.added_mass_coefficient, cda_m2=body.cda_m2)
     else:
         b.add_point_mass(node, body.mass_kg, 0.0, cda_m2=body.cda_m2)
-        float_node = int(b.add_nodes([[p[0], p[1], 0.0]], Component.SINKER,
+        float_node = int(b.add_nodes([[p[0], p[1], 0.0]], Component.BUOY,
                                      fixed=body.fixed)[0])
         radius = 4.0 * body.volume_m3 / (math.pi * body.waterplane_area_m2)
         # volume 2V, half wet at rest; added mass C_a ρ V while half wet
@@ -303,8 +303,11 @@ def _add_body(b: ModelBuilder, scene: Scene) -> int | None:
         b.set_wetting_radius([float_node], radius)
         link = -float(p[2])  # body below the surface (loader's cross-check)
         ea = rho * g * body.volume_m3 * link / RIGID_LINK_STRETCH_M
-        # pre-stretched by the buoyancy it carries at rest, so the body starts in place
-        b.add_springs([node], [float_node], component=Component.SINKER, axial_stiffness_N=ea,
+        # pre-stretched by the buoyancy it carries at rest, so the body starts in place. The
+        # link is part of the hull, not a line (no line type, no MBL): it carries the float's
+        # whole buoyancy, which as MOORING would stand for the lines' largest tension in
+        # ``max_tension_by_component_N`` and the extremes; as BUOY it is reported on its own
+        b.add_springs([node], [float_node], component=Component.BUOY, axial_stiffness_N=ea,
                       tension_only=False,
                       rest_length_m=link / (1.0 + rho * g * body.volume_m3 / ea))
         b.node_sets["moorings.float"] = np.array([float_node])

@@ -21,6 +21,7 @@ NAMES = {
     Component.UPPER_RIM: "upper rim / collar",
     Component.LOWER_RIM: "lower rim",
     Component.SINKER: "sinkers",
+    Component.BUOY: "buoys",
     Component.MOORING: "mooring lines",
 }
 
@@ -141,12 +142,13 @@ def annotate(img: np.ndarray, frame: Frame, title: str | None,
 
 
 def legend_for(snapshots, palettes, extra=()) -> list[tuple[str, tuple[float, float, float]]]:
-    """(name, colour) of every component drawn in the first snapshot (palette 0), then
-    ``extra`` (the current, the water, the seabed)."""
+    """(name, colour) of every component drawn in the first snapshot (palette 0): its
+    springs' and the point bodies drawn as spheres (sinkers, buoys); then ``extra`` (the
+    current, the water, the seabed)."""
     snap = snapshots[0]
+    nodes = set(np.unique(snap.node_component).tolist())
     present = set(np.unique(snap.spring_component).tolist()) | (
-        {int(Component.SINKER)} if np.any(snap.node_component == int(Component.SINKER))
-        else set())
+        nodes & {int(Component.SINKER), int(Component.BUOY)})
     out = []
     seen = set()
     for comp, name in NAMES.items():

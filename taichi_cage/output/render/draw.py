@@ -4,7 +4,8 @@ What is drawn
     * springs as lines, coloured by component after the usual figures of cage papers:
       cage net and bottom net blue, egg collection net red, collar black, lower rim purple,
       ropes teal (rims and ropes drawn thicker), mooring lines grey; sinker nodes as small
-      dark grey spheres;
+      dark grey spheres, buoy and float nodes as orange-yellow spheres of the buoy's diameter
+      (never smaller than a sinker's, so they stay visible; a sinker's without a diameter);
     * the still-water surface z = 0 (or the wave surface) as a faint translucent sea behind
       the structure, which keeps its colours (in the ``side`` view, where the plane is seen
       edge-on, as a light-blue waterline instead); the seabed as a brown line (side) or grid;
@@ -15,7 +16,8 @@ What is drawn
 Overlays
     When several snapshots are drawn on one image, snapshot k uses palette k (cycled):
     0 = the paper colours above; 1 = nets orange, egg net magenta, rims/ropes/sinkers mid
-    grey, mooring light grey; 2 = nets purple, egg net brown, rims/ropes/sinkers dark grey.
+    grey, buoys dark grey, mooring light grey; 2 = nets purple, egg net brown,
+    rims/ropes/sinkers dark grey, buoys near black.
     So with two runs the first is blue/red/black and the second orange/magenta/grey.
 
 Determinism
@@ -57,7 +59,8 @@ from .sea import SEABED_COLOR
 RGB = tuple[float, float, float]
 
 _BLACK: RGB = (0.0, 0.0, 0.0)
-#: Palette per overlay layer: component -> sRGB colour in [0, 1]. SINKER colours the spheres.
+#: Palette per overlay layer: component -> sRGB colour in [0, 1]. SINKER and BUOY colour the
+#: spheres (a buoy's link to its body, where it has one, is drawn as a line of BUOY's colour).
 PALETTES: tuple[dict[Component, RGB], ...] = (
     {
         Component.CAGE_NET: (0.10, 0.30, 0.85),
@@ -69,6 +72,7 @@ PALETTES: tuple[dict[Component, RGB], ...] = (
         Component.UPPER_RIM: _BLACK,
         Component.SINKER: (0.25, 0.25, 0.25),
         Component.MOORING: (0.55, 0.55, 0.55),
+        Component.BUOY: (1.00, 0.70, 0.00),  # orange-yellow: the colour buoys are painted
     },
     {
         Component.CAGE_NET: (0.95, 0.55, 0.05),
@@ -79,6 +83,7 @@ PALETTES: tuple[dict[Component, RGB], ...] = (
         Component.UPPER_RIM: (0.50, 0.50, 0.50),
         Component.SINKER: (0.50, 0.50, 0.50),
         Component.MOORING: (0.70, 0.70, 0.70),
+        Component.BUOY: (0.30, 0.30, 0.30),
     },
     {
         Component.CAGE_NET: (0.55, 0.25, 0.70),
@@ -89,6 +94,7 @@ PALETTES: tuple[dict[Component, RGB], ...] = (
         Component.UPPER_RIM: (0.30, 0.30, 0.30),
         Component.SINKER: (0.30, 0.30, 0.30),
         Component.MOORING: (0.55, 0.55, 0.55),
+        Component.BUOY: (0.12, 0.12, 0.12),
     },
 )
 #: Line width relative to the net lines.
@@ -219,7 +225,8 @@ def _resolve_palette(k: int, colors_override) -> dict[int, RGB]:
 
 
 def _add_snapshot(scene, snap: Snapshot, k: int, palette, frame: Frame, base_px: float,
-                  sinker_r: float, tubes: Mapping | None = None):
+                  sinker_r: float, tubes: Mapping | None = None,
+                  buoy_diameter_m: float | None = None):
     comps = np.asarray(snap.spring_component)
     tubes = tubes or {}
     for comp, diameter in tubes.items():  # rims drawn as tubes of their real diameter
@@ -244,12 +251,33 @@ def _add_snapshot(scene, snap: Snapshot, k: int, palette, frame: Frame, base_px:
             line_set(snap.points, lines),
             _material("unlitLine", rgb, line_width=frame.line_width(max(1.0, base_px * factor))),
         )
-    sinkers = snap.points[snap.node_component == int(Component.SINKER)]
-    if len(sinkers):
-        rgb = palette.get(int(Component.SINKER), (0.15, 0.15, 0.15))
-        scene.add_geometry(
-            f"s{k}_sinkers", spheres(sinkers, sinker_r), _material("defaultUnlit", rgb)
-        )
+    for comp, centres, radius in sphere_parts(snap, sinker_r, buoy_diameter_m):
+        rgb = palette.get(int(comp), (0.15, 0.15, 0.15))
+        scene.add_geometry(f"s{k}_{comp.name.lower()}s", spheres(centres, radius),
+                           _material("defaultUnlit", rgb))
+
+
+#: the components whose nodes are drawn as spheres (point bodies), in drawing order
+SPHERE_COMPONENTS = (Component.SINKER, Component.BUOY)
+
+
+def sphere_parts(snap: Snapshot, sinker_r: float, buoy_diameter_m: float | None = None
+                 ) -> list[tuple[Component, np.ndarray, float]]:
+    """(component, centres, radius) of every group of nodes drawn as spheres: sinkers of
+    radius ``sinker_r``; buoys of their own radius ``buoy_diameter_m / 2`` where it is known,
+    never smaller than ``sinker_r`` (a 1 m buoy in a 200 m farm would be under a pixel),
+    else ``sinker_r``."""
+    nodes = np.asarray(snap.node_component)
+    out = []
+    for comp in SPHERE_COMPONENTS:
+        centres = snap.points[nodes == int(comp)]
+        if not len(centres):
+            continue
+        radius = sinker_r
+        if comp == Component.BUOY and buoy_diameter_m:
+            radius = max(0.5 * float(buoy_diameter_m), sinker_r)
+        out.append((comp, centres, radius))
+    return out
 
 
 def render_image(
@@ -269,6 +297,7 @@ def render_image(
     seabed_z: float | None = None,
     surface=None,
     trail: bool = True,
+    buoy_diameter_m: float | None = None,
 ) -> np.ndarray:
     """Render snapshots superimposed; returns the image as a (height, width, 3) uint8 array.
 
@@ -284,7 +313,8 @@ def render_image(
     instead of its truss. ``seabed_z``: draw the seabed at that height. ``surface``: a
     function η(x, y) of the water surface, drawn instead of the still-water level.
     ``trail``: False, the frame keeps no room downstream of ``bounds`` (see
-    :class:`.camera.Frame`).
+    :class:`.camera.Frame`). ``buoy_diameter_m``: the buoys' diameter, their spheres' size
+    (:func:`sphere_parts`; default: a sinker's).
     """
     if isinstance(snapshots, Snapshot):
         snapshots = [snapshots]
@@ -313,7 +343,8 @@ def render_image(
     sinker_r = max(0.006 * frame.size, 3.0 * frame.m_per_px)
     for k, snap in enumerate(snapshots):
         palette = _resolve_palette(k, colors_override)
-        _add_snapshot(scene, snap, k, palette, frame, base_px, sinker_r, tubes)
+        _add_snapshot(scene, snap, k, palette, frame, base_px, sinker_r, tubes,
+                      buoy_diameter_m)
 
     if show_current and frame.has_current:
         scene.add_geometry("current_arrow", _arrow(frame), _material("defaultUnlit", ARROW_COLOR))

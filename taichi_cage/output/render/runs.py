@@ -204,7 +204,8 @@ def decorated_image(snaps: list[Snapshot], run_dir: Path, view: str, bounds, whi
             seabed = -float(depth)
     img = render_image(snaps, view=view, bounds=bounds, current_dir=current, width=width,
                        height=height, supersample=supersample, tubes=tubes, seabed_z=seabed,
-                       surface=surface, trail=frame_kind != "moorings")
+                       surface=surface, trail=frame_kind != "moorings",
+                       buoy_diameter_m=draw.get("buoy_diameter_m"))
     extra = []
     if frame.has_current:
         extra.append(("current", ARROW_COLOR))
