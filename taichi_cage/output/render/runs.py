@@ -370,11 +370,12 @@ def render_timelapse(
         items = [items[i] for i in idx]
     bounds = _run_bounds(run_dir, items[0][1])
     current = _run_current_dir(run_dir)
+    buoy_d = (_summary(run_dir).get("drawing") or {}).get("buoy_diameter_m")
     font = _label_font(max(10, height // 24))
     frames = []
     for text, s in items:
         img = render_image(s, view=view, bounds=bounds, current_dir=current, width=width,
-                           height=height, supersample=supersample)
+                           height=height, supersample=supersample, buoy_diameter_m=buoy_d)
         im = Image.fromarray(img)
         if label:
             ImageDraw.Draw(im).text((8, 6), text, fill=(0, 0, 0), font=font)
