@@ -69,7 +69,7 @@ def reference_touchdown(length, w, ea, span, height):
 CASES = [  # (length, w, EA, span, height): a touchdown each
     (880.0, 447.0 * G, 2.1e9, 829.6, 165.0),  # 004's chain at rest (scenes/chain_mooring_004)
     (968.0, 447.0 * G * 880 / 968, 2.1e9 * 880 / 968, 829.6 + 52.25, 165.0),  # 004 +10 %
-    (80.0, 170.6, 5e7, 70.0, 18.0),  # the touchdown test of test_physics_elements
+    (80.0, 170.6, 5e7, 70.0, 18.0),  # the touchdown test of test_line_elements
     (248.0, 6.0, 1.83e8, 200.0, 79.0),  # a light, nearly inextensible rope (000-like)
     (300.0, 1500.0, 5e6, 260.0, 60.0),  # soft: ~5 % strain
 ]

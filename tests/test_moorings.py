@@ -19,7 +19,7 @@ from taichi_cage.scene import SceneError, scene_from_dict
 
 RHO, G = 1025.0, 9.81
 
-#: chain of the touchdown test in test_physics_elements (20 kg/m steel, EA 50 MN, Ø 50 mm)
+#: chain of the touchdown test in test_line_elements (20 kg/m steel, EA 50 MN, Ø 50 mm)
 CHAIN = {"preset": "studless_chain", "diameter_m": 0.05, "mass_kg_m": 20.0,
          "axial_stiffness_N": 5e7}
 
@@ -58,7 +58,7 @@ def test_line_from_the_seabed_matches_the_elastic_catenary():
     t = end_tensions(model, x, s.slack)
     assert t["fairlead_tension_L0_N"] == pytest.approx(ref.fairlead_tension_N, rel=0.01)
     assert t["anchor_tension_L0_N"] == pytest.approx(ref.horizontal_N, rel=0.01)
-    # touchdown from the seabed's reaction (the grounded weight), as in test_physics_elements
+    # touchdown from the seabed's reaction (the grounded weight), as in test_line_elements
     nodes = model.node_sets["moorings.L0.all"]
     pen = np.maximum(-20.0 - x[nodes[1:-1], 2], 0.0)
     reaction = float((3e6 * pen * 0.05 * 1.0).sum())
