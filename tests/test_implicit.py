@@ -434,13 +434,13 @@ def test_the_step_matrix_is_corrected_for_springs_that_changed_branch():
     net panel, S factorised at one state and the iterate moved by a random step that pulls
     some slack bars taut and lets some taut ones go slack; ρ∞ = 0.5 so that (1 − α_f) ≠ 1."""
     import scipy.sparse as sps
-    from test_newton import _net_in_current
+    from sim_helpers import net_in_current
 
     from taichi_cage.physics.forces.springs import spring_geometry
     from taichi_cage.physics.tangent import Tangent
     from taichi_cage.solvers.linear import factorise
 
-    sim, x = _net_in_current()
+    sim, x = net_in_current()
     m = sim.model
     solver = ImplicitSolver(ImplicitOptions())
     solver.sim, solver.tangent, solver.hold_taut = sim, Tangent(sim), False

@@ -88,8 +88,8 @@ def test_an_edit_to_the_base_scene_during_the_sweep_reaches_no_run(tmp_path, mon
         scene = load_scene(base, COARSE + [f"current.speed_m_s={speed}"])
         direct[speed] = simulate(scene, None, quiet=True, threads=1).summary["volume_ratio"]
     # to the steady solver's resolution (0.01 pp of volume from starts perturbed by 1e-9,
-    # tests/test_newton.py), which the sweep's worker threads may round differently; the
-    # edited scene's rows are 14-31 % away
+    # tests/test_newton_balance.py), which the sweep's worker threads may round differently;
+    # the edited scene's rows are 14-31 % away
     for r, speed in zip(rows, SPEEDS, strict=True):
         assert float(r["volume_ratio"]) == pytest.approx(direct[speed], rel=1e-4), (r, direct)
     assert {r["scene"] for r in rows} == {"model_cage_lader"}  # never the edited scene's name

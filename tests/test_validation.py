@@ -10,7 +10,7 @@ Two tiers:
   change that moves a result fails here until the page's table is regenerated.
 - unmarked: coarse, fast versions of the same claims in the default suite (002 cage at
   0.4 m/s, 001 case 12, 000's ratio over 80 s, and 004 in full: it takes seconds; the
-  egg-net one is in tests/test_contact.py).
+  egg-net one is in tests/test_egg_net_contact.py).
 
 Tolerances. Against the papers: the page's own stated claims ("within 6 percentage points
 of eq. 21", "every 002 depth within 0.5 m", "inside 001's range ... within ±20 %", "within
