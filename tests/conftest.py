@@ -78,3 +78,14 @@ def no_taichi(monkeypatch):
     monkeypatch.setattr(run_mod, "run_scene", forbidden)
     monkeypatch.setattr(runtime_mod, "init", forbidden)
     monkeypatch.setattr(system_mod, "make_simulation", forbidden)
+
+
+@pytest.fixture(scope="module")
+def render():
+    """The render package, once its off-screen renderer has started (the render tests'
+    modules share it; the renderer itself is process-wide, so a later module's check is
+    free)."""
+    from taichi_cage.output import render as module
+
+    module.check_renderer()  # raises RendererUnavailable (with the apt-get line) if it cannot
+    return module

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_render import H, W, _rgb, red_mask, save, synthetic_cage
+from render_helpers import H, W, red_mask, rgb_channels, save, synthetic_cage
 
 from taichi_cage.components import Component
 from taichi_cage.output.snapshots import Snapshot, read_snapshot
@@ -72,14 +72,6 @@ def moored_run(tmp_path: Path, drawing=None, **summary) -> Path:
     return run
 
 
-@pytest.fixture(scope="module")
-def render():
-    from taichi_cage.output import render as module
-
-    module.check_renderer()
-    return module
-
-
 def _frame(run, view, frame="moorings", width=WB, height=HB):
     from taichi_cage.output.render import runs
 
@@ -89,12 +81,12 @@ def _frame(run, view, frame="moorings", width=WB, height=HB):
 
 
 def grey_mask(img):  # mooring lines
-    r, g, b = _rgb(img)
+    r, g, b = rgb_channels(img)
     return (np.abs(r - g) < 12) & (np.abs(g - b) < 12) & (r > 100) & (r < 200)
 
 
 def brown_mask(img):  # seabed
-    r, g, b = _rgb(img)
+    r, g, b = rgb_channels(img)
     return (r - b > 40) & (r > g) & (g > b)
 
 
@@ -199,9 +191,9 @@ def test_legend_leaves_a_drawn_corner_for_an_empty_one():
     img = np.full((H, W, 3), 255, np.uint8)
     img[20:60, W - 60:W - 8] = (140, 140, 140)
     out = annotate(img, frame, None, legend)
-    r, g, b = _rgb(out)
+    r, g, b = rgb_channels(out)
     blue = (b - r > 70) & (b - g > 40)
     assert blue[H // 2:, 2 * W // 3:].sum() > 10 and blue[: H // 2].sum() == 0
     out = annotate(np.full((H, W, 3), 255, np.uint8), frame, None, legend)
-    r, g, b = _rgb(out)
+    r, g, b = rgb_channels(out)
     assert ((b - r > 70) & (b - g > 40))[: H // 3, 2 * W // 3:].sum() > 10
