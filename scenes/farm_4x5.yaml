@@ -1,4 +1,4 @@
-# A 4 x 5 grid farm: twenty cages, the pen count of the Maine salmon farm whose grid mooring
+# A 4 x 5 grid farm: twenty cages, the pen count of the Maine farm whose grid mooring
 # Fredriksson, DeCew, Tsukrov, Swift & Irish modelled against load-cell data, here in 4 rows of
 # 5 cells held by a surface buoy at every grid node and 22 chains from its outer nodes (one
 # outward from every edge node, two from each corner).

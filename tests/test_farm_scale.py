@@ -68,3 +68,21 @@ def test_one_line_outward_from_every_edge_node_two_from_each_corner():
                 expected[(i, j)] = dirs
     assert {k: sorted(v) for k, v in outward.items()} \
         == {k: sorted(v) for k, v in expected.items()}
+
+
+def test_the_docs_farm_scale_table_is_the_shipped_benchmark_result(no_taichi):
+    """docs/validation.md's farm-scale table is benchmarks/results/farm_scale.json as
+    benchmarks/farm_scale.py prints it: rerunning the benchmark and not the table (or the
+    other way round) fails here."""
+    import importlib.util
+    import json
+
+    root = SCENE.parents[1]
+    spec = importlib.util.spec_from_file_location("farm_scale",
+                                                  root / "benchmarks" / "farm_scale.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    rows = json.loads((root / "benchmarks" / "results" / "farm_scale.json").read_text())
+    page = (root / "docs" / "validation.md").read_text()
+    assert {r["case"] for r in rows["cases"]} >= {"farm_2x4", "farm_4x5"}
+    assert bench.table(rows["cases"]) in page
