@@ -171,7 +171,9 @@ def test_shielding_counts_layers_from_geometry():
     x = m.position_m
     nodes, tris, cover = crossed_layers(x, m.triangles, np.array([1.0, 0, 0]))
     crossings = np.bincount(nodes, minlength=len(x))
-    assert np.all(cover[np.isin(nodes, side)] == 1.0)  # the rear net is fully behind the front
+    # the rear net is fully behind the front (to round-off: the shares of a ray through shared
+    # edges add up to 1)
+    assert np.allclose(cover[np.isin(nodes, side)], 1.0, rtol=0, atol=1e-12)
     ring = side[(np.abs(x[side, 2]) > 1e-9) & (np.abs(x[side, 1]) < 0.9 * scene.cage.diameter_m
                                                / 2)]
     front = ring[x[ring, 0] < 0]

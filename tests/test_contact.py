@@ -491,7 +491,8 @@ def test_shielding_through_all_layers_of_both_nets():
         r_egg = kim2009_factor(sn[Component.EGG_NET][0])
         r_cage = kim2009_factor(sn[Component.CAGE_NET][0])
         assert np.isclose(r_egg, 0.13, atol=3e-3)  # docs/physics.md §6.1: 0.13 for the egg net
-        want_cage, want_egg = (r_egg, r_egg * r_cage**2) if shields else (1.0, r_cage**2)
+        cage_layers, egg_layers = ([r_egg], [r_egg, r_cage, r_cage]) if shields else \
+            ([], [r_cage, r_cage])
         x = m.position_m
         f = shielding_for(m, physics_options(scene), x)
         band = (x[:, 2] < -0.1) & (x[:, 2] > -scene.egg_net.height_m + 0.05)
@@ -499,8 +500,13 @@ def test_shielding_through_all_layers_of_both_nets():
         cage_up = band & axis & (x[:, 0] < 0) & (m.node_component == Component.CAGE_NET)
         egg_down = band & axis & (x[:, 0] > 0) & (m.node_component == Component.EGG_NET)
         assert cage_up.sum() >= 2 and egg_down.sum() >= 2
-        assert np.allclose(f[cage_up], want_cage, rtol=1e-9), (shields, f[cage_up])
-        assert np.allclose(f[egg_down], want_egg, rtol=1e-9), (shields, f[egg_down])
+        # each layer to 1 % of a layer: a ray beside the fold line between two panels of the
+        # curved egg net counts both panels' fringes, whose crossings lie a few centimetres
+        # apart along the flow against slabs two meshes thick (docs/physics.md §6.2)
+        for nodes, layers in ((cage_up, cage_layers), (egg_down, egg_layers)):
+            excess = np.abs(np.log(f[nodes]) - np.log(np.prod(layers)))
+            assert np.all(excess <= 0.01 * np.abs(np.log(layers)).sum() + 1e-12), \
+                (shields, f[nodes])
 
 
 def test_shadow_is_mirror_symmetric_and_fades_at_a_free_edge():

@@ -31,9 +31,10 @@ FLAT_DEFAULTS = dict(
 ADVANCED = dict(pseudo_dt_min_s=1e-8,  # solvers.newton.PSEUDO_DT_MIN
                 max_step_iterations=12, max_step_cuts=64)  # implicit.MAX_ITERATIONS, MAX_CUTS
 #: keys added or changed since: switched evolution relaxation's largest growth, the
-#: shielding's fixed point iterated to a tolerance (shielding_refreshes became its bound), and
-#: every kind's start from another run's shape (none: from rest)
-SINCE = dict(pseudo_dt_growth_max=10.0, shielding_tol=1e-4, shielding_refreshes=20,
+#: shielding's fixed point iterated to a tolerance (shielding_refreshes became its bound, 50
+#: since the refreshes step by Aitken's Δ²), and every kind's start from another run's shape
+#: (none: from rest)
+SINCE = dict(pseudo_dt_growth_max=10.0, shielding_tol=1e-4, shielding_refreshes=50,
              initial_shape=None)
 #: which kinds read each key (the flat schema's comments and the solvers' code)
 READ_BY = {

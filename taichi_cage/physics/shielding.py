@@ -9,7 +9,10 @@ layers upstream of it left. A ray at the free edge of a net is partly covered: t
 fades over a fringe of a quarter of a panel (``SHADOW_EDGE_BLEND``), so the load of a node
 moving across a shadow's edge changes continuously; a panel turned edge-on to the flow fades
 out below 1° of inclination (``EDGE_ON_SIN``), so a flat net in the plane of the current
-does not shield by round-off. With ``hydrodynamics.wake: recovering``
+does not shield by round-off. Along the ray each crossing stands for a slab of its net two
+virtual meshes thick (:func:`_slab_shares`): crossings whose slabs overlap are one layer,
+and a fold of the node's own net fades in as a layer of its own over those two meshes, so no
+factor jumps as crossings move along the flow either. With ``hydrodynamics.wake: recovering``
 each layer's deficit spreads and recovers with the distance behind it relative to its depth
 (:func:`wake_recovery`). Numpy only; recomputed every ``solver.shielding_interval`` steps.
 
@@ -58,28 +61,41 @@ EDGE_ON_SIN = float(np.sin(np.radians(1.0)))
 def crossed_layers(positions, triangles, direction, query_nodes=None, min_gap=0.0,
                    node_net=None, triangle_net=None, edge_blend=SHADOW_EDGE_BLEND):
     """Net layers the ray from each node against the current crosses upstream of the node:
-    returns (node, triangle, coverage) per layer, coverage in (0, 1]. See :func:`_layers`."""
-    return _layers(positions, triangles, direction, query_nodes, min_gap, node_net,
-                   triangle_net, edge_blend)[:3]
+    returns (node, triangle, coverage) per layer, the crossings of one net closer than
+    ``min_gap`` along the ray one layer, its triangle the most covered one. A layer's coverage
+    is 1 inside a net, fading to 0 across its free edges; crossings of one net that part by
+    up to 2 ``min_gap`` count between 1 and 2 (:func:`_layers`)."""
+    pn, pt, share, _, layer = _layers(positions, triangles, direction, query_nodes, min_gap,
+                                      node_net, triangle_net, edge_blend)
+    if len(pn) == 0:
+        return pn, pt, share
+    coverage = np.bincount(layer, weights=share)
+    best = np.lexsort((-share, layer))
+    first = best[np.r_[True, layer[best][1:] != layer[best][:-1]]]
+    return pn[first], pt[first], coverage
 
 
 def _layers(positions, triangles, direction, query_nodes=None, min_gap=0.0,
             node_net=None, triangle_net=None, edge_blend=SHADOW_EDGE_BLEND):
-    """(node, triangle, coverage, distance) per crossed layer: as :func:`crossed_layers`, with
-    the distance [m] along the flow from the layer's representative crossing to the node.
+    """(node, triangle, share, distance, layer) per crossing: the crossing's share of a layer
+    (its coverage), the distance [m] along the flow from the crossing to the node, and the
+    report's layer it belongs to (crossings of one net and ray closer than ``min_gap``).
 
     Panels are tested in the plane normal to the flow; a ray inside a panel counts fully, one
     within ``edge_blend`` (barycentric units) outside it with a weight falling to zero, and a
-    panel within 1° of edge-on to the flow in part (:func:`_facing`). The
-    crossings of one net along one ray within ``min_gap`` of each other (a ray through shared
-    edges, the blend fringes of neighbouring panels, a fold) are one layer whose coverage is
-    the sum of its weights capped at 1: inside a net 1, fading to 0 across its free edges.
-    Triangles having the node as a vertex are skipped.
+    panel within 1° of edge-on to the flow in part (:func:`_facing`). Triangles having the
+    node as a vertex are skipped. Along the ray each crossing of weight w stands for a slab
+    of its net 2 g thick (g = ``min_gap``, a virtual mesh in the solvers) centred on it, and
+    the crossings of one net share ∫ min(1, Σ w) ds / 2 g (:func:`_slab_shares`): crossings
+    at one place (a ray through shared edges, the blend fringes of neighbouring panels) are
+    one layer, fading to 0 across a net's free edges; two that part along the flow count
+    1 + d / 2 g up to two layers at d = 2 g, one at g counting 1½.
 
-    ``min_gap`` (a virtual mesh length in the solvers) also keeps a fold of the node's own
-    netting from counting as a separate screen: Kim's reduction is for the wake of a distinct
-    layer. With ``node_net`` and ``triangle_net`` (net ids) that exclusion applies only to
-    panels of the node's own net: a different net is a layer however close (the egg net 0.4 m
+    The node's own net is not counted within g upstream of the node (its slabs are cut
+    there): a fold of the node's own netting is not a separate screen, Kim's reduction being
+    for the wake of a distinct layer, and it fades in as one from 0 to 2 g upstream, half a
+    layer at g. With ``node_net`` and ``triangle_net`` (net ids) that applies only to panels
+    of the node's own net: a different net is a layer however close (the egg net 0.4 m
     outside the cage net)."""
     x = np.asarray(positions, float)
     tris = np.asarray(triangles, np.int64)
@@ -140,23 +156,59 @@ def _layers(positions, triangles, direction, query_nodes=None, min_gap=0.0,
     same_net = np.ones(len(pair_node), bool)
     if node_net is not None and triangle_net is not None:
         same_net = np.asarray(node_net)[pair_node] == np.asarray(triangle_net)[pair_tri]
-    gap = np.where(same_net, max(min_gap, 1e-6 * h), 1e-6 * h)
-    keep = ok & not_vertex & (weight > 0) & (s_hit < s[pair_node] - gap)
-    pn, pt, w, sh = pair_node[keep], pair_tri[keep], weight[keep], s_hit[keep]
+    g = max(min_gap, 1e-3 * h)  # half a slab's thickness (see the docstring)
+    ahead = s[pair_node] - s_hit  # how far upstream of the node the crossing is
+    keep = ok & not_vertex & (weight > 0) & np.where(same_net, ahead > 0, ahead > 1e-6 * h)
+    pn, pt, w, sh, own = (pair_node[keep], pair_tri[keep], weight[keep], s_hit[keep],
+                          same_net[keep])
     net = (np.asarray(triangle_net)[pt] if triangle_net is not None
            else np.zeros(len(pt), np.int64))
-    # layers: hits of one net along one ray closer than the gap belong together
+    # each crossing a slab of its net 2 g thick along the flow, the node's own net's cut at g
+    # upstream of the node
+    top = np.where(own, np.minimum(sh + g, s[pn] - g), sh + g)
+    share = _slab_shares(pn * (int(np.max(net, initial=0)) + 1) + net, sh - g, top, w) / (2 * g)
     order = np.lexsort((sh, net, pn))
-    pn, pt, w, sh, net = pn[order], pt[order], w[order], sh[order], net[order]
-    tol = max(min_gap, 1e-3 * h)
-    new_layer = np.ones(len(pn), bool)
-    new_layer[1:] = (pn[1:] != pn[:-1]) | (net[1:] != net[:-1]) | (sh[1:] - sh[:-1] > tol)
-    layer = np.cumsum(new_layer) - 1
-    coverage = np.minimum(1.0, np.bincount(layer, weights=w)) if len(pn) else np.zeros(0)
-    # a layer's representative panel: its most covered one (first of equals)
-    best = np.lexsort((-w, layer))
-    first = best[np.r_[True, layer[best][1:] != layer[best][:-1]]] if len(pn) else best
-    return pn[first], pt[first], coverage, s[pn[first]] - sh[first]
+    pn, pt, share, sh, net = pn[order], pt[order], share[order], sh[order], net[order]
+    same = (pn[1:] == pn[:-1]) & (net[1:] == net[:-1])
+    layer = np.cumsum(np.r_[True, ~(same & (sh[1:] - sh[:-1] <= g))]) - 1  # the report's
+    return pn, pt, share, s[pn] - sh, layer
+
+
+def _slab_shares(group, lo, hi, w) -> np.ndarray:
+    """Each crossing's share [m] of the layers of its ray and net: crossing k covers
+    [lo_k, hi_k] along the ray with weight w_k, and where the weights of one ``group`` add up
+    to c > 1 each keeps w_k / c of the length. A group's shares add up to ∫ min(1, c) ds:
+    slabs that overlap (a ray through a shared edge, the fringes of neighbouring panels) are
+    one layer, slabs apart one each, and every share moves continuously with the slabs and
+    the weights (a crossing of weight near 0 changes nothing)."""
+    n = len(w)
+    if n == 0:
+        return np.zeros(0)
+    hi = np.maximum(hi, lo)
+    pos = np.concatenate([lo, hi])
+    step = np.concatenate([w, -w])
+    key = np.concatenate([group, group])
+    order = np.lexsort((pos, key))
+    key = key[order]
+    first = np.r_[True, key[1:] != key[:-1]]
+    row = np.cumsum(first) - 1
+    begin = np.flatnonzero(first)
+    col = np.arange(2 * n) - begin[row]
+    # one row a group, so every sum runs within its group from its own first event
+    shape = (len(begin), int(col.max()) + 1)
+    p2 = np.zeros(shape)
+    p2[row, col] = pos[order] - pos[order][begin[row]]
+    p2 = np.maximum.accumulate(np.where(np.arange(shape[1]) <= np.bincount(row)[:, None] - 1,
+                                        p2, -np.inf), axis=1)
+    d2 = np.zeros(shape)
+    d2[row, col] = step[order]
+    c = np.cumsum(d2, axis=1)  # the weights over the segment after each event
+    length = np.diff(p2, axis=1, append=p2[:, -1:])
+    rho = np.where(c > 0, np.minimum(1.0, c) / np.where(c > 0, c, 1.0), 0.0)
+    run = np.cumsum(rho * length, axis=1) - rho * length  # ∫ min(1, c)/c ds to each event
+    at = np.empty(2 * n)
+    at[order] = run[row, col]
+    return w * (at[n:] - at[:n])
 
 
 def _facing(x: np.ndarray, tris: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -259,8 +311,8 @@ def shielding_factors(positions, triangles, triangle_solidity, direction, mode="
     n = len(positions)
     if mode == "none" or len(triangles) == 0 or not np.any(direction):
         return np.ones(n)
-    pn, pt, cover, dist = _layers(positions, triangles, direction, min_gap=min_gap,
-                                  node_net=node_net, triangle_net=triangle_net)
+    pn, pt, cover, dist, _ = _layers(positions, triangles, direction, min_gap=min_gap,
+                                     node_net=node_net, triangle_net=triangle_net)
     if mode == "kim2009":
         r = kim2009_factor(np.asarray(triangle_solidity)[pt])
     elif mode == "constant":

@@ -85,9 +85,12 @@ class SteadyOptions(SolverOptions):
     #: by more than shielding_tol, at most shielding_refreshes times (then a warning). A
     #: factor f scales the flow at its node and the drag goes with (f U)², so 1e-4 moves no
     #: node's drag by more than 2e-4 of itself: below the 1e-3 to which the drag laws' own
-    #: coefficients are quoted (Choo & Casarella's C_n to three digits)
+    #: coefficients are quoted (Choo & Casarella's C_n to three digits). The bound is not the
+    #: test: the refreshes converge linearly (Aitken's steps, solvers/fixed_point.py), where a
+    #: ray grazes a net nearly parallel to the flow in some twenty refreshes of a Newton step
+    #: or two each (docs/solver_history.md)
     shielding_tol: float = Field(1e-4, gt=0, lt=1)
-    shielding_refreshes: int = Field(20, ge=0, le=1000)
+    shielding_refreshes: int = Field(50, ge=0, le=1000)
     #: nets in contact: a step rejected for a rise on a few contact nodes is solved again
     #: once with the pairs it drove into the penalty layer on their law's secant over the
     #: trial, before Δτ is halved (docs/physics.md §13.7)

@@ -30,13 +30,13 @@ increment are reported.
 
 Shielding (the flow left behind the net layers, from the geometry) is held fixed during a
 solve and refreshed only from balances: the fixed point of shape and shielding is iterated
-until a refresh from the balance changes no factor by more than ``solver.shielding_tol``
-(at most ``solver.shielding_refreshes`` times, then a warning), without contact the pseudo
-time reached kept from one balance to the next; the last balance is solved to the strict
-stop and kept under the factors it was solved with. So the answer is a function of the
-inputs alone — not of the iteration path, of round-off or of a count of refreshes. The
-largest change of a factor that a refresh from the answer would make is reported
-(``solver_shielding_last_change``).
+(Aitken's relaxed steps, :mod:`.fixed_point`) until a refresh from the balance changes no
+factor by more than ``solver.shielding_tol`` (at most ``solver.shielding_refreshes`` times,
+then a warning), without contact the pseudo time reached kept from one balance to the next;
+the last balance is solved to the strict stop and kept under the factors it was solved
+with. So the answer is a function of the inputs alone — not of the iteration path, of
+round-off or of a count of refreshes. The largest change of a factor that a refresh from
+the answer would make is reported (``solver_shielding_last_change``).
 Derivations: docs/physics.md §13.7; the measurements behind the constants: docs/solvers.md.
 """
 
@@ -54,6 +54,7 @@ from ..physics.shielding import update_shielding
 from ..physics.tangent import Tangent
 from .base import SolveResult, SteadySolver, steady_flow
 from .contact_control import ContactStepControl
+from .fixed_point import AitkenRelaxation
 from .linear import FD_STEP, SymmetricPartSolver, factorise, gmres, low_rank_corrected
 from .monitor import Monitor
 from .pseudo_time import PLAIN_NEWTON_BELOW, PseudoTime
@@ -171,14 +172,13 @@ class NewtonSolver(SteadySolver):
 
     def _balance(self, shielded: bool) -> tuple[bool, str, float | None, int, list[str]]:
         """(converged, message, last change, refreshes, warnings): the balance under the
-        shielding of its own shape. The shielding's fixed point is iterated from balances:
-        each refresh takes the factors of the balance just found, solved to
-        ``REFRESH_BELOW`` while the factors still change by more than
-        ``solver.shielding_tol``, then to the strict stop, refreshed once more to check. The
-        balance is kept under the factors it was solved with, and the last change is that
-        of a refresh from it: how far shape and shielding are from self-consistent."""
+        shielding of its own shape, iterated from balances by :class:`.fixed_point.
+        AitkenRelaxation`, each solved to ``REFRESH_BELOW`` while the factors still change by
+        more than ``solver.shielding_tol``, then to the strict stop, refreshed once more to
+        check. The balance is kept under the factors it was solved with, and the last change
+        is that of a refresh from it: how far shape and shielding are from self-consistent."""
         sim, cfg = self.sim, self.cfg
-        change, refreshes, warnings = None, 0, []
+        change, refreshes, warnings, relax = None, 0, [], AitkenRelaxation()
         strict = not shielded or cfg.shielding_refreshes == 0 or self.touching
         while True:
             start = self.step
@@ -187,7 +187,8 @@ class NewtonSolver(SteadySolver):
             if not converged or not shielded:
                 return converged, message, change, refreshes, warnings
             old = sim.flow.shield.to_numpy()
-            change = float(np.abs(update_shielding(sim) - old).max(initial=0.0))
+            new = update_shielding(sim)
+            change = float(np.abs(new - old).max(initial=0.0))
             if change < cfg.shielding_tol:
                 if strict:
                     sim.set_shielding(old)
@@ -205,6 +206,7 @@ class NewtonSolver(SteadySolver):
                     converged, message = self._solve(True)
                     self.stage_steps.append(self.step - start)
                 return converged, message, change, refreshes, warnings
+            sim.set_shielding(relax.step(old, new))
             refreshes += 1
             if self.touching:  # a tenth of the pseudo step reached (docs/solvers.md)
                 self.pseudo.dtau = max(0.1 * self.pseudo.dtau, cfg.pseudo_dt_initial_s)
