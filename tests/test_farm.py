@@ -162,9 +162,13 @@ def test_wakes_lower_the_downstream_cage_drag():
                                   physics_options(scene))
     r = float(kim2009_factor(scene_from_dict(farm_1x1()).cage.net.fouled_solidity))
     up, down = "cage_r0c0", "cage_r0c1"
-    assert out[True][down]["flow_factor_centre"] == pytest.approx(
-        out[False][down]["flow_factor_centre"] * r * r, rel=1e-6)
-    assert out[False][down]["flow_factor_centre"] == pytest.approx(r, rel=1e-6)
+    # the upstream cage's two layers to 1 % of a layer each: beside the fold lines of its
+    # curved nets the ray counts neighbouring panels' fringes, whose crossings lie a few
+    # centimetres apart along the flow against slabs two meshes thick (docs/physics.md §6.2)
+    behind = out[True][down]["flow_factor_centre"] / out[False][down]["flow_factor_centre"]
+    assert abs(np.log(behind) - 2 * np.log(r)) <= 0.01 * 2 * abs(np.log(r))
+    own = out[False][down]["flow_factor_centre"]
+    assert abs(np.log(own) - np.log(r)) <= 0.01 * abs(np.log(r))
     assert out[True][down]["drag_N"][0] < 0.95 * out[False][down]["drag_N"][0]
     assert out[True][down]["drag_N"][0] < out[True][up]["drag_N"][0]
 
