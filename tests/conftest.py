@@ -89,3 +89,18 @@ def render():
 
     module.check_renderer()  # raises RendererUnavailable (with the apt-get line) if it cannot
     return module
+
+
+@pytest.fixture
+def figures(monkeypatch):
+    """The figures plot functions make, by name, instead of files."""
+    made = {}
+
+    def keep(fig, out_dir, name):
+        made[name] = fig
+        return [out_dir / f"{name}.png"]
+
+    from taichi_cage.output import plots
+
+    monkeypatch.setattr(plots, "_save", keep)
+    return made

@@ -11,26 +11,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from table_helpers import write_table
 
-from taichi_cage.output import plots
 from taichi_cage.output.farm_plots import direction_series, plan_data
 from taichi_cage.output.plots import plot_results, plot_run
 from taichi_cage.sweep_table import TIE_RTOL, WORST_CASES, worst_case_line, worst_cases
 
 SCENES = Path(__file__).resolve().parents[1] / "scenes"
-
-
-@pytest.fixture
-def figures(monkeypatch):
-    """The figures plot functions make, by name, instead of files."""
-    made = {}
-
-    def keep(fig, out_dir, name):
-        made[name] = fig
-        return [out_dir / f"{name}.png"]
-
-    monkeypatch.setattr(plots, "_save", keep)
-    return made
 
 
 def farm_summary() -> dict:
@@ -152,17 +139,6 @@ def test_the_summary_keeps_the_models_plan_geometry():
     assert outline["plan_radius_m"] == pytest.approx(13.0 / 2, rel=1e-9)
 
 
-def direction_table(path: Path, rows: list[dict]) -> Path:
-    keys: list[str] = []
-    for r in rows:
-        keys += [k for k in r if k not in keys]
-    with open(path, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=keys)
-        w.writeheader()
-        w.writerows(rows)
-    return path
-
-
 def direction_rows(directions=(0.0, 90.0, 180.0, 270.0)) -> list[dict]:
     """A direction sweep of two lines: ``west`` pulled most at 0°, ``east`` at 180°."""
     return [{"group": "directions", "current.direction_deg": d, "status": "ran",
@@ -179,7 +155,7 @@ def test_each_lines_tension_against_the_direction(tmp_path, figures):
     rows = direction_rows()
     rows.insert(1, {**direction_rows((45.0,))[0], "converged": False,
                     "max_tension_west_N": 9e9})
-    plot_results(direction_table(tmp_path / "results.csv", rows), tmp_path / "plots")
+    plot_results(write_table(tmp_path / "results.csv", rows), tmp_path / "plots")
     ax = figures["line_tension_vs_direction"].axes[0]
     curves = {ln.get_label(): ln for ln in ax.lines}
     assert set(curves) == {"west", "east"}
@@ -189,7 +165,7 @@ def test_each_lines_tension_against_the_direction(tmp_path, figures):
 
 
 def test_the_direction_figure_is_written(tmp_path):
-    written = plot_results(direction_table(tmp_path / "results.csv", direction_rows()),
+    written = plot_results(write_table(tmp_path / "results.csv", direction_rows()),
                            tmp_path / "plots")
     assert (tmp_path / "plots" / "line_tension_vs_direction.png") in written
     assert (tmp_path / "plots" / "line_tension_vs_direction.svg").stat().st_size > 1000

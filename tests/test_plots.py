@@ -6,8 +6,8 @@ import json
 
 import numpy as np
 import pytest
+from table_helpers import write_table
 
-from taichi_cage.output import plots
 from taichi_cage.output.plots import PlotInputError, eq21, plot_results, plot_run
 
 
@@ -51,30 +51,6 @@ def test_plots_from_small_results_table(tmp_path):
     assert all(p.stat().st_size > 1000 for p in files)
 
 
-def _table(path, rows, status=True):
-    keys = []
-    for r in rows:
-        keys += [k for k in r if k not in keys]
-    with open(path, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=keys)
-        w.writeheader()
-        w.writerows(rows)
-    return path
-
-
-@pytest.fixture
-def figures(monkeypatch):
-    """The figures plot functions make, by name, instead of files."""
-    made = {}
-
-    def keep(fig, out_dir, name):
-        made[name] = fig
-        return [out_dir / f"{name}.png"]
-
-    monkeypatch.setattr(plots, "_save", keep)
-    return made
-
-
 def rim_sweep(tmp_path):
     """A 002-cage sweep over the lower rim's weight at two speeds (the issue's example)."""
     rows = [{"group": "rim", "cage.lower_rim.weight_in_water_N": w, "current.speed_m_s": u,
@@ -82,7 +58,7 @@ def rim_sweep(tmp_path):
              "volume_ratio": 0.9 - 0.5 * u + w / 1e6, "drag_x_N": 1e4 * u,
              "max_tension_N": 1e3 + w / 10}
             for w in (10000.0, 20000.0, 30000.0) for u in (0.3, 0.5)]
-    return _table(tmp_path / "results.csv", rows)
+    return write_table(tmp_path / "results.csv", rows)
 
 
 def test_any_sweep_gets_figures_of_its_own_keys(tmp_path, figures):
@@ -135,7 +111,7 @@ def test_single_run_histories(tmp_path, figures):
                 for n in ("l0", "l1", "l2")},
              "collar_heave_m": 0.01 * k, "collar_surge_m": 0.1 * k, "collar_pitch_deg": k}
             for k in range(5)]
-    _table(run / "timeseries.csv", rows)
+    write_table(run / "timeseries.csv", rows)
     plot_run(run)
     assert set(figures) == {"history", "line_tensions", "collar"}
     hist = figures["history"].axes
@@ -147,7 +123,7 @@ def test_single_run_histories(tmp_path, figures):
     assert [a.get_ylabel() for a in figures["collar"].axes] == ["heave (m)", "surge (m)",
                                                                 "pitch (°)"]
     figures.clear()
-    _table(run / "timeseries.csv", [{"iteration": k, "volume_m3": 90.0, "drag_x_N": 1.0,
+    write_table(run / "timeseries.csv", [{"iteration": k, "volume_m3": 90.0, "drag_x_N": 1.0,
                                      "residual_N": 10.0 ** -k, "max_tension_N": 2.0}
                                     for k in range(4)])
     plot_run(run)
@@ -166,7 +142,7 @@ def test_cli_plots_a_run_folder_and_refuses_sweep_flags(tmp_path, capsys):
     run.mkdir()
     (run / "summary.json").write_text(json.dumps({"scene": "s", "solver": "steady",
                                                   "volume_initial_m3": 10.0}))
-    _table(run / "timeseries.csv", [{"iteration": k, "volume_m3": 9.0, "drag_x_N": 1.0,
+    write_table(run / "timeseries.csv", [{"iteration": k, "volume_m3": 9.0, "drag_x_N": 1.0,
                                      "residual_N": 1.0 / (k + 1), "max_tension_N": 2.0}
                                     for k in range(3)])
     assert main(["plot", str(run)]) == 0
@@ -183,7 +159,7 @@ def _moored_transient(tmp_path, ramp_s=2.0):
         "scene": "moored", "solver": "rk4", "current_speed_m_s": 0.5,
         "volume_initial_m3": 100.0, "moorings": {"strength": strength},
         "drawing": {"mooring_safety_factor": 1.67, "ramp_s": ramp_s}}))
-    _table(run / "timeseries.csv", [
+    write_table(run / "timeseries.csv", [
         {"step": k, "time_s": 0.5 * k, "volume_m3": 100.0, "drag_x_N": 1e3 * k,
          "max_tension_N": 5e4 + k, **{f"{end}_tension_{n}_N": 4e4 + 1e3 * k
                                       for end in ("fairlead", "anchor") for n in ("up", "down")}}
@@ -215,7 +191,7 @@ def test_no_ramp_shade_for_a_steady_run_or_without_ramp(tmp_path, figures):
     run = _moored_transient(tmp_path / "steady")
     summary = json.loads((run / "summary.json").read_text())
     (run / "summary.json").write_text(json.dumps({**summary, "solver": "steady"}))
-    _table(run / "timeseries.csv", [{"iteration": k, "volume_m3": 90.0, "drag_x_N": 1.0,
+    write_table(run / "timeseries.csv", [{"iteration": k, "volume_m3": 90.0, "drag_x_N": 1.0,
                                      "residual_N": 10.0 ** -k, "max_tension_N": 2.0}
                                     for k in range(4)])
     plot_run(run)
