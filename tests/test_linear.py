@@ -51,11 +51,10 @@ def test_the_analysis_is_done_once_for_a_pattern():
     a = _bar_chain(50, 1e-5, 1e3)
     solver = linear.SymmetricPartSolver()
     solver.factorise(a)
-    analysis = solver._symbolic
     b = a.copy()
     b.data = b.data * 1.5  # same pattern, new values
     x = solver.factorise(b).solve(np.ones(b.shape[0]))
-    assert solver._symbolic is analysis
+    assert solver.analyses == 1
     assert np.linalg.norm(b @ x - 1.0) <= linear.STEP_RTOL * np.sqrt(b.shape[0])
 
 
@@ -80,3 +79,30 @@ def test_without_cvxopt_the_step_is_the_lus(monkeypatch):
     b = np.ones(a.shape[0])
     assert step.direct and solver.lu_fallbacks == 1
     assert np.linalg.norm(a @ step.solve(b) - b) <= 1e-10 * np.linalg.norm(b)
+
+
+def test_a_pattern_that_is_not_structurally_symmetric_keeps_the_cholesky_step():
+    # a contact pair's block whose one side is zero (a weight of 0): its entries are absent
+    # from A's pattern while their mirrors are present; the symmetric part still exists
+    a = _bar_chain(200, 1e-5, 1e3)
+    n = a.shape[0]
+    rows = np.arange(0, n - 30, 7)
+    one_side = sp.csc_matrix((np.full(len(rows), 1e-1), (rows, rows + 30)), shape=a.shape)
+    a = (a + one_side).tocsr()  # entries outside the bars' blocks, on one side only
+    assert (abs(a) != abs(a.T)).nnz > 0  # not structurally symmetric
+    solver = linear.SymmetricPartSolver()
+    b = np.random.default_rng(6).normal(size=a.shape[0])
+    x = solver.factorise(a).solve(b)
+    assert solver.lu_fallbacks == 0
+    assert np.linalg.norm(a @ x - b) <= linear.STEP_RTOL * np.linalg.norm(b)
+
+
+def test_each_slot_keeps_its_factorisation():
+    a = _bar_chain(60, 1e-5, 1e3)
+    b = a + 5e3 * sp.identity(a.shape[0], format="csc")
+    solver = linear.SymmetricPartSolver()
+    step_a = solver.factorise(a, slot=0)
+    solver.factorise(b, slot=1)  # a second matrix beside the first
+    r = np.ones(a.shape[0])
+    assert np.linalg.norm(a @ step_a.solve(r) - r) <= linear.STEP_RTOL * np.linalg.norm(r)
+    assert solver.lu_fallbacks == 0 and solver.analyses == 2

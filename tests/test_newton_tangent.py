@@ -159,11 +159,13 @@ def test_krylov_product_stays_on_a_nearly_taut_bars_branch(slack_by_m):
     assert abs(product(along)[0] - slack_branch) < 0.01 * slack_branch
 
 
-@pytest.mark.parametrize("low_rank_limit", [1000, 0])
-def test_the_taut_branch_solve_is_that_of_the_corrected_matrix(monkeypatch, low_rank_limit):
+@pytest.mark.parametrize("low_rank_limit, cholesky", [(1000, False), (0, False), (1000, True)])
+def test_the_taut_branch_solve_is_that_of_the_corrected_matrix(monkeypatch, low_rank_limit,
+                                                               cholesky):
     """The preconditioner of a step that pulls slack bars taut solves the step matrix with
     those bars' taut stiffness added, (A + B diag(k) Bᵀ) y = r, whether from A's factors by
-    the Woodbury identity (few bars) or by factorising the corrected matrix (many): on the
+    the Woodbury identity (few bars, nets touching) or by factorising the corrected matrix
+    (many; or its symmetric part's Cholesky, the step without contact): on the
     jiggled net panel, whose slack bars a random step pulls taut, to 1e-9 of ‖r‖ (the
     factorisations' round-off on a matrix whose entries span EA/l to the pseudo-time
     diagonal is ~1e-12). B diag(k) Bᵀ is also the taut bars' axial blocks k e eᵀ assembled
@@ -177,6 +179,7 @@ def test_the_taut_branch_solve_is_that_of_the_corrected_matrix(monkeypatch, low_
     solver = newton.NewtonSolver(SteadyOptions())
     solver.sim, solver.tangent = sim, Tangent(sim)
     solver.factorisations = 0
+    solver.step_solver = linear.SymmetricPartSolver() if cholesky else None
     sim.set_state(x)
     step = np.where(sim.model.fixed[:, None], 0.0,
                     np.random.default_rng(5).normal(0.0, 0.05, x.shape))
@@ -193,11 +196,15 @@ def test_the_taut_branch_solve_is_that_of_the_corrected_matrix(monkeypatch, low_
     blocks[which] = k[:, None, None] * e[which, :, None] * e[which, None, :]
     assembled = solver.tangent._assemble(blocks, None, None, np.zeros(solver.tangent.n_dof))
     assert abs(extra - assembled).max() <= 1e-9 * abs(extra).max()
-    solve = solver._taut_solver(base, linear.factorise(base), columns, k, extra)
+    lu = solver.step_solver.factorise(base) if cholesky else linear.factorise(base)
+    solve = solver._taut_solver(base, lu, columns, k, extra)
     r = np.random.default_rng(6).normal(size=solver.tangent.n_dof)
     y = solve(r)
-    assert np.linalg.norm((base + extra) @ y - r) < 1e-9 * np.linalg.norm(r)
-    assert solver.factorisations == (0 if len(k) <= low_rank_limit else 1)
+    woodbury = len(k) <= low_rank_limit and not cholesky
+    # the corrected matrix's own step is solved to the step solver's tolerance
+    rtol = linear.STEP_RTOL if cholesky else 1e-9
+    assert np.linalg.norm((base + extra) @ y - r) < rtol * np.linalg.norm(r)
+    assert solver.factorisations == (0 if woodbury else 1)
 
 
 def test_gmres_keeps_its_corrections_when_a_product_is_not_finite():

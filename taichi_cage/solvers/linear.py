@@ -112,78 +112,106 @@ STEP_ITERATIONS = 30
 
 
 class SymmetricPartSolver:
-    """A x = b for step matrices A of one sparsity pattern (the steady solver's, springs' and
-    nodes' blocks; structurally symmetric, as :class:`~taichi_cage.physics.tangent.Tangent`
-    assembles it): CHOLMOD's supernodal Cholesky of the symmetric part ½(A + Aᵀ), its
-    ordering and symbolic analysis done once for the pattern and only the numeric
-    factorisation per matrix, preconditions GMRES on A itself (A's asymmetry is the drag's
-    follower terms, small against the bars' stiffness). Where the symmetric part is not
-    positive definite (slack netting with a large pseudo step, compressive terms) or GMRES
-    does not reach ``STEP_RTOL`` in ``STEP_ITERATIONS``, the step is SuperLU's
-    (:func:`factorise`), so it is always solved. ``lu_fallbacks`` and ``iterations`` count
-    what it did."""
+    """A x = b for step matrices A (the steady solver's: springs', nodes' and contact pairs'
+    blocks, as :class:`~taichi_cage.physics.tangent.Tangent` assembles them): CHOLMOD's
+    supernodal Cholesky of the symmetric part ½(A + Aᵀ), its ordering and symbolic analysis
+    done once for a pattern and only the numeric factorisation per matrix, preconditions
+    GMRES on A itself (A's asymmetry is the drag's follower terms and the contact pairs'
+    weights, small against the bars' stiffness). The symmetric part's pattern is that of
+    A and Aᵀ together, so a pattern that is not structurally symmetric (a contact pair's
+    block whose one side is zero) still has its symmetric part. Where that is not positive
+    definite (slack netting with a large pseudo step, compressive terms) or GMRES does not
+    reach ``STEP_RTOL`` in ``STEP_ITERATIONS``, the step is SuperLU's (:func:`factorise`), so
+    it is always solved. ``lu_fallbacks``, ``iterations`` and ``analyses`` count what it
+    did. A factorisation lives in a ``slot`` until the next one in that slot (a step
+    matrix and its correction can be held side by side)."""
 
     def __init__(self):
-        self._pattern = None  # (indptr, indices) the analysis is for
-        self._symbolic = None
-        self.lu_fallbacks, self.iterations = 0, 0
+        self._slots: dict[int, _Analysis | None] = {}
+        self.lu_fallbacks, self.iterations, self.analyses = 0, 0, 0
 
-    def factorise(self, a: sp.spmatrix) -> _Step:
-        """The step of ``a`` (CSR or CSC, sorted indices): ``.solve(b)``. Raises
-        RuntimeError where the LU finds ``a`` singular."""
+    def factorise(self, a: sp.spmatrix, slot: int = 0) -> _Step:
+        """The step of ``a`` (CSR or CSC): ``.solve(b)``. Raises RuntimeError where the LU
+        finds ``a`` singular."""
         if a.format == "csr":
             # a CSR matrix's arrays are its transpose's in CSC, and Aᵀ has A's symmetric
             # part (the same sums, a + b = b + a): no conversion; products use A's CSR
             pattern = sp.csc_matrix((a.data, a.indices, a.indptr), shape=a.shape, copy=False)
         else:
             a = pattern = sp.csc_matrix(a)
-        factor = None
-        if self._analyse(pattern):
-            from cvxopt import cholmod, matrix
-
-            lower, upper = self._halves
-            self._lower.V = matrix(0.5 * (pattern.data[lower] + pattern.data[upper]))
-            try:
-                cholmod.numeric(self._lower, self._symbolic)
-                factor = self._symbolic
-            except ArithmeticError:  # not positive definite
-                factor = None
+        analysis = self._analysis(pattern, slot)
+        factor = analysis.numeric(pattern.data) if analysis is not None else None
         if factor is None:
             self.lu_fallbacks += 1
             return _Step(self, a, None, factorise(a))
         return _Step(self, a, factor, None)
 
-    def _analyse(self, a: sp.csc_matrix) -> bool:
-        """The symbolic analysis of ``a``'s pattern, once per pattern; False where cvxopt is
-        missing or the pattern is not structurally symmetric."""
-        if self._pattern is not None and (a.indptr is self._pattern[0]
-                                          or (np.array_equal(a.indptr, self._pattern[0])
-                                              and np.array_equal(a.indices,
-                                                                 self._pattern[1]))):
-            return self._symbolic is not None
-        self._pattern, self._symbolic = (a.indptr, a.indices), None
+    def _analysis(self, a: sp.csc_matrix, slot: int) -> _Analysis | None:
+        """The symbolic analysis of ``a``'s pattern in ``slot``, made when the pattern
+        changes; None where cvxopt is missing."""
+        held = self._slots.get(slot)
+        if held is not None and held.fits(a):
+            return held
         try:
-            from cvxopt import cholmod, spmatrix
+            import cvxopt  # noqa: F401
         except ImportError:
-            return False
-        a = a.copy()
-        a.sort_indices()
+            return None
+        self.analyses += 1
+        other = next((h for h in self._slots.values() if h is not None and h.fits(a)), None)
+        # another slot's pattern: its map and ordering, a factor of this slot's own
+        self._slots[slot] = _Analysis(a) if other is None else other.sibling()
+        return self._slots[slot]
+
+
+class _Analysis:
+    """CHOLMOD's symbolic analysis of the symmetric part of one CSC pattern: each entry of A
+    adds ½ a (a diagonal entry a) to the lower-triangle entry of its pair {(i, j), (j, i)},
+    in the entries' order (one bincount, the same sums every run)."""
+
+    def __init__(self, a: sp.csc_matrix):
+        from cvxopt import cholmod, matrix, spmatrix
+
+        self.source = a.indptr  # the assembler's own array: the same pattern, no compare
+        self.indptr, self.indices = a.indptr.copy(), a.indices.copy()
         n = a.shape[0]
-        cols = np.repeat(np.arange(n), np.diff(a.indptr))
-        rows = a.indices
-        key = cols.astype(np.int64) * n + rows  # a's entries in CSC order
-        mirror = np.searchsorted(key, rows.astype(np.int64) * n + cols)  # (j, i) of (i, j)
-        if np.any(mirror >= len(key)) or np.any(key[np.minimum(mirror, len(key) - 1)]
-                                                 != rows.astype(np.int64) * n + cols):
-            return False
-        lower = np.flatnonzero(rows >= cols)  # the lower triangle in CSC order
-        self._halves = (lower, mirror[lower])
-        self._lower = spmatrix(np.zeros(len(lower)).tolist(), rows[lower].tolist(),
-                               cols[lower].tolist(), (n, n))
+        cols = np.repeat(np.arange(n, dtype=np.int64), np.diff(a.indptr))
+        rows = a.indices.astype(np.int64)
+        # the lower-triangle entry (max, min) of each entry, keyed in CSC order
+        keys, self.slot = np.unique(np.minimum(rows, cols) * n + np.maximum(rows, cols),
+                                    return_inverse=True)
+        self.weight = np.where(rows == cols, 1.0, 0.5)
+        self.size = len(keys)
+        self.lower = spmatrix(matrix(np.zeros(len(keys))), matrix(keys % n),
+                              matrix(keys // n), (n, n))
         cholmod.options["supernodal"] = 2  # supernodal always (simplicial was 3x slower)
         cholmod.options["postorder"] = True
-        self._symbolic = cholmod.symbolic(self._lower, uplo="L")
-        return True
+        self.symbolic = cholmod.symbolic(self.lower, uplo="L")
+
+    def sibling(self) -> _Analysis:
+        """The same pattern's map with a factor of its own (CHOLMOD factorises in place)."""
+        from cvxopt import cholmod
+
+        twin = object.__new__(_Analysis)
+        twin.__dict__.update(self.__dict__)
+        twin.symbolic = cholmod.symbolic(self.lower, uplo="L")
+        return twin
+
+    def fits(self, a: sp.csc_matrix) -> bool:
+        return (a.indptr is self.source or (np.array_equal(a.indptr, self.indptr)
+                                            and np.array_equal(a.indices, self.indices)))
+
+    def numeric(self, data: np.ndarray):
+        """The factor of the symmetric part of the matrix with values ``data``; None where
+        it is not positive definite."""
+        from cvxopt import cholmod, matrix
+
+        self.lower.V = matrix(np.bincount(self.slot, weights=self.weight * data,
+                                          minlength=self.size))
+        try:
+            cholmod.numeric(self.lower, self.symbolic)
+        except ArithmeticError:  # not positive definite
+            return None
+        return self.symbolic
 
 
 class _Step:
@@ -206,6 +234,7 @@ class _Step:
         return np.array(b).ravel()
 
     def solve(self, rhs: np.ndarray) -> np.ndarray:
+        """x with ‖A x − rhs‖ ≤ ``STEP_RTOL`` ‖rhs‖ (or A's LU solve)."""
         if self._lu is None and rhs.ndim == 1:
             x, ok, count = krylov(self._a, self._precondition, rhs, STEP_RTOL,
                                   STEP_ITERATIONS)

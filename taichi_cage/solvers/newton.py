@@ -384,19 +384,21 @@ class NewtonSolver(SteadySolver):
                      stiffness: np.ndarray, extra: sp.csr_matrix):
         """r ↦ (A + B diag(k) Bᵀ)⁻¹ r, the step matrix with the springs a step pulls taut on
         their taut branch (B's columns: +e on a spring's first node, −e on its second; k:
-        EA/l), from A's factors ``lu``: by the Woodbury identity for up to
-        ``LOW_RANK_SPRINGS`` springs, else by factorising the corrected matrix; None if that
-        is singular. Preconditioned by A's factors alone, GMRES would have to find each such
-        spring's stiffness (EA/l against the slack law's 1e-5 EA/l) itself
-        (docs/physics.md §13.7)."""
-        if len(stiffness) > LOW_RANK_SPRINGS:
-            try:
-                full = factorise(base + extra)
-            except RuntimeError:
-                return None
-            self.factorisations += 1
-            return full.solve
-        return low_rank_corrected(lu, columns, stiffness)
+        EA/l). Without contact, the symmetric-part step of the corrected matrix, beside A's
+        (a numeric factorisation on the pattern's analysis); where nets touch, from A's LU
+        ``lu`` by the Woodbury identity for up to ``LOW_RANK_SPRINGS`` springs, else the
+        corrected matrix's own LU. None if that is singular. Preconditioned by A's factors
+        alone, GMRES would have to find each such spring's stiffness (EA/l against the
+        slack law's 1e-5 EA/l) itself (docs/physics.md §13.7)."""
+        if self.step_solver is None and len(stiffness) <= LOW_RANK_SPRINGS:
+            return low_rank_corrected(lu, columns, stiffness)
+        try:
+            full = (factorise(base + extra) if self.step_solver is None
+                    else self.step_solver.factorise(base + extra, slot=1))
+        except RuntimeError:
+            return None
+        self.factorisations += 1
+        return full.solve
 
     def _forces(self) -> tuple[np.ndarray, np.ndarray]:
         """(static force on the free DOFs, per-node fluid load) at the present positions."""
