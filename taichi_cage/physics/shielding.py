@@ -17,7 +17,10 @@ each layer's deficit spreads and recovers with the distance behind it relative t
 (:func:`wake_recovery`). Numpy only; recomputed every ``solver.shielding_interval`` steps.
 
 Broad phase: triangles are binned on a 2-D grid in the plane normal to the current (by their
-bounding boxes grown by the fringe); each node tests only the triangles in its own cell.
+bounding boxes grown by the fringe, cells half a panel wide), sorted in each cell by the
+lowest coordinate along the flow a crossing of theirs can have; each node tests only the
+triangles of its own cell that can lie upstream of it. Panels that cannot count (degenerate
+in projection, exactly edge-on) are not binned.
 """
 
 from __future__ import annotations
@@ -101,65 +104,47 @@ def _layers(positions, triangles, direction, query_nodes=None, min_gap=0.0,
     tris = np.asarray(triangles, np.int64)
     empty = np.zeros(0, np.int64)
     if len(tris) == 0:
-        return empty, empty, np.zeros(0), np.zeros(0)
+        return empty, empty, np.zeros(0), np.zeros(0), empty
     nodes = np.arange(len(x)) if query_nodes is None else np.asarray(query_nodes, np.int64)
     u, e1, e2 = _basis(direction)
-    p = np.stack([x @ e1, x @ e2], axis=1)  # projection on the plane normal to the flow
+    y, z = x @ e1, x @ e2  # projection on the plane normal to the flow
     s = x @ u  # coordinate along the flow
-    tp = p[tris]  # (T, 3, 2)
-    # the blend fringe: the triangle scaled about its centroid by 1 + 3 edge_blend
-    centre = tp.mean(axis=1, keepdims=True)
-    grown = centre + (1 + 3 * edge_blend) * (tp - centre)
-    lo, hi = grown.min(axis=1), grown.max(axis=1)
-    size = np.median(np.max(tp.max(axis=1) - tp.min(axis=1), axis=1))
-    h = max(float(size), 1e-9)
-    origin = p.min(axis=0) - (2 + 3 * edge_blend) * h
-    c_lo = np.floor((lo - origin) / h).astype(np.int64)
-    c_hi = np.floor((hi - origin) / h).astype(np.int64)
-    ncol = int(np.max(c_hi[:, 1])) + 2
-    # expand each triangle over the cells its bounding box covers
-    span = (c_hi - c_lo + 1)
-    counts = span[:, 0] * span[:, 1]
-    tri_rep = np.repeat(np.arange(len(tris)), counts)
-    local = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
-    cx = c_lo[tri_rep, 0] + local // span[tri_rep, 1]
-    cy = c_lo[tri_rep, 1] + local % span[tri_rep, 1]
-    cell_of_tri = cx * ncol + cy
-    order = np.argsort(cell_of_tri, kind="stable")
-    cell_sorted = cell_of_tri[order]
-    tri_sorted = tri_rep[order]
-    qc = np.floor((p[nodes] - origin) / h).astype(np.int64)
-    qcell = qc[:, 0] * ncol + qc[:, 1]
-    start = np.searchsorted(cell_sorted, qcell, side="left")
-    stop = np.searchsorted(cell_sorted, qcell, side="right")
-    n_cand = stop - start
-    pair_node = np.repeat(nodes, n_cand)
-    offs = np.arange(n_cand.sum()) - np.repeat(np.cumsum(n_cand) - n_cand, n_cand)
-    pair_tri = tri_sorted[np.repeat(start, n_cand) + offs]
+    panel = _panel_frames(y, z, s, tris, edge_blend)
+    h = panel["h"]
+    facing = _facing(x, tris, u)
+    # broad phase: only panels that can count (not degenerate in projection, not edge-on)
+    qy, qz = y[nodes], z[nodes]
+    pq, pt = _candidates(qy, qz, s[nodes], panel, np.flatnonzero(panel["ok"] & (facing > 0)),
+                         h / GRID_CELLS_PER_PANEL)
     # narrow phase: barycentric coordinates in the projected triangle
-    t = tris[pair_tri]
-    not_vertex = np.all(t != pair_node[:, None], axis=1)
-    a, b, c = p[t[:, 0]], p[t[:, 1]], p[t[:, 2]]
-    q = p[pair_node]
-    v0, v1, v2 = b - a, c - a, q - a
-    den = v0[:, 0] * v1[:, 1] - v1[:, 0] * v0[:, 1]
-    ok = np.abs(den) > 1e-14 * h * h
-    den = np.where(ok, den, 1.0)
-    l1 = (v2[:, 0] * v1[:, 1] - v1[:, 0] * v2[:, 1]) / den
-    l2 = (v0[:, 0] * v2[:, 1] - v2[:, 0] * v0[:, 1]) / den
+    ay, az = np.take(panel["ay"], pt), np.take(panel["az"], pt)
+    v0y, v0z = np.take(panel["v0y"], pt), np.take(panel["v0z"], pt)
+    v1y, v1z = np.take(panel["v1y"], pt), np.take(panel["v1z"], pt)
+    den = np.take(panel["den"], pt)
+    v2y, v2z = np.take(qy, pq) - ay, np.take(qz, pq) - az
+    l1 = (v2y * v1z - v1y * v2z) / den
+    l2 = (v0y * v2z - v2y * v0z) / den
     l0 = 1.0 - l1 - l2
     low = np.minimum(l0, np.minimum(l1, l2))
     weight = np.clip(1.0 + low / edge_blend, 0.0, 1.0) if edge_blend > 0 else \
         (low >= 0).astype(float)
-    weight = weight * _facing(x, tris, u)[pair_tri]
+    hit = np.flatnonzero(weight > 0)  # the rest of the work on the rays inside a fringe
+    pq, pt, l0, l1, l2, weight = pq[hit], pt[hit], l0[hit], l1[hit], l2[hit], weight[hit]
+    pair_node = nodes[pq]
+    t = tris[pt]
+    not_vertex = np.all(t != pair_node[:, None], axis=1)
+    weight = weight * facing[pt]
     s_hit = l0 * s[t[:, 0]] + l1 * s[t[:, 1]] + l2 * s[t[:, 2]]
     same_net = np.ones(len(pair_node), bool)
     if node_net is not None and triangle_net is not None:
-        same_net = np.asarray(node_net)[pair_node] == np.asarray(triangle_net)[pair_tri]
+        same_net = np.asarray(node_net)[pair_node] == np.asarray(triangle_net)[pt]
     g = max(min_gap, 1e-3 * h)  # half a slab's thickness (see the docstring)
     ahead = s[pair_node] - s_hit  # how far upstream of the node the crossing is
-    keep = ok & not_vertex & (weight > 0) & np.where(same_net, ahead > 0, ahead > 1e-6 * h)
-    pn, pt, w, sh, own = (pair_node[keep], pair_tri[keep], weight[keep], s_hit[keep],
+    keep = not_vertex & (weight > 0) & np.where(same_net, ahead > 0, ahead > 1e-6 * h)
+    # the crossings by query node, then panel (the order the sums below run in)
+    keep = keep.nonzero()[0]
+    keep = keep[np.lexsort((pt[keep], pq[keep]))]
+    pn, pt, w, sh, own = (pair_node[keep], pt[keep], weight[keep], s_hit[keep],
                           same_net[keep])
     net = (np.asarray(triangle_net)[pt] if triangle_net is not None
            else np.zeros(len(pt), np.int64))
@@ -172,6 +157,82 @@ def _layers(positions, triangles, direction, query_nodes=None, min_gap=0.0,
     same = (pn[1:] == pn[:-1]) & (net[1:] == net[:-1])
     layer = np.cumsum(np.r_[True, ~(same & (sh[1:] - sh[:-1] <= g))]) - 1  # the report's
     return pn, pt, share, s[pn] - sh, layer
+
+
+#: broad phase: grid cells of half the median panel's size, so the cells a panel's box
+#: covers reach little beyond the box (a coarser grid tests many more pairs, a finer one
+#: lists each panel in many more cells)
+GRID_CELLS_PER_PANEL = 2
+
+
+def _panel_frames(y, z, s, tris, edge_blend) -> dict:
+    """Each panel's projected frame (corner a, edges v0 = b - a and v1 = c - a, their cross
+    product ``den``, ``ok`` where not degenerate), the bounding box of its blend fringe (the
+    triangle scaled about its centroid by 1 + 3 ``edge_blend``), the lowest coordinate along
+    the flow a crossing inside that fringe can have, and ``h``, the median panel's size."""
+    ya, yb, yc = y[tris[:, 0]], y[tris[:, 1]], y[tris[:, 2]]
+    za, zb, zc = z[tris[:, 0]], z[tris[:, 1]], z[tris[:, 2]]
+    y_lo, y_hi = np.minimum(np.minimum(ya, yb), yc), np.maximum(np.maximum(ya, yb), yc)
+    z_lo, z_hi = np.minimum(np.minimum(za, zb), zc), np.maximum(np.maximum(za, zb), zc)
+    h = max(float(np.median(np.maximum(y_hi - y_lo, z_hi - z_lo))), 1e-9)
+    v0y, v0z, v1y, v1z = yb - ya, zb - za, yc - ya, zc - za
+    den = v0y * v1z - v1y * v0z
+    ok = np.abs(den) > 1e-14 * h * h
+    grow = 1 + 3 * max(edge_blend, 0.0)
+    margin = 1e-6 * h  # the boxes a little larger than the fringe: no ray lost to round-off
+    cy, cz = (ya + yb + yc) / 3, (za + zb + zc) / 3
+    lo = np.stack([cy + grow * (y_lo - cy), cz + grow * (z_lo - cz)]) - margin
+    hi = np.stack([cy + grow * (y_hi - cy), cz + grow * (z_hi - cz)]) + margin
+    # inside the fringe every barycentric coordinate is above -edge_blend, so a crossing
+    # lies at most (1 + 2 edge_blend) times the panel's extent along the flow below its
+    # most downstream corner
+    sa, sb, sc = s[tris[:, 0]], s[tris[:, 1]], s[tris[:, 2]]
+    s_lo, s_hi = np.minimum(np.minimum(sa, sb), sc), np.maximum(np.maximum(sa, sb), sc)
+    lowest = (s_hi - (1 + 2 * max(edge_blend, 0.0)) * (s_hi - s_lo)
+              - 1e-9 * (np.abs(s_hi) + (s_hi - s_lo) + h))
+    return dict(ay=ya, az=za, v0y=v0y, v0z=v0z, v1y=v1y, v1z=v1z,
+                den=np.where(ok, den, 1.0), ok=ok, lo=lo, hi=hi, lowest=lowest, h=h)
+
+
+def _candidates(qy, qz, qs, panel, panels, cell):
+    """(query, panel) pairs to test: each query point (``qy``, ``qz`` across the flow, ``qs``
+    along it) against the ``panels`` whose fringe's box covers its grid cell (of size
+    ``cell``) and that can be crossed upstream of it (their lowest crossing below ``qs``).
+    Pairs come grouped by query in query order.
+
+    The panels are listed in every cell their box covers, sorted by cell and, within a
+    cell, by their lowest crossing, so a query's candidates are one run of that list."""
+    empty = np.zeros(0, np.int64)
+    if len(panels) == 0 or len(qy) == 0:
+        return empty, empty
+    by_lowest = panels[np.argsort(panel["lowest"][panels], kind="stable")]
+    lowest = panel["lowest"][by_lowest]
+    lo, hi = panel["lo"][:, by_lowest], panel["hi"][:, by_lowest]
+    origin = lo.min(axis=1, keepdims=True)
+    c_lo = np.floor((lo - origin) / cell).astype(np.int64)
+    c_hi = np.floor((hi - origin) / cell).astype(np.int64)
+    n_y, n_z = int(c_hi[0].max()) + 1, int(c_hi[1].max()) + 1
+    n = len(by_lowest)
+    # each panel over the cells its box covers, keyed by (cell, rank by lowest crossing)
+    span_z = c_hi[1] - c_lo[1] + 1
+    counts = (c_hi[0] - c_lo[0] + 1) * span_z
+    rank = np.repeat(np.arange(n), counts)
+    local = np.arange(len(rank)) - np.repeat(np.cumsum(counts) - counts, counts)
+    cells = (c_lo[0][rank] + local // span_z[rank]) * n_z + c_lo[1][rank] + local % span_z[rank]
+    keys = np.sort(cells * n + rank)
+    listed = by_lowest[keys % n].astype(np.int32)
+    # each query's cell; a query outside the grid is outside every box
+    qcy = np.floor((qy - origin[0]) / cell)
+    qcz = np.floor((qz - origin[1]) / cell)
+    inside = (qcy >= 0) & (qcy < n_y) & (qcz >= 0) & (qcz < n_z)
+    base = np.where(inside, qcy * n_z + qcz, 0).astype(np.int64) * n
+    start = np.searchsorted(keys, base)
+    stop = np.searchsorted(keys, base + np.searchsorted(lowest, qs))
+    n_cand = np.where(inside, stop - start, 0)
+    pair_q = np.repeat(np.arange(len(qy), dtype=np.int32), n_cand)
+    # the k-th pair of a query is entry start + k of the list
+    entry = np.arange(len(pair_q)) + np.repeat(start - (np.cumsum(n_cand) - n_cand), n_cand)
+    return pair_q, np.take(listed, entry)
 
 
 def _slab_shares(group, lo, hi, w) -> np.ndarray:
