@@ -251,24 +251,25 @@ def _slab_shares(group, lo, hi, w) -> np.ndarray:
     key = np.concatenate([group, group])
     order = np.lexsort((pos, key))
     key = key[order]
-    first = np.r_[True, key[1:] != key[:-1]]
-    row = np.cumsum(first) - 1
-    begin = np.flatnonzero(first)
-    col = np.arange(2 * n) - begin[row]
-    # one row a group, so every sum runs within its group from its own first event
-    shape = (len(begin), int(col.max()) + 1)
-    p2 = np.zeros(shape)
-    p2[row, col] = pos[order] - pos[order][begin[row]]
-    p2 = np.maximum.accumulate(np.where(np.arange(shape[1]) <= np.bincount(row)[:, None] - 1,
-                                        p2, -np.inf), axis=1)
-    d2 = np.zeros(shape)
-    d2[row, col] = step[order]
-    c = np.cumsum(d2, axis=1)  # the weights over the segment after each event
-    length = np.diff(p2, axis=1, append=p2[:, -1:])
-    rho = np.where(c > 0, np.minimum(1.0, c) / np.where(c > 0, c, 1.0), 0.0)
-    run = np.cumsum(rho * length, axis=1) - rho * length  # ∫ min(1, c)/c ds to each event
+    begin = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
+    size = np.diff(begin, append=2 * n)  # events a group
+    pos, step = pos[order], step[order]
     at = np.empty(2 * n)
-    at[order] = run[row, col]
+    # one row a group, so every sum runs within its group from its own first event; rows
+    # padded to the next power of two of their length, each such width a block of its own
+    width = 2 ** np.frexp(size - 1)[1]  # size ≥ 2: a slab's two ends
+    for w_block in np.unique(width):
+        rows = np.flatnonzero(width == w_block)
+        col = np.arange(w_block)
+        valid = col < size[rows, None]
+        event = np.where(valid, begin[rows, None] + col, 0)
+        p2 = np.maximum.accumulate(np.where(valid, pos[event] - pos[begin[rows], None],
+                                            -np.inf), axis=1)
+        c = np.cumsum(np.where(valid, step[event], 0.0), axis=1)  # the weights after each
+        length = np.diff(p2, axis=1, append=p2[:, -1:])
+        rho = np.where(c > 0, np.minimum(1.0, c) / np.where(c > 0, c, 1.0), 0.0)
+        run = np.cumsum(rho * length, axis=1) - rho * length  # ∫ min(1, c)/c ds to each event
+        at[order[event[valid]]] = run[valid]
     return w * (at[n:] - at[:n])
 
 
