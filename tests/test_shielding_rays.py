@@ -11,6 +11,7 @@ from taichi_cage.physics.shielding import (
     EDGE_ON_SIN,
     SHADOW_EDGE_BLEND,
     _slab_shares,
+    crossed_layers,
     shielding_factors,
 )
 
@@ -115,3 +116,10 @@ def test_a_fringe_crossing_upstream_of_a_steep_panel_counts():
                             triangle_net=np.array([1]))
     assert SHADOW_EDGE_BLEND == 0.25
     assert got[3] == pytest.approx(R ** 0.2, rel=1e-12)
+
+
+def test_no_panels_no_layers():
+    """Without net panels no ray crosses a layer: empty (node, panel, coverage) arrays."""
+    nodes, panels, cover = crossed_layers(np.zeros((3, 3)), np.zeros((0, 3), np.int64),
+                                          np.array([1.0, 0.0, 0.0]))
+    assert len(nodes) == len(panels) == len(cover) == 0

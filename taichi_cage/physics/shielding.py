@@ -144,7 +144,7 @@ def _layers(positions, triangles, direction, query_nodes=None, min_gap=0.0,
     # the crossings by query node, then panel (the order the sums below run in)
     keep = keep.nonzero()[0]
     keep = keep[np.lexsort((pt[keep], pq[keep]))]
-    pn, pt, w, sh, own = (pair_node[keep], pt[keep], weight[keep], s_hit[keep],
+    pn, pt, w, sh, own = (pair_node[keep], pt[keep].astype(np.int64), weight[keep], s_hit[keep],
                           same_net[keep])
     net = (np.asarray(triangle_net)[pt] if triangle_net is not None
            else np.zeros(len(pt), np.int64))
