@@ -128,7 +128,7 @@ def _layers(positions, triangles, direction, query_nodes=None, min_gap=0.0,
     low = np.minimum(l0, np.minimum(l1, l2))
     weight = np.clip(1.0 + low / edge_blend, 0.0, 1.0) if edge_blend > 0 else \
         (low >= 0).astype(float)
-    hit = np.flatnonzero(weight > 0)  # the rest of the work on the rays inside a fringe
+    hit = np.flatnonzero(weight > 0)  # the rest only for rays through a panel or fringe
     pq, pt, l0, l1, l2, weight = pq[hit], pt[hit], l0[hit], l1[hit], l2[hit], weight[hit]
     pair_node = nodes[pq]
     t = tris[pt]
@@ -183,9 +183,9 @@ def _panel_frames(y, z, s, tris, edge_blend) -> dict:
     cy, cz = (ya + yb + yc) / 3, (za + zb + zc) / 3
     lo = np.stack([cy + grow * (y_lo - cy), cz + grow * (z_lo - cz)]) - margin
     hi = np.stack([cy + grow * (y_hi - cy), cz + grow * (z_hi - cz)]) + margin
-    # inside the fringe every barycentric coordinate is above -edge_blend, so a crossing
-    # lies at most (1 + 2 edge_blend) times the panel's extent along the flow below its
-    # most downstream corner
+    # inside the fringe every barycentric coordinate is above -edge_blend (so each below
+    # 1 + 2 edge_blend), and a crossing lies at most (1 + 2 edge_blend) times the panel's
+    # extent along the flow below its most downstream corner; less a margin for round-off
     sa, sb, sc = s[tris[:, 0]], s[tris[:, 1]], s[tris[:, 2]]
     s_lo, s_hi = np.minimum(np.minimum(sa, sb), sc), np.maximum(np.maximum(sa, sb), sc)
     lowest = (s_hi - (1 + 2 * max(edge_blend, 0.0)) * (s_hi - s_lo)
