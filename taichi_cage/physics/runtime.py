@@ -58,74 +58,6 @@ def clear_stale_cache_lock(cache_dir: str | None = None) -> bool:
     return True
 
 
-def _plain_source_positions() -> None:
-    """Make Taichi's front end record a kernel expression's source position as file, line and
-    function only. For every expression of every kernel it compiles, Taichi 1.7.4 formats an
-    error-message snippet (the source line wrapped to 80 columns with a caret underline,
-    ``ASTTransformerContext.get_pos_info``) that is read only if that kernel fails to
-    compile, a large part of a run's start-up (docs/architecture.md, Runtime). A compile
-    error still names the file, line and kernel. Applied only to the pinned Taichi 1.7.4
-    (pyproject.toml), whose private API this is; any other version keeps its own."""
-    if ti.__version__ != (1, 7, 4):
-        return
-    from taichi.lang.ast import ast_transformer_utils as front_end
-
-    context = getattr(front_end, "ASTTransformerContext", None)
-    if context is None or not hasattr(context, "get_pos_info"):
-        return
-
-    def position(self, node) -> str:
-        return (f'File "{self.file}", line {node.lineno + self.lineno_offset}, '
-                f"in {self.func.func.__name__}:\n")
-
-    context.get_pos_info = position
-
-
-#: Taichi 1.7.4's class-body test and its patterns (``taichi.lang.kernel_impl``), by name:
-#: private names of the pinned Taichi, replaced in :func:`_plain_class_test`
-_TAICHI_CLASS_TEST, _TAICHI_CLASS_PATTERNS = "_inside_class", "_KERNEL_CLASS_STACKFRAME_STMT_RES"
-
-
-def _plain_class_test() -> None:
-    """Make Taichi's test of whether a kernel or function is defined in a class body read
-    that frame's current source line from ``linecache`` directly. Taichi 1.7.4 makes the test
-    for every ``@ti.kernel`` and ``@ti.func`` as it is decorated, through
-    ``inspect.getframeinfo``, whose ``inspect.getmodule`` walks every loaded module on each
-    call: with the scene, scipy and Taichi loaded, a noticeable part of the import of the
-    physics modules. The line read and the test made of it are Taichi's (the frame's line
-    matched against Taichi's own patterns; tests/test_startup.py compares the two). Applied as
-    this module is imported (the physics modules import it before they define kernels), only
-    to the pinned Taichi 1.7.4, whose private API this is."""
-    global _TAICHI_INSIDE_CLASS
-    if ti.__version__ != (1, 7, 4):
-        return
-    import inspect
-    import linecache
-
-    from taichi.lang import kernel_impl
-
-    patterns = getattr(kernel_impl, _TAICHI_CLASS_PATTERNS, None)
-    original = getattr(kernel_impl, _TAICHI_CLASS_TEST, None)
-    if patterns is None or original is None:
-        return
-
-    def inside_class(level_of_class_stackframe):
-        frame = inspect.currentframe()
-        for _ in range(level_of_class_stackframe):
-            frame = frame.f_back if frame is not None else None
-        if frame is None:
-            return False
-        line = linecache.getline(frame.f_code.co_filename, frame.f_lineno).strip()
-        return any(p.match(line) for p in patterns)
-
-    _TAICHI_INSIDE_CLASS = original  # Taichi's own, which the tests compare with
-    setattr(kernel_impl, _TAICHI_CLASS_TEST, inside_class)
-
-
-_TAICHI_INSIDE_CLASS = None
-_plain_class_test()
-
-
 def single_threaded_blas() -> None:
     """Limit numpy's and scipy's BLAS (each wheel ships its own OpenBLAS) to one thread. The
     sparse LU and GMRES of the Newton solvers call BLAS on small blocks, where a second
@@ -200,7 +132,6 @@ def init(arch: str = "cpu", threads: int | None = None, precision: str = "f64",
     else:
         raise ValueError(f"unknown arch {arch!r} (cpu or gpu)")
     clear_stale_cache_lock()
-    _plain_source_positions()
     single_threaded_blas()
     # a worker's next run: Taichi's "Starting on arch" line was printed at its first
     with (contextlib.redirect_stdout(io.StringIO()) if _state["released"]
