@@ -294,8 +294,8 @@ def _summary(scene, model, system, monitor, result, x, volume_initial, wall, thr
     if transient:
         system.flow.flow_time[None] = float(result.sim_time_s) if result else 0.0
     system.evaluate_forces(1.0, 1 if transient else 0)
-    force = system.force.to_numpy()
-    hydro = system.hydro.to_numpy().sum(axis=0)
+    force, hydro = system.loads()
+    hydro = hydro.sum(axis=0)
     tensions = spring_tensions(model, x, system.velocities() if transient else None,
                                system.slack)
     fixed = model.fixed

@@ -37,9 +37,11 @@ def test_the_package_and_the_command_line_import_no_drawing_or_cluster_modules()
 
 def test_a_steady_runs_modules_import_no_drawing_or_spatial_modules():
     """What ``taichi-cage run`` of a steady scene imports before its first step (scipy's
-    spatial trees serve only nets in contact)."""
-    probe = ("import taichi_cage.run, taichi_cage.solvers.newton\nimport sys\n"
-             "assert 'scipy.spatial' not in sys.modules, 'scipy.spatial'")
+    spatial trees and the contact kernels serve only nets in contact)."""
+    probe = ("import taichi_cage.run, taichi_cage.solvers.newton, taichi_cage.physics.system\n"
+             "import sys\n"
+             "assert 'scipy.spatial' not in sys.modules, 'scipy.spatial'\n"
+             "assert 'taichi_cage.physics.forces.contact' not in sys.modules, 'contact'")
     loaded = _imported_after(probe)
     assert not loaded & set(UNNEEDED)
 

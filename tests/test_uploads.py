@@ -89,3 +89,22 @@ def test_a_writer_zeroes_its_companion_fields():
     uploads.field_writer(x, (v,))(values)
     assert np.array_equal(x.to_numpy(), values)
     assert np.array_equal(v.to_numpy(), np.zeros((5, 3)))
+
+
+def test_one_reader_of_several_fields_moves_each_ones_bits_as_to_numpy():
+    rng = np.random.default_rng(12)
+    force, hydro = ti.Vector.field(3, ti.f64, 9), ti.Vector.field(3, ti.f64, 9)
+    force.from_numpy(rng.standard_normal((9, 3)))
+    hydro.from_numpy(rng.standard_normal((9, 3)))
+    got = uploads.fields_reader((force, hydro))()
+    assert len(got) == 2
+    for values, field in zip(got, (force, hydro)):
+        want = field.to_numpy()
+        assert values.dtype == want.dtype and values.shape == want.shape
+        assert np.array_equal(values.view(np.uint8), want.view(np.uint8))
+    try:
+        uploads.fields_reader((force, ti.field(ti.f64, 9)))
+    except ValueError as exc:
+        assert "one shape" in str(exc)
+    else:
+        raise AssertionError("a vector and a scalar field read by one kernel")

@@ -188,7 +188,7 @@ def farm_outputs(summary: dict, scene, model, system, x: np.ndarray) -> None:
         return
     from ..scene.options import physics_options
 
-    hydro = system.hydro.to_numpy()
+    hydro = system.loads()[1]
     summary["cages"] = cage_results(scene, model, x, hydro, physics_options(scene))
     summary["farm"], warnings = farm_results(model, x, system.slack)
     warnings += [f"cage {name}: {w}" for name, c in summary["cages"].items()

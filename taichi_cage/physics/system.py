@@ -21,7 +21,6 @@ import taichi as ti
 from ..model import Model
 from . import runtime, uploads
 from .fields import ModelFields
-from .forces.contact import ContactSet
 from .forces.external import ExternalLoads
 from .forces.flow import Flow
 from .forces.node_loads import NodeLoads
@@ -71,7 +70,9 @@ class Simulation:
         k_contact = contact_node_stiffness(model, options)
         self.contact = None
         self.rebuild_interval = 1
-        if k_contact is not None:
+        if k_contact is not None:  # nets in contact: only then the contact kernels load
+            from .forces.contact import ContactSet
+
             c = options.contact
             self.contact = ContactSet(model, c.thickness_m, c.depth_m, k_contact,
                                       two_way=c.two_way)
@@ -239,9 +240,8 @@ class Simulation:
         """(total force, its fluid part) per node [N] at the last evaluation, as arrays."""
         kernels = self.__dict__.setdefault("_readers", {})
         if not kernels:
-            kernels["force"] = uploads.field_reader(self.force)
-            kernels["hydro"] = uploads.field_reader(self.hydro)
-        return kernels["force"](), kernels["hydro"]()
+            kernels["loads"] = uploads.fields_reader((self.force, self.hydro))
+        return kernels["loads"]()
 
     def residual_N(self) -> float:
         """Largest force on a free node in ``force`` (the last evaluation)."""

@@ -114,6 +114,38 @@ def field_reader(field):
     return values
 
 
+def fields_reader(fields):
+    """A function returning the values of ``fields`` (a sequence of fields of one shape and
+    element type) as a tuple of arrays, each ``to_numpy``'s result: one kernel and one
+    launch for all of them (each kernel a process compiles costs its front end and the
+    loading of its compiled code, docs/architecture.md, Runtime)."""
+    from taichi.lang.util import to_numpy_type
+
+    fields = tuple(fields)
+    first = fields[0]
+    shape, dtype, comps = _host_shape(first), to_numpy_type(first.dtype), _components(first)
+    if any(_host_shape(f) != shape or f.dtype != first.dtype for f in fields):
+        raise ValueError("fields_reader reads fields of one shape and element type")
+
+    @ti.kernel
+    def read_all(out: ti.types.ndarray(dtype=_primitive(first.dtype), ndim=len(shape) + 1)):
+        for index in ti.grouped(first):
+            for k in ti.static(range(len(fields))):
+                if ti.static(comps == 0):
+                    out[k, index] = fields[k][index]
+                else:
+                    for c in ti.static(range(comps)):
+                        out[k, index, c] = fields[k][index][c]
+
+    def values() -> tuple:
+        out = np.empty((len(fields),) + shape, dtype)
+        read_all(out)
+        ti.sync()
+        return tuple(out)
+
+    return values
+
+
 def field_writer(field, zeroed=()):
     """A function writing an array into ``field`` (``from_numpy``) and zeros into each field
     of ``zeroed`` (of ``field``'s shape), in one launch."""

@@ -11,8 +11,6 @@ import math
 import numpy as np
 import scipy.sparse as sp
 
-from ..physics.forces.contact import ONSET, onset_array
-
 #: where nets touch, an accepted step that raised ‖F‖ more than this factor shrinks Δτ by
 #: ‖F_old‖/‖F_new‖ (switched evolution relaxation for large rises only: a structure
 #: accelerating into the current raises ‖F‖ a little on the way). Without contact the rule
@@ -94,6 +92,8 @@ class ContactStepControl:
         deeper = (p1 > p0) & (p1 > 0.0)
         if not np.any(deeper):
             return None
+        from ..physics.forces.contact import ONSET, onset_array  # loaded with the contact set
+
         width = ONSET * cs.thickness
         k = k_near[q, slot]
         push0, slope0 = onset_array(p0, width)

@@ -58,7 +58,7 @@ class Monitor:
             s.compute_forces(s.state.x, s.state.v, self.ramp(time_s), 1)
         else:
             s.evaluate_forces(self.ramp(time_s) if self.transient else 1.0, int(self.transient))
-        hydro = s.hydro.to_numpy().sum(axis=0)
+        hydro = s.loads()[1].sum(axis=0)
         x = s.positions()
         t = spring_tensions(s.model, x, s.velocities() if self.transient else None, s.slack)
         row = dict(step=step, time_s=time_s, volume_m3=s.volume_m3(),
