@@ -112,6 +112,12 @@ def counted(name, original):
     return wrapper
 inspect.getframeinfo = counted("getframeinfo", inspect.getframeinfo)
 inspect.getsourcelines = counted("getsourcelines", inspect.getsourcelines)
+import textwrap
+wraps = collections.Counter()
+def counted_fill(text, *args, **kwargs):
+    wraps[text] += 1
+    return textwraps_fill(text, *args, **kwargs)
+textwraps_fill, textwrap.fill = textwrap.fill, counted_fill
 """
 
 
@@ -133,7 +139,7 @@ def test_taichis_decorations_never_take_its_slow_class_test(tmp_path):
 
 def test_a_function_inlined_at_several_calls_has_its_source_read_once(tmp_path):
     """A ``@ti.func`` that a kernel calls at three places is inlined three times; its source
-    is read from its file once."""
+    is read from its file once, each of its lines wrapped once."""
     program = _COUNTING + (
         "import taichi as ti\n"
         "from taichi_cage.physics import runtime\n"
@@ -148,11 +154,14 @@ def test_a_function_inlined_at_several_calls_has_its_source_read_once(tmp_path):
         "        f[i] = twice(i) + twice(twice(1.0))\n"
         "fill()\n"
         "print(json.dumps({'reads': calls['twice'], 'value': f[3],\n"
+        "                  'wraps': max(wraps[l] for l in inspect.getsource(twice.func.func)"
+        ".splitlines(keepends=True)),\n"
         "                  'pinned': ti.__version__ == (1, 7, 4)}))\n")
     found = _run_program(tmp_path, program)
     assert found["value"] == 2.0 * 3 + 4.0
     if found["pinned"]:
         assert found["reads"] == 1
+        assert found["wraps"] == 1
 
 
 def test_the_remembered_sources_are_taichis_own():

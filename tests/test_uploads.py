@@ -98,7 +98,7 @@ def test_one_reader_of_several_fields_moves_each_ones_bits_as_to_numpy():
     hydro.from_numpy(rng.standard_normal((9, 3)))
     got = uploads.fields_reader((force, hydro))()
     assert len(got) == 2
-    for values, field in zip(got, (force, hydro)):
+    for values, field in zip(got, (force, hydro), strict=True):
         want = field.to_numpy()
         assert values.dtype == want.dtype and values.shape == want.shape
         assert np.array_equal(values.view(np.uint8), want.view(np.uint8))

@@ -3,16 +3,15 @@
 Taichi 1.7.4 turns each kernel into its intermediate representation in Python in every
 process, even when its offline cache holds the compiled kernel (the cache is keyed by that
 representation, so it saves only the code generation), and it inlines every ``@ti.func`` at
-each call, reading the function's source again each time. Three things it does per kernel,
-per function and per expression are answered here at less cost (docs/architecture.md,
-Runtime):
+each call, reading the function's source again each time. What it does per kernel, per
+function and per expression is answered here at less cost (docs/architecture.md, Runtime):
 
 - the test, as a kernel or function is decorated, of whether it is defined in a class body
   (:func:`_plain_class_test`): Taichi's own modules decorate about a hundred functions as
   ``import taichi`` runs, so this is put in place as soon as Taichi's ``kernel_impl`` has
   loaded, before they do (:func:`install`);
 - the source lookup of a kernel or function each time it is compiled or inlined
-  (:func:`_remembered_sources`);
+  (:func:`_remembered_sources`), and the re-wrapping of its lines (:func:`_remembered_wraps`);
 - the error-message snippet formatted for every expression compiled
   (:func:`_plain_source_positions`).
 
@@ -24,6 +23,7 @@ loaded (``sys.modules``).
 
 from __future__ import annotations
 
+import functools
 import importlib.abc
 import inspect
 import linecache
@@ -37,6 +37,9 @@ KERNEL_IMPL = "taichi.lang.kernel_impl"
 TAICHI_CLASS_TEST, TAICHI_CLASS_PATTERNS = "_inside_class", "_KERNEL_CLASS_STACKFRAME_STMT_RES"
 #: Taichi 1.7.4's source lookups, as ``kernel_impl`` names them
 TAICHI_SOURCE_LOOKUPS = ("getsourcelines", "getsourcefile")
+#: distinct source lines (and function sources) whose wrapping is remembered: more than the
+#: package's and Taichi's kernels and functions hold
+REMEMBERED_WRAPS = 1 << 14
 #: the module of Taichi's per-expression source positions
 TAICHI_AST_CONTEXT = "taichi.lang.ast.ast_transformer_utils"
 
@@ -114,6 +117,31 @@ def _remembered_sources(kernel_impl) -> None:
     kernel_impl.getsourcefile = getsourcefile
 
 
+class _RememberedWraps:
+    """``textwrap`` as ``kernel_impl`` uses it, with ``fill`` and ``dedent`` remembered per
+    argument (both are functions of their arguments alone); anything else is textwrap's."""
+
+    def __init__(self, module):
+        self.module = module
+        self.fill = functools.lru_cache(maxsize=REMEMBERED_WRAPS)(module.fill)
+        self.dedent = functools.lru_cache(maxsize=REMEMBERED_WRAPS)(module.dedent)
+
+    def __getattr__(self, name):
+        return getattr(self.module, name)
+
+
+def _remembered_wraps(kernel_impl) -> None:
+    """Make Taichi's re-wrapping of a function's source remember its answer. Taichi 1.7.4
+    passes every source line of a kernel or function through ``textwrap.fill`` (width 9999:
+    tabs expanded, whitespace runs joined) and the function through ``textwrap.dedent`` each
+    time it compiles or inlines it, a few thousand lines for the force kernels."""
+    module = getattr(kernel_impl, "textwrap", None)
+    if module is None or not hasattr(module, "fill") or not hasattr(module, "dedent"):
+        return
+    taichis_own["textwrap"] = module
+    kernel_impl.textwrap = _RememberedWraps(module)
+
+
 def _plain_source_positions() -> None:
     """Make Taichi's front end record a kernel expression's source position as file, line and
     function only. For every expression of every kernel it compiles, Taichi 1.7.4 formats an
@@ -132,11 +160,12 @@ def _plain_source_positions() -> None:
 
 
 def _apply(kernel_impl) -> None:
-    """The three replacements, in a Taichi whose ``kernel_impl`` has just loaded."""
+    """The replacements, in a Taichi whose ``kernel_impl`` has just loaded."""
     if taichis_own or _taichi_version() != PINNED:
         return
     _plain_class_test(kernel_impl)
     _remembered_sources(kernel_impl)
+    _remembered_wraps(kernel_impl)
     _plain_source_positions()
 
 
