@@ -14,7 +14,9 @@ What is measured (every figure: median and min over repeats after a warm-up; com
    library's step is two loops in one launch: ``SpringForces.evaluate`` evaluates every spring
    once (tension vector on its first end into ``tension``, half bar drag into ``bar_load``),
    then each node gathers ``adj_sign · tension + bar_load`` over its CSR slots and updates
-   itself.
+   itself. The chain, a model that is one line, takes the library's line step: one loop over
+   blocks of nodes, each block evaluating its springs, then gathering (without the CSR) and
+   updating its nodes; its serial batch ping-pongs instead of copying back. Same bits.
    RK4 (``RK4Integrator.stage`` × 4, ``steps_serial``) on one chain.
 2. Roofline: bytes a step must move (every field the kernel touches streamed once), the
    bandwidth of a numpy STREAM-like copy and triad on arrays far larger than the caches, and an
@@ -361,6 +363,9 @@ def main(argv=None) -> int:
                               "spring_reynolds_extra": BYTES_SPRING_RE,
                               "node_write_allocate": BYTES_NODE_WRITE_ALLOCATE,
                               "spring_write_allocate": BYTES_SPRING_WRITE_ALLOCATE,
+                              "line_node": step_bytes(1, 0, False, line=True)["bytes_node"],
+                              "line_spring": step_bytes(1, 1, False,
+                                                        line=True)["bytes_spring"],
                               "unit": "f64 bytes; f32 halves the float words",
                               "words": {"node_floats": NODE_FLOATS, "node_ints": NODE_INTS,
                                         "spring_floats": SPRING_FLOATS,
@@ -373,7 +378,8 @@ def main(argv=None) -> int:
               "step": "SymplecticEulerIntegrator.step: SpringForces.evaluate (each spring "
                       "evaluated once into tension, bar_load), then per node a gather of "
                       "adj_sign * tension + bar_load over its CSR slots and the update, one "
-                      "launch"}
+                      "launch; on the chain (a line model) one loop over blocks of nodes, each "
+                      "evaluating its springs, then gathering and updating its nodes"}
     print(f"bench: STREAM ({cfg['stream_elems']:,} doubles per array)", flush=True)
     result["stream_wait"] = wait_quiet(cfg["quiet_wait_s"])
     with Contention() as c:

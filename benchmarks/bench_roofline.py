@@ -65,10 +65,23 @@ FLOPS_GATHER_SLOT = 9
 FLOPS_NODE = 50
 
 
-def step_bytes(n_nodes: int, n_springs: int, reynolds: bool, precision: str = "f64") -> dict:
-    per_node = _bytes(NODE_FLOATS, NODE_INTS, precision)
-    per_spring = _bytes(SPRING_FLOATS + (SPRING_RE_FLOATS if reynolds else 0),
-                        SPRING_INTS + (SPRING_RE_INTS if reynolds else 0), precision)
+#: what the line step (a model that is one line, the chain) does not stream: adj_off per node
+#: (1 integer); per spring the read-back of spring_t + spring_h (6 floats: each block gathers
+#: its own springs while they are in cache), adj_sign (2 floats) and adj_s (2 integers)
+LINE_NODE_INTS_SAVED = 1
+LINE_SPRING_FLOATS_SAVED, LINE_SPRING_INTS_SAVED = 6 + 2, 2
+
+
+def step_bytes(n_nodes: int, n_springs: int, reynolds: bool, precision: str = "f64",
+               line: bool = False) -> dict:
+    """Bytes a step streams; ``line``: the line step's (``SymplecticEulerIntegrator``'s on a
+    line model: 148 B per node, 100 B per spring in f64)."""
+    per_node = _bytes(NODE_FLOATS, NODE_INTS - (LINE_NODE_INTS_SAVED if line else 0),
+                      precision)
+    per_spring = _bytes(SPRING_FLOATS + (SPRING_RE_FLOATS if reynolds else 0)
+                        - (LINE_SPRING_FLOATS_SAVED if line else 0),
+                        SPRING_INTS + (SPRING_RE_INTS if reynolds else 0)
+                        - (LINE_SPRING_INTS_SAVED if line else 0), precision)
     b = n_nodes * per_node + n_springs * per_spring
     wa = (n_nodes * _bytes(NODE_WRITE_FLOATS, 0, precision)
           + n_springs * _bytes(SPRING_WRITE_FLOATS, 0, precision))
@@ -189,7 +202,7 @@ def analyse(result: dict) -> dict:
         for rec in w["cases"]:
             reynolds = rec["kind"] == "panel"
             nn, ns = rec["n_nodes"], rec["n_springs"]
-            by = step_bytes(nn, ns, reynolds, prec)
+            by = step_bytes(nn, ns, reynolds, prec, line=rec["kind"] == "chain")
             flops = step_flops(nn, ns, reynolds)
             per = rec["se"]["per_step_launch"]
             ser = rec["se"]["serial_batch"]

@@ -269,6 +269,10 @@ def test_bytes_and_flops_model(bench):
     b32 = bench.step_bytes(1, 0, False, "f32")
     assert b32["bytes_node"] == bench.NODE_FLOATS * 4 + bench.NODE_INTS * 4 == 80
     assert bench.step_bytes(1, 1, True, "f32")["bytes_spring"] == (19 + 1) * 4 + (5 + 1) * 4
+    # the line step (the chain) streams neither adj_off, nor adj_s + adj_sign, nor the spring
+    # forces back (each block gathers its own springs from cache): 148 B a node, 100 a spring
+    line = bench.step_bytes(10, 9, False, line=True)
+    assert (line["bytes_node"], line["bytes_spring"]) == (152 - 4, 172 - 48 - 2 * (4 + 8))
     # flops: each spring evaluated once, gathered at its two ends, plus the node
     assert bench.step_flops(1, 1, False) == (bench.FLOPS_NODE + bench.FLOPS_SPRING
                                              + 2 * bench.FLOPS_GATHER_SLOT)

@@ -60,3 +60,72 @@ def test_mode_trial_leaves_the_state_and_extremes(scheme):
     assert isinstance(s._serial_is_faster(sim), bool)
     assert np.array_equal(sim.positions(), x) and np.array_equal(sim.velocities(), v)
     assert s.tracker.calls == 0
+
+
+def _line_in_waves():
+    """A 30-segment rope from a held end on a 12 m seabed up to a free end in the surface band,
+    with internal damping and a nonlinear line law, in a regular wave on a current: every
+    component a line's node can carry (seabed, waves, damping, quadratic law, wetting)."""
+    from sim_helpers import simulation
+
+    from taichi_cage.physics.waves import regular_wave
+
+    model = chain([0.0, 0.0, -12.0], [14.0, 0.0, -0.02], 30, 20.0, 2e5, 1.5, 7e-4,
+                  drag_width_m=0.03, fix_ends=(True, False))
+    model.axial_damping_Ns[:] = 50.0
+    model.quadratic_stiffness_N[:] = 1e5
+    sim = simulation(model, 1e-3, seabed={"depth_m": 12.0, "stiffness_Pa_m": 3e6,
+                                          "damping_Pa_s_m": 1e4},
+                     sea=regular_wave(0.6, 5.0, 12.0))
+    sim.set_current([0.3, 0.1, 0.0])
+    return sim
+
+
+def _hanging_chain():
+    """A chain hung between two held ends in still water (the throughput benchmark's)."""
+    model = chain([-40.0, 0.0, -50.0], [40.0, 0.0, -50.0], 999, 100.0, 1e5, 1.5, 7.07e-4,
+                  drag_width_m=0.03)
+    return make_simulation(model)
+
+
+@pytest.mark.parametrize("make", [_line_in_waves, _hanging_chain])
+@pytest.mark.parametrize("serial", [False, True])
+def test_line_step_is_the_general_step_bit_for_bit(make, serial):
+    """A line model's step (one loop over blocks of nodes, springs gathered without the CSR,
+    the serial batch ping-ponging) gives the general step's positions, velocities and kinetic
+    energy to the last bit, over an odd number of steps (the serial batch copies home) from a
+    jiggled, moving state."""
+    from taichi_cage.solvers.explicit import SymplecticEulerIntegrator
+
+    sim = make()
+    assert sim.fields.is_line
+    rng = np.random.default_rng(2)
+    x0 = sim.model.position_m + rng.normal(0.0, 0.02, sim.model.position_m.shape)
+    x0[sim.model.fixed] = sim.model.position_m[sim.model.fixed]
+    v0 = rng.normal(0.0, 0.2, x0.shape)
+    dt = 0.2 * sim.stable_dt()
+    out = []
+    for line_path in (False, True):
+        integ = SymplecticEulerIntegrator(sim, line_path=line_path)
+        assert integ.line == line_path
+        sim.set_state(x0, v0)
+        integ.advance(7, dt=dt, t0=0.0, ramp_s=0.1, serial=serial, first=3)
+        out.append((sim.positions(), sim.velocities(), integ.sum_kinetic_energy()))
+    (x_gen, v_gen, ke_gen), (x_line, v_line, ke_line) = out
+    assert np.abs(x_gen - x0).max() > 1e-4  # it moved
+    assert np.array_equal(x_line, x_gen) and np.array_equal(v_line, v_gen)
+    assert ke_line == ke_gen
+
+
+def test_line_blocks_fill_every_thread():
+    """The line step's blocks come in whole chunks of the CPU backend's parallel loop for
+    each thread (a loop of fewer blocks than a chunk would run on one thread), and a long
+    line's blocks are not so small that re-evaluating each block's first spring costs much."""
+    from taichi_cage.solvers.explicit import CPU_CHUNK, LINE_BLOCK_MIN_NODES, line_block_nodes
+
+    for n, threads in ((10_000, 2), (100_000, 2), (1_000_000, 2), (100_000, 4)):
+        per_block = line_block_nodes(n, threads)
+        blocks = -(-n // per_block)
+        assert blocks > CPU_CHUNK * (threads - 1)  # at least one chunk for every thread
+        if n >= CPU_CHUNK * threads * LINE_BLOCK_MIN_NODES:
+            assert per_block >= LINE_BLOCK_MIN_NODES

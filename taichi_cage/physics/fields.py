@@ -59,6 +59,11 @@ class ModelFields:
         self.has_re = bool(np.any(model.reynolds_cd))
         self.has_tubes = bool(np.any(model.wetting_radius_m > 0))
         self.has_external = bool(np.any(model.external_force_N != 0))
+        # one line: spring k joins nodes k and k + 1 (a mooring line or chain alone), whose
+        # explicit step gathers without the CSR (SpringForces.gather_line)
+        k = np.arange(s)
+        self.is_line = bool(n >= 2 and s == n - 1 and np.array_equal(model.springs[:, 0], k)
+                            and np.array_equal(model.springs[:, 1], k + 1))
 
         wr = model.wetting_radius_m
         uploads = [(self.mass, model.mass_kg), (self.volume, model.volume_m3),

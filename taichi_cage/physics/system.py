@@ -123,11 +123,16 @@ class Simulation:
         """What the node gather reads from elsewhere, for state (X, V): the contact blend
         normalisers, with waves the flow at every node (at ``flow.flow_time``), then every
         spring's load."""
+        self.node_prepass(X, ramp)
+        self.springs.evaluate(X, V, ramp, use_vel)
+
+    @ti.func
+    def node_prepass(self, X, ramp):
+        """The part of :meth:`prepass` before the springs: contact normalisers, waves' flow."""
         if ti.static(self.has_contact):
             self.contact.prepass(X)
         if ti.static(self.flow.has_waves):
             self.flow.prepass(X, ramp)
-        self.springs.evaluate(X, V, ramp, use_vel)
 
     @ti.func
     def node_force(self, i, X, V, ramp, use_vel):
@@ -137,6 +142,22 @@ class Simulation:
         vi = V[i] * use_vel
         f, fh = self.node_loads.force(i, xi, vi, ramp)
         f, fh = self.springs.gather(i, f, fh)
+        return self._other_loads(i, X, xi, vi, ramp, f, fh)
+
+    @ti.func
+    def line_node_force(self, i, X, V, ramp, use_vel, t_before, b_before, t_after, b_after):
+        """:meth:`node_force` on a line model (``fields.is_line``), the loads (tension on the
+        first end, bar load) of springs i − 1 and i given (:meth:`SpringForces.gather_line`);
+        :meth:`node_prepass` must have run on the same state."""
+        xi = X[i]
+        vi = V[i] * use_vel
+        f, fh = self.node_loads.force(i, xi, vi, ramp)
+        f, fh = self.springs.gather_line(i, f, fh, t_before, b_before, t_after, b_after)
+        return self._other_loads(i, X, xi, vi, ramp, f, fh)
+
+    @ti.func
+    def _other_loads(self, i, X, xi, vi, ramp, f, fh):
+        """Node i's loads after its own and its springs': contact, seabed, external."""
         if ti.static(self.has_contact):
             f += self.contact.node_force(i, X)
         if ti.static(self.has_seabed):

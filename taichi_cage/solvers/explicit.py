@@ -70,17 +70,50 @@ class _KineticEnergy:
         return ke
 
 
+#: Taichi 1.7.4's CPU backend hands a parallel loop to its threads in chunks of 512
+#: iterations; a loop of 512 or fewer runs on one thread (benchmarks/README.md, Two threads
+#: against one)
+CPU_CHUNK = 512
+#: fewest nodes a block of the line step should hold: each block evaluates the spring before
+#: its first node again (one spring in this many is evaluated twice)
+LINE_BLOCK_MIN_NODES = 32
+
+
+def line_block_nodes(n_nodes: int, threads: int) -> int:
+    """Nodes per block of the line step's parallel loop over blocks: enough blocks for
+    whole chunks of :data:`CPU_CHUNK` on every thread (one to eight chunks a thread, fewer
+    where blocks would be under :data:`LINE_BLOCK_MIN_NODES` nodes)."""
+    per_chunk = CPU_CHUNK * max(1, threads)
+    chunks = min(8, max(1, n_nodes // (per_chunk * LINE_BLOCK_MIN_NODES)))
+    return max(1, -(-n_nodes // (per_chunk * chunks)))
+
+
 @ti.data_oriented
 class SymplecticEulerIntegrator(_KineticEnergy):
-    def __init__(self, sim, tracker=None, track_from_s: float = 0.0):
+    """Symplectic Euler. A line model (``ModelFields.is_line``: a mooring line or chain
+    alone) steps in one loop over blocks of nodes, each block evaluating its springs, then
+    gathering and updating its nodes (:meth:`_line_block`): one parallel loop a step where
+    the general step has two, spring loads read back while in cache, no CSR, and the serial
+    batch ping-pongs between the state and the scratch state instead of copying back. The
+    same operations in the same order as the general step: the same bits
+    (tests/test_explicit_mode.py). ``line_path=False`` takes the general step on a line."""
+
+    def __init__(self, sim, tracker=None, track_from_s: float = 0.0, line_path: bool = True):
         super().__init__(sim.n, tracker, track_from_s)
         self.sim = sim
         self.scratch = State.like(sim.state)
+        self.line = bool(line_path) and sim.fields.is_line
+        self.block = line_block_nodes(sim.n, runtime.parallel_threads())
 
     @ti.func
     def _node(self, i, xin, vin, xout, vout, dt, ramp):
+        f, fh = self.sim.node_force(i, xin, vin, ramp, 1)
+        self._update(i, xin, vin, xout, vout, dt, f)
+
+    @ti.func
+    def _update(self, i, xin, vin, xout, vout, dt, f):
+        """Node i from (xin, vin) into (xout, vout) under the total force f."""
         sim = self.sim
-        f, fh = sim.node_force(i, xin, vin, ramp, 1)
         if sim.fields.fixed[i] != 0:
             xout[i] = xin[i]
             vout[i] = vec3(0.0, 0.0, 0.0)
@@ -91,13 +124,49 @@ class SymplecticEulerIntegrator(_KineticEnergy):
             xout[i] = xin[i] + dt * vn
             self.ke_node[i] = 0.5 * m * vn.norm_sqr()
 
+    @ti.func
+    def _line_block(self, a, b, xin, vin, xout, vout, dt, ramp, u_cur):
+        """Nodes a … b − 1 of a line model: springs a … b − 1 into the spring fields (this
+        block's own), spring a − 1 (the previous block's) again into registers, then each
+        node's gather and update; ``u_cur``: the ramped current. :meth:`Simulation.
+        node_prepass` must have run on (xin, vin)."""
+        sim = self.sim
+        sp = sim.springs
+        n_springs = sim.s
+        t_before = vec3(0.0, 0.0, 0.0)
+        b_before = vec3(0.0, 0.0, 0.0)
+        if a > 0:
+            t_before, b_before = sp.spring_forces(a - 1, xin, vin, u_cur, ramp, 1)
+        for s in range(a, ti.min(b, n_springs)):
+            sp.spring_load(s, xin, vin, u_cur, ramp, 1)
+        for i in range(a, b):
+            t_after = vec3(0.0, 0.0, 0.0)
+            b_after = vec3(0.0, 0.0, 0.0)
+            if i < n_springs:
+                t_after = sp.tension[i]
+                b_after = sp.bar_load[i]
+            f, fh = sim.line_node_force(i, xin, vin, ramp, 1, t_before, b_before, t_after,
+                                        b_after)
+            self._update(i, xin, vin, xout, vout, dt, f)
+            t_before = t_after
+            b_before = b_after
+
     @ti.kernel
     def step(self, xin: ti.template(), vin: ti.template(), xout: ti.template(),
              vout: ti.template(), dt: float, ramp: float):
         """One step from (xin, vin) into (xout, vout): one launch."""
-        self.sim.prepass(xin, vin, ramp, 1)
-        for i in range(self.sim.n):
-            self._node(i, xin, vin, xout, vout, dt, ramp)
+        sim = self.sim
+        if ti.static(self.line):
+            sim.node_prepass(xin, ramp)
+            u_cur = sim.flow.ramped_current(ramp)
+            nb = ti.static(self.block)
+            for k in range((sim.n + nb - 1) // nb):
+                self._line_block(k * nb, ti.min(k * nb + nb, sim.n), xin, vin, xout, vout, dt,
+                                 ramp, u_cur)
+        else:
+            sim.prepass(xin, vin, ramp, 1)
+            for i in range(sim.n):
+                self._node(i, xin, vin, xout, vout, dt, ramp)
 
     @ti.kernel
     def steps_serial(self, n_steps: ti.i32, dt: float, t0: float, ramp_s: float,
@@ -111,14 +180,31 @@ class SymplecticEulerIntegrator(_KineticEnergy):
         for step in range(n_steps):
             t = t0 + (first + step) * dt
             ramp = ramp_factor_ti(t, ramp_s)
+            t_end = t0 + (first + step + 1) * dt
             sim.flow.flow_time[None] = t
-            sim.prepass(x, v, ramp, 1)
-            for i in range(sim.n):
-                self._node(i, x, v, xa, va, dt, ramp)
-            for i in range(sim.n):
-                x[i] = xa[i]
-                v[i] = va[i]
-            self._track(x, v, t0 + (first + step + 1) * dt, ramp_s)
+            if ti.static(self.line):
+                # even steps into the scratch state, odd ones back; an odd count copies home
+                u_cur = sim.flow.ramped_current(ramp)
+                if step % 2 == 0:
+                    sim.node_prepass(x, ramp)
+                    self._line_block(0, sim.n, x, v, xa, va, dt, ramp, u_cur)
+                    self._track(xa, va, t_end, ramp_s)
+                    if step == n_steps - 1:
+                        for i in range(sim.n):
+                            x[i] = xa[i]
+                            v[i] = va[i]
+                else:
+                    sim.node_prepass(xa, ramp)
+                    self._line_block(0, sim.n, xa, va, x, v, dt, ramp, u_cur)
+                    self._track(x, v, t_end, ramp_s)
+            else:
+                sim.prepass(x, v, ramp, 1)
+                for i in range(sim.n):
+                    self._node(i, x, v, xa, va, dt, ramp)
+                for i in range(sim.n):
+                    x[i] = xa[i]
+                    v[i] = va[i]
+                self._track(x, v, t_end, ramp_s)
 
     def advance(self, n_steps: int, *, dt: float, t0: float, ramp_s: float,
                 serial: bool, first: int = 0) -> None:

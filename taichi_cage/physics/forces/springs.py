@@ -130,28 +130,40 @@ class SpringForces:
     def evaluate(self, X, V, ramp, use_vel):
         """Every spring once for state (X, V): tension along the bar and cross-flow drag, the
         fluid seeing the bar's midpoint velocity times ``use_vel``."""
-        f = self.f
         u_cur = self.flow.ramped_current(ramp)
-        for s in range(f.s):
-            i, j, xi, xj, length, e, strain = self.bar(s, X)
-            rate = 0.0
-            if ti.static(f.has_damping):
-                rate = (V[j] - V[i]).dot(e) * use_vel / f.l0[s]
-            tension = axial_tension_ti(strain, rate, f.ea[s], f.ea2[s], f.ba[s], f.tonly[s],
-                                       self.slack, ti.static(f.has_quadratic),
-                                       ti.static(f.has_damping))
-            self.tension[s] = tension * e
-            um, eta_bar = self.flow.at_bar(i, j, 0.5 * (xi.z + xj.z), u_cur, ramp)
-            wet = self.wet_bar(i, j, 0.5 * (xi.z + xj.z) - eta_bar)
-            fb = vec3(0.0, 0.0, 0.0)
-            if f.width[s] > 0.0 and wet > 0.0:
-                vr = um - 0.5 * (V[i] * use_vel + V[j] * use_vel)
-                use_re = 0
-                if ti.static(f.has_re):
-                    use_re = f.use_re[s]
-                fb = bar_drag(vr, e, f.cn[s], f.ct[s], f.dtw[s], self.nu, use_re,
-                              0.25 * wet * self.rho * f.width[s] * length)
-            self.bar_load[s] = fb
+        for s in range(self.f.s):
+            self.spring_load(s, X, V, u_cur, ramp, use_vel)
+
+    @ti.func
+    def spring_load(self, s, X, V, u_cur, ramp, use_vel):
+        """Spring s of :meth:`evaluate` into ``tension[s]`` and ``bar_load[s]``; ``u_cur``:
+        the ramped current."""
+        t, b = self.spring_forces(s, X, V, u_cur, ramp, use_vel)
+        self.tension[s] = t
+        self.bar_load[s] = b
+
+    @ti.func
+    def spring_forces(self, s, X, V, u_cur, ramp, use_vel):
+        """(tension vector on the first end, half the bar load on each end) of spring s."""
+        f = self.f
+        i, j, xi, xj, length, e, strain = self.bar(s, X)
+        rate = 0.0
+        if ti.static(f.has_damping):
+            rate = (V[j] - V[i]).dot(e) * use_vel / f.l0[s]
+        tension = axial_tension_ti(strain, rate, f.ea[s], f.ea2[s], f.ba[s], f.tonly[s],
+                                   self.slack, ti.static(f.has_quadratic),
+                                   ti.static(f.has_damping))
+        um, eta_bar = self.flow.at_bar(i, j, 0.5 * (xi.z + xj.z), u_cur, ramp)
+        wet = self.wet_bar(i, j, 0.5 * (xi.z + xj.z) - eta_bar)
+        fb = vec3(0.0, 0.0, 0.0)
+        if f.width[s] > 0.0 and wet > 0.0:
+            vr = um - 0.5 * (V[i] * use_vel + V[j] * use_vel)
+            use_re = 0
+            if ti.static(f.has_re):
+                use_re = f.use_re[s]
+            fb = bar_drag(vr, e, f.cn[s], f.ct[s], f.dtw[s], self.nu, use_re,
+                          0.25 * wet * self.rho * f.width[s] * length)
+        return tension * e, fb
 
     @ti.func
     def gather(self, i, f_total, f_hydro):
@@ -162,6 +174,20 @@ class SpringForces:
             sp = fl.adj_s[p]
             f_total += fl.adj_sign[p] * self.tension[sp]
             f_hydro += self.bar_load[sp]
+        return f_total, f_hydro
+
+    @ti.func
+    def gather_line(self, i, f_total, f_hydro, t_before, b_before, t_after, b_after):
+        """:meth:`gather` on a line model (``ModelFields.is_line``: spring k joins nodes k and
+        k + 1), with the loads of its two springs given: node i's CSR slots are spring i − 1,
+        whose second end it is (the tension negated), then spring i. The same sums in the
+        same order as :meth:`gather`, without its index loads."""
+        if i > 0:
+            f_total -= t_before
+            f_hydro += b_before
+        if i < self.f.s:
+            f_total += t_after
+            f_hydro += b_after
         return f_total, f_hydro
 
     @ti.func
