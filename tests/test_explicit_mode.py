@@ -89,12 +89,11 @@ def _hanging_chain():
 
 
 @pytest.mark.parametrize("make", [_line_in_waves, _hanging_chain])
-@pytest.mark.parametrize("serial", [False, True])
-def test_line_step_is_the_general_step_bit_for_bit(make, serial):
-    """A line model's step (one loop over blocks of nodes, springs gathered without the CSR,
-    the serial batch ping-ponging) gives the general step's positions, velocities and kinetic
-    energy to the last bit, over an odd number of steps (the serial batch copies home) from a
-    jiggled, moving state."""
+def test_line_step_is_the_general_step_bit_for_bit(make):
+    """A line model's step (one loop over blocks of nodes, springs gathered without the CSR)
+    gives the general step's positions, velocities and kinetic energy to the last bit, one
+    launch a step and in the serial batch (which ping-pongs, and copies home after an odd
+    number of steps), from a jiggled, moving state."""
     from taichi_cage.solvers.explicit import SymplecticEulerIntegrator
 
     sim = make()
@@ -104,17 +103,41 @@ def test_line_step_is_the_general_step_bit_for_bit(make, serial):
     x0[sim.model.fixed] = sim.model.position_m[sim.model.fixed]
     v0 = rng.normal(0.0, 0.2, x0.shape)
     dt = 0.2 * sim.stable_dt()
-    out = []
+    out = {}
     for line_path in (False, True):
         integ = SymplecticEulerIntegrator(sim, line_path=line_path)
         assert integ.line == line_path
-        sim.set_state(x0, v0)
-        integ.advance(7, dt=dt, t0=0.0, ramp_s=0.1, serial=serial, first=3)
-        out.append((sim.positions(), sim.velocities(), integ.sum_kinetic_energy()))
-    (x_gen, v_gen, ke_gen), (x_line, v_line, ke_line) = out
+        for serial in (False, True):
+            sim.set_state(x0, v0)
+            integ.advance(7, dt=dt, t0=0.0, ramp_s=0.1, serial=serial, first=3)
+            out[line_path, serial] = (sim.positions(), sim.velocities(),
+                                      integ.sum_kinetic_energy())
+    x_gen, v_gen, ke_gen = out[False, False]
     assert np.abs(x_gen - x0).max() > 1e-4  # it moved
-    assert np.array_equal(x_line, x_gen) and np.array_equal(v_line, v_gen)
-    assert ke_line == ke_gen
+    for key, (x, v, ke) in out.items():
+        assert np.array_equal(x, x_gen) and np.array_equal(v, v_gen) and ke == ke_gen, key
+
+
+def test_serial_batch_is_one_launch_a_step_bit_for_bit():
+    """On a net (the general step: CSR gather, Choo & Casarella C_n, the wetting band, slack
+    bars) the serial batch, which ping-pongs between the state and the scratch state, gives
+    one launch a step's bits, over an odd number of steps."""
+    from sim_helpers import net_in_current
+
+    from taichi_cage.solvers.explicit import SymplecticEulerIntegrator
+
+    sim, x0 = net_in_current()
+    v0 = np.random.default_rng(4).normal(0.0, 0.1, x0.shape)
+    integ = SymplecticEulerIntegrator(sim)
+    assert not integ.line
+    out = []
+    for serial in (False, True):
+        sim.set_state(x0, v0)
+        integ.advance(9, dt=0.2 * sim.stable_dt(), t0=0.0, ramp_s=0.0, serial=serial)
+        out.append((sim.positions(), sim.velocities(), integ.sum_kinetic_energy()))
+    assert np.abs(out[0][0] - x0).max() > 0.0
+    assert np.array_equal(out[1][0], out[0][0]) and np.array_equal(out[1][1], out[0][1])
+    assert out[1][2] == out[0][2]
 
 
 def test_line_blocks_fill_every_thread():
@@ -123,6 +146,7 @@ def test_line_blocks_fill_every_thread():
     line's blocks are not so small that re-evaluating each block's first spring costs much."""
     from taichi_cage.solvers.explicit import CPU_CHUNK, LINE_BLOCK_MIN_NODES, line_block_nodes
 
+    assert line_block_nodes(100_000, 1) == LINE_BLOCK_MIN_NODES
     for n, threads in ((10_000, 2), (100_000, 2), (1_000_000, 2), (100_000, 4)):
         per_block = line_block_nodes(n, threads)
         blocks = -(-n // per_block)

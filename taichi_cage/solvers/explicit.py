@@ -80,22 +80,25 @@ LINE_BLOCK_MIN_NODES = 32
 
 
 def line_block_nodes(n_nodes: int, threads: int) -> int:
-    """Nodes per block of the line step's parallel loop over blocks: enough blocks for
-    whole chunks of :data:`CPU_CHUNK` on every thread (one to eight chunks a thread, fewer
-    where blocks would be under :data:`LINE_BLOCK_MIN_NODES` nodes)."""
-    per_chunk = CPU_CHUNK * max(1, threads)
+    """Nodes per block of the line step's parallel loop over blocks: with several threads
+    enough blocks for whole chunks of :data:`CPU_CHUNK` on every thread (one to eight chunks a
+    thread, fewer where blocks would be under :data:`LINE_BLOCK_MIN_NODES` nodes); with one,
+    whose loop runs on one thread anyway, blocks of :data:`LINE_BLOCK_MIN_NODES`."""
+    if threads <= 1:
+        return LINE_BLOCK_MIN_NODES
+    per_chunk = CPU_CHUNK * threads
     chunks = min(8, max(1, n_nodes // (per_chunk * LINE_BLOCK_MIN_NODES)))
     return max(1, -(-n_nodes // (per_chunk * chunks)))
 
 
 @ti.data_oriented
 class SymplecticEulerIntegrator(_KineticEnergy):
-    """Symplectic Euler. A line model (``ModelFields.is_line``: a mooring line or chain
+    """Symplectic Euler. The serial batch ping-pongs between the state and the scratch
+    state (no copy a step). A line model (``ModelFields.is_line``: a mooring line or chain
     alone) steps in one loop over blocks of nodes, each block evaluating its springs, then
     gathering and updating its nodes (:meth:`_line_block`): one parallel loop a step where
-    the general step has two, spring loads read back while in cache, no CSR, and the serial
-    batch ping-pongs between the state and the scratch state instead of copying back. The
-    same operations in the same order as the general step: the same bits
+    the general step has two, spring loads read back while in cache, no CSR. The same
+    operations in the same order as the general step, in either mode: the same bits
     (tests/test_explicit_mode.py). ``line_path=False`` takes the general step on a line."""
 
     def __init__(self, sim, tracker=None, track_from_s: float = 0.0, line_path: bool = True):
@@ -168,11 +171,26 @@ class SymplecticEulerIntegrator(_KineticEnergy):
             for i in range(sim.n):
                 self._node(i, xin, vin, xout, vout, dt, ramp)
 
+    @ti.func
+    def _whole_step(self, xin, vin, xout, vout, dt, ramp):
+        """One step of the whole model from (xin, vin) into (xout, vout), as serial loops
+        inside the serial batch."""
+        sim = self.sim
+        if ti.static(self.line):
+            sim.node_prepass(xin, ramp)
+            self._line_block(0, sim.n, xin, vin, xout, vout, dt, ramp,
+                             sim.flow.ramped_current(ramp))
+        else:
+            sim.prepass(xin, vin, ramp, 1)
+            for i in range(sim.n):
+                self._node(i, xin, vin, xout, vout, dt, ramp)
+
     @ti.kernel
     def steps_serial(self, n_steps: ti.i32, dt: float, t0: float, ramp_s: float,
                      first: ti.i32):
         """``n_steps`` steps in one serial launch, step k at t0 + (first + k) dt; the state
-        ends in the simulation's."""
+        ends in the simulation's. Even steps go into the scratch state, odd ones back (no
+        copy a step); an odd count copies home at the end."""
         sim = self.sim
         x, v = ti.static(sim.state.x, sim.state.v)
         xa, va = ti.static(self.scratch.x, self.scratch.v)
@@ -182,28 +200,15 @@ class SymplecticEulerIntegrator(_KineticEnergy):
             ramp = ramp_factor_ti(t, ramp_s)
             t_end = t0 + (first + step + 1) * dt
             sim.flow.flow_time[None] = t
-            if ti.static(self.line):
-                # even steps into the scratch state, odd ones back; an odd count copies home
-                u_cur = sim.flow.ramped_current(ramp)
-                if step % 2 == 0:
-                    sim.node_prepass(x, ramp)
-                    self._line_block(0, sim.n, x, v, xa, va, dt, ramp, u_cur)
-                    self._track(xa, va, t_end, ramp_s)
-                    if step == n_steps - 1:
-                        for i in range(sim.n):
-                            x[i] = xa[i]
-                            v[i] = va[i]
-                else:
-                    sim.node_prepass(xa, ramp)
-                    self._line_block(0, sim.n, xa, va, x, v, dt, ramp, u_cur)
-                    self._track(x, v, t_end, ramp_s)
+            if step % 2 == 0:
+                self._whole_step(x, v, xa, va, dt, ramp)
+                self._track(xa, va, t_end, ramp_s)
+                if step == n_steps - 1:
+                    for i in range(sim.n):
+                        x[i] = xa[i]
+                        v[i] = va[i]
             else:
-                sim.prepass(x, v, ramp, 1)
-                for i in range(sim.n):
-                    self._node(i, x, v, xa, va, dt, ramp)
-                for i in range(sim.n):
-                    x[i] = xa[i]
-                    v[i] = va[i]
+                self._whole_step(xa, va, x, v, dt, ramp)
                 self._track(x, v, t_end, ramp_s)
 
     def advance(self, n_steps: int, *, dt: float, t0: float, ramp_s: float,
