@@ -21,7 +21,6 @@ import taichi as ti
 from ..model import Model
 from . import runtime, uploads
 from .fields import ModelFields
-from .forces.contact import ContactSet
 from .forces.external import ExternalLoads
 from .forces.flow import Flow
 from .forces.node_loads import NodeLoads
@@ -71,7 +70,9 @@ class Simulation:
         k_contact = contact_node_stiffness(model, options)
         self.contact = None
         self.rebuild_interval = 1
-        if k_contact is not None:
+        if k_contact is not None:  # nets in contact: only then the contact kernels load
+            from .forces.contact import ContactSet
+
             c = options.contact
             self.contact = ContactSet(model, c.thickness_m, c.depth_m, k_contact,
                                       two_way=c.two_way)
@@ -123,11 +124,16 @@ class Simulation:
         """What the node gather reads from elsewhere, for state (X, V): the contact blend
         normalisers, with waves the flow at every node (at ``flow.flow_time``), then every
         spring's load."""
+        self.node_prepass(X, ramp)
+        self.springs.evaluate(X, V, ramp, use_vel)
+
+    @ti.func
+    def node_prepass(self, X, ramp):
+        """The part of :meth:`prepass` before the springs: contact normalisers, waves' flow."""
         if ti.static(self.has_contact):
             self.contact.prepass(X)
         if ti.static(self.flow.has_waves):
             self.flow.prepass(X, ramp)
-        self.springs.evaluate(X, V, ramp, use_vel)
 
     @ti.func
     def node_force(self, i, X, V, ramp, use_vel):
@@ -137,6 +143,22 @@ class Simulation:
         vi = V[i] * use_vel
         f, fh = self.node_loads.force(i, xi, vi, ramp)
         f, fh = self.springs.gather(i, f, fh)
+        return self._other_loads(i, X, xi, vi, ramp, f, fh)
+
+    @ti.func
+    def line_node_force(self, i, X, V, ramp, use_vel, t_before, b_before, t_after, b_after):
+        """:meth:`node_force` on a line model (``fields.is_line``), the loads (tension on the
+        first end, bar load) of springs i − 1 and i given (:meth:`SpringForces.gather_line`);
+        :meth:`node_prepass` must have run on the same state."""
+        xi = X[i]
+        vi = V[i] * use_vel
+        f, fh = self.node_loads.force(i, xi, vi, ramp)
+        f, fh = self.springs.gather_line(i, f, fh, t_before, b_before, t_after, b_after)
+        return self._other_loads(i, X, xi, vi, ramp, f, fh)
+
+    @ti.func
+    def _other_loads(self, i, X, xi, vi, ramp, f, fh):
+        """Node i's loads after its own and its springs': contact, seabed, external."""
         if ti.static(self.has_contact):
             f += self.contact.node_force(i, X)
         if ti.static(self.has_seabed):
@@ -239,9 +261,8 @@ class Simulation:
         """(total force, its fluid part) per node [N] at the last evaluation, as arrays."""
         kernels = self.__dict__.setdefault("_readers", {})
         if not kernels:
-            kernels["force"] = uploads.field_reader(self.force)
-            kernels["hydro"] = uploads.field_reader(self.hydro)
-        return kernels["force"](), kernels["hydro"]()
+            kernels["loads"] = uploads.fields_reader((self.force, self.hydro))
+        return kernels["loads"]()
 
     def residual_N(self) -> float:
         """Largest force on a free node in ``force`` (the last evaluation)."""
