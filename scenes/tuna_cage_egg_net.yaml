@@ -35,7 +35,10 @@ solver:
   # 0.6 m/s / 78.5 N the default 1.6 took 528 steps and 2.0 430, against 459; same answer)
   kind: steady
   pseudo_dt_growth: 1.3
-  max_newton_steps: 4000
+  # a budget, not a tolerance: the study's hardest case (the recovering wake at 0.6 m/s
+  # without sinkers, whose path the last bits decide) has taken 2003-6013 steps, to balances
+  # within 0.05 pp of one another (docs/validation.md, Convergence)
+  max_newton_steps: 8000
 output:
   snapshots: 5
   render: true
