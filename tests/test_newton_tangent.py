@@ -140,7 +140,7 @@ def test_krylov_product_stays_on_a_nearly_taut_bars_branch(slack_by_m):
     branch's 1e-5 EA/l (with the former step, ~3 µm there, the egg-net cage at 0.2 m/s /
     78.5 N crawled for 4000 steps on bottom-net bars 0.1-2 µm from zero strain). Tolerance:
     1 % of the slack branch's stiffness, 2e-7 of the taut one's."""
-    from taichi_cage.solvers.newton import difference_product
+    from taichi_cage.solvers.newton_step import difference_product
 
     ea, slack = 1e6, 1e-5
     chord = 2.0 - 2 * slack_by_m  # two 1 m segments, each slack by slack_by_m
@@ -172,7 +172,7 @@ def test_the_taut_branch_solve_is_that_of_the_corrected_matrix(monkeypatch, low_
     on the step matrix's pattern."""
     import scipy.sparse as sps
 
-    from taichi_cage.solvers import linear, newton
+    from taichi_cage.solvers import linear, newton, newton_step
 
     monkeypatch.setattr(newton, "LOW_RANK_SPRINGS", low_rank_limit)
     sim, x = net_in_current()
@@ -183,7 +183,7 @@ def test_the_taut_branch_solve_is_that_of_the_corrected_matrix(monkeypatch, low_
     sim.set_state(x)
     step = np.where(sim.model.fixed[:, None], 0.0,
                     np.random.default_rng(5).normal(0.0, 0.05, x.shape))
-    columns, k, _offset = newton.taut_branch(sim, solver.tangent, x, step)
+    columns, k, _offset = newton_step.taut_branch(sim, solver.tangent, x, step)
     assert 0 < len(k) < 0.5 * sim.model.n_springs  # some bars, not all, change branch
     diag = np.full(solver.tangent.n_dof, 1e3)
     base = solver.tangent.step_matrix(diag)

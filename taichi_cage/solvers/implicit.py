@@ -319,7 +319,7 @@ class ImplicitSolver(TransientSolver):
     def _krylov_step(self, residual, a1, rf, cx, x) -> np.ndarray:
         """The Newton increment of x_{n+1}: GMRES on products of the step residual's own
         Jacobian (forward differences along each direction, as the steady solver's
-        :func:`~taichi_cage.solvers.newton.difference_product`), preconditioned
+        :func:`~taichi_cage.solvers.newton_step.difference_product`), preconditioned
         by S's factors corrected for the springs that changed branch
         (:meth:`_branch_corrected`) and started from that preconditioner's step. S holds the
         switching netting taut, so alone it converges only linearly and slowly where twines
