@@ -299,7 +299,8 @@ class NewtonSolver(SteadySolver):
         step from ``x``: no node moves more than one virtual mesh (beyond that the tangent of
         a net says little) and no spring's strain rises by more than
         ``newton_step.STRAIN_STEP``; then the step is cut along its direction
-        (``LINE_SEARCH``) until ‖F‖ is at most ``allowed``. For a singular or non-finite step: F None, ‖F‖ = inf."""
+        (``LINE_SEARCH``) until ‖F‖ is at most ``allowed``. For a singular or non-finite
+        step: F None, ‖F‖ = inf."""
         sim, tangent = self.sim, self.tangent
         if dx is None or not np.all(np.isfinite(dx)):
             return x, None, None, math.inf, 0.0, False
