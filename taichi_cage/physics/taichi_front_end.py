@@ -81,6 +81,23 @@ def _plain_class_test(kernel_impl) -> None:
     setattr(kernel_impl, TAICHI_CLASS_TEST, inside_class)
 
 
+def _per_code(lookup, handed_out):
+    """``lookup(obj)`` remembered per function code object (which fixes a function's file and
+    first line, hence the answer); ``handed_out`` makes what each call returns of the
+    remembered answer. Objects without code are looked up each time."""
+    known: dict = {}
+
+    def remembered(obj):
+        code = getattr(obj, "__code__", None)
+        if code is None:
+            return lookup(obj)
+        if code not in known:
+            known[code] = lookup(obj)
+        return handed_out(known[code])
+
+    return remembered
+
+
 def _remembered_sources(kernel_impl) -> None:
     """Make Taichi's source lookups of a kernel or function (its file, its source lines and
     first line) remember their answer for each function's code. Taichi 1.7.4 looks them up
@@ -92,25 +109,9 @@ def _remembered_sources(kernel_impl) -> None:
     lines_of, file_of = (getattr(kernel_impl, name, None) for name in TAICHI_SOURCE_LOOKUPS)
     if lines_of is None or file_of is None:
         return
-    known_lines: dict = {}
-    known_files: dict = {}
-
-    def getsourcelines(obj):
-        code = getattr(obj, "__code__", None)
-        if code is None:
-            return lines_of(obj)
-        if code not in known_lines:
-            known_lines[code] = lines_of(obj)
-        lines, first = known_lines[code]
-        return list(lines), first
-
-    def getsourcefile(obj):
-        code = getattr(obj, "__code__", None)
-        if code is None:
-            return file_of(obj)
-        if code not in known_files:
-            known_files[code] = file_of(obj)
-        return known_files[code]
+    # the lines as a fresh list each time: Taichi's front end may change the list it is given
+    getsourcelines = _per_code(lines_of, lambda found: (list(found[0]), found[1]))
+    getsourcefile = _per_code(file_of, lambda found: found)
 
     taichis_own.update(getsourcelines=lines_of, getsourcefile=file_of)
     kernel_impl.getsourcelines = getsourcelines
